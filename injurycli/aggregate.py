@@ -1,0 +1,75 @@
+"""Regions and aggregates over the available measures (SPEC §5, paper eq. 14)."""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable, Mapping
+
+import numpy as np
+
+
+def _top(values: np.ndarray, k: int = 3) -> np.ndarray:
+    return np.sort(values)[::-1][:k]
+
+
+AGGREGATES: dict[str, Callable[[np.ndarray], float]] = {
+    "mean": lambda v: float(np.mean(v)),
+    "top3": lambda v: float(np.mean(_top(v))),
+    "quadratic": lambda v: float(np.sum(_top(v) ** 2)),
+    "max": lambda v: float(np.max(v)),
+}
+"""Aggregate name -> function of the available measure values.
+
+``mean`` is D_AVG (eq. 14); ``top3`` the mean of the three largest (NISS-like);
+``quadratic`` the sum of squares of the three largest (ISS/NISS form); ``max``
+the largest (MAIS-like). With fewer than three values, those there are are used.
+"""
+
+
+def aggregates(values: Iterable[float]) -> dict[str, float | None]:
+    """Compute every aggregate of the available measure values.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The normalised values of the available measures (dimensionless).
+
+    Returns
+    -------
+    dict of name -> float or None
+        None for every aggregate when there are no values.
+
+    Examples
+    --------
+    >>> aggregates([0.5, 2.0, 1.0, 0.5])
+    {'mean': 1.0, 'top3': 1.1666666666666667, 'quadratic': 5.25, 'max': 2.0}
+    """
+    v = np.asarray(list(values), dtype=float)
+    if v.size == 0:
+        return {name: None for name in AGGREGATES}
+    return {name: fn(v) for name, fn in AGGREGATES.items()}
+
+
+def regions(values: Mapping[str, float], region_of: Mapping[str, str],
+            names: Iterable[str]) -> dict[str, float | None]:
+    """The largest available measure of each region.
+
+    Parameters
+    ----------
+    values : mapping of measure id -> value
+        Available measures only.
+    region_of : mapping of measure id -> region
+    names : iterable of str
+        The regions to report, in order.
+
+    Examples
+    --------
+    >>> regions({"D_NC": 1.6, "D_NT": 0.2}, {"D_NC": "neck", "D_NT": "neck", "D_H": "head"},
+    ...         ["head", "neck"])
+    {'head': None, 'neck': 1.6}
+    """
+    out: dict[str, float | None] = {name: None for name in names}
+    for mid, value in values.items():
+        region = region_of[mid]
+        current = out.get(region)
+        out[region] = value if current is None else max(current, value)
+    return out

@@ -1,0 +1,129 @@
+"""The criteria table: each measure's region, quantity, unit, window, IARV and source.
+
+The default table ships as ``injurycli/data/criteria.toml`` and is read once.
+A schema (or a caller) may override ``window`` and ``iarv`` per measure, or set
+``enabled: false`` to leave a measure out.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from importlib import resources
+from typing import Any, Mapping
+
+from injurycli.errors import CriteriaError
+
+REGIONS: tuple[str, ...] = ("head", "neck", "chest", "pelvis", "arms", "legs", "feet")
+"""The body regions of paper Table 1, in report order."""
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One injury measure of the table.
+
+    Attributes
+    ----------
+    id : str
+        The paper's measure id, e.g. ``"D_NC"``.
+    region : str
+        One of :data:`REGIONS`.
+    quantity : str
+        Name of the function in :mod:`injurycli.measures` giving v(t).
+    side : str or None
+        ``"l"`` or ``"r"`` for paired measures.
+    unit : str
+        Unit of v(t) and of ``iarv``: ``"g"``, ``"kN"`` or ``"HIC"``.
+    window : float, s
+        Window length w (for ``D_H`` the HIC's longest window).
+    iarv : float
+        The injury assessment reference value c, in ``unit``.
+    enabled : bool
+        False when a schema or caller disabled the measure.
+    """
+
+    id: str
+    region: str
+    quantity: str
+    unit: str
+    window: float
+    iarv: float
+    side: str | None = None
+    enabled: bool = True
+    window_estimated: bool = False
+    description: str = ""
+    source: str = ""
+
+
+@lru_cache(maxsize=1)
+def default_criteria() -> tuple[Criterion, ...]:
+    """Return the default criteria table (paper Table 1), read once from package data.
+
+    Examples
+    --------
+    >>> table = default_criteria()
+    >>> len(table), table[0].id, table[0].iarv
+    (17, 'D_H', 700.0)
+    """
+    text = resources.files("injurycli").joinpath("data/criteria.toml").read_text("utf-8")
+    rows = tomllib.loads(text)["measure"]
+    return tuple(Criterion(**row) for row in rows)
+
+
+MEASURE_IDS: tuple[str, ...] = tuple(c.id for c in default_criteria())
+"""All measure ids in table order."""
+
+OVERRIDE_KEYS = ("window", "iarv", "enabled")
+
+
+def apply_overrides(
+    overrides: Mapping[str, Mapping[str, Any]] | None,
+    table: tuple[Criterion, ...] | None = None,
+) -> tuple[Criterion, ...]:
+    """Return the table with per-measure overrides applied.
+
+    Parameters
+    ----------
+    overrides : mapping of measure id -> {"window": s, "iarv": float, "enabled": bool}
+        Any subset of the keys; unknown ids or keys raise :class:`CriteriaError`.
+    table : tuple of Criterion, optional
+        The table to start from; the default table if omitted.
+
+    Examples
+    --------
+    >>> t = apply_overrides({"D_C": {"iarv": 75}, "D_WL": {"enabled": False}})
+    >>> [(c.id, c.iarv, c.enabled) for c in t if c.id in ("D_C", "D_WL")]
+    [('D_C', 75.0, True), ('D_WL', 8.0, False)]
+    """
+    table = default_criteria() if table is None else table
+    if not overrides:
+        return table
+    by_id = {c.id: c for c in table}
+    problems: list[str] = []
+    for mid, change in overrides.items():
+        if mid not in by_id:
+            problems.append(f"criteria.{mid}: unknown measure (known: {', '.join(by_id)})")
+            continue
+        if not isinstance(change, Mapping):
+            problems.append(f"criteria.{mid}: must be a mapping of {', '.join(OVERRIDE_KEYS)}")
+            continue
+        fields: dict[str, Any] = {}
+        for key, value in change.items():
+            path = f"criteria.{mid}.{key}"
+            if key in ("window", "iarv"):
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                    problems.append(f"{path}: must be a number > 0, found {value!r}")
+                else:
+                    fields[key] = float(value)
+            elif key == "enabled":
+                if not isinstance(value, bool):
+                    problems.append(f"{path}: must be true or false, found {value!r}")
+                else:
+                    fields[key] = value
+            else:
+                problems.append(f"{path}: unknown key (known: {', '.join(OVERRIDE_KEYS)})")
+        by_id[mid] = replace(by_id[mid], **fields)
+    if problems:
+        raise CriteriaError(problems[0] if len(problems) == 1 else "; ".join(problems))
+    return tuple(by_id[c.id] for c in table)

@@ -1,0 +1,106 @@
+"""In-memory inputs of the scoring core: one character's segments and joints.
+
+All arrays have time on axis 0 and are SI: accelerations in m/s², forces in N,
+masses in kg. Orientations are unit quaternions, body -> world, in the order
+the caller names (``"wxyz"`` or ``"xyzw"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+SEGMENT_ROLES: tuple[str, ...] = (
+    "head", "chest", "pelvis",
+    "lower_arm_l", "lower_arm_r", "hand_l", "hand_r",
+    "upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r",
+    "foot_l", "foot_r",
+)
+"""The segment roles of the model (SPEC §4)."""
+
+JOINT_ROLES: dict[str, tuple[str, str]] = {
+    "neck": ("chest", "head"),
+    "wrist_l": ("lower_arm_l", "hand_l"),
+    "wrist_r": ("lower_arm_r", "hand_r"),
+    "ankle_l": ("lower_leg_l", "foot_l"),
+    "ankle_r": ("lower_leg_r", "foot_r"),
+}
+"""The joint roles of the model, each with its (parent, child) segment roles."""
+
+AccelerationKind = Literal["proper", "kinematic"]
+QuaternionOrder = Literal["wxyz", "xyzw"]
+
+
+@dataclass
+class Segment:
+    """One body segment of a character.
+
+    Parameters
+    ----------
+    acceleration : (N, 3) float, m/s²
+        Linear acceleration of the segment's centre of mass, world frame.
+        Proper or kinematic as the caller of :func:`injurycli.score_arrays` says.
+    orientation : (N, 4) float, optional
+        Unit quaternion body -> world, component order as the caller says.
+        Needed only for the femur and tibia measures.
+    mass : float, kg, optional
+        Needed only for the femur and tibia measures.
+    long_axis : (3,) float, optional
+        The bone's long axis in the segment's local frame (any length > 0).
+        Needed only for the femur and tibia measures.
+    """
+
+    acceleration: ArrayLike | None = None
+    orientation: ArrayLike | None = None
+    mass: float | None = None
+    long_axis: ArrayLike | None = None
+
+
+@dataclass
+class Joint:
+    """One joint of a character: the constraint forces it applies.
+
+    Parameters
+    ----------
+    force_on_parent, force_on_child : (N, 3) float, N, optional
+        Constraint force the joint applies to its parent / child segment, world
+        frame. At least one is needed; a missing one is taken as the negative of
+        the other (Newton's third law) and the report says so.
+    axis : (3,) float, optional
+        The joint's Y axis (neck only), in the local frame of the segment named
+        by ``axis_frame``. Default ``(0, 1, 0)``.
+    axis_frame : {"child", "parent"}
+        Which segment's orientation rotates ``axis`` into the world frame.
+    axis_world : (N, 3) float, optional
+        The joint axis already in world coordinates over time; takes precedence
+        over ``axis`` and ``axis_frame``.
+    """
+
+    force_on_parent: ArrayLike | None = None
+    force_on_child: ArrayLike | None = None
+    axis: ArrayLike | None = None
+    axis_frame: Literal["child", "parent"] = "child"
+    axis_world: ArrayLike | None = None
+
+
+def as_segment(value: Segment | Mapping[str, Any]) -> Segment:
+    """Accept a :class:`Segment` or a mapping with the same keys."""
+    return value if isinstance(value, Segment) else Segment(**dict(value))
+
+
+def as_joint(value: Joint | Mapping[str, Any]) -> Joint:
+    """Accept a :class:`Joint` or a mapping with the same keys."""
+    return value if isinstance(value, Joint) else Joint(**dict(value))
+
+
+def as_series(value: ArrayLike, width: int, n: int, name: str) -> np.ndarray:
+    """Return ``value`` as a float (n, width) array or raise InputArrayError."""
+    from injurycli.errors import InputArrayError
+
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n, width):
+        raise InputArrayError(f"expected shape ({n}, {width}), found {arr.shape}", key=name)
+    return arr

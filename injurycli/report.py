@@ -1,0 +1,122 @@
+"""The result of scoring one log: measures, regions, aggregates and warnings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from injurycli.aggregate import AGGREGATES
+
+
+@dataclass
+class MeasureResult:
+    """One measure's result.
+
+    Attributes
+    ----------
+    id, region : str
+        The measure id (``"D_NC"``) and its region (``"neck"``).
+    available : bool
+        False when the character lacks what the measure needs (``reason`` says
+        what) or the measure was disabled.
+    value : float or None
+        The normalised measure D (1.0 is the IARV).
+    peak : float or None
+        The physical peak: the peak window average in ``unit`` (g or kN), or the
+        HIC value for ``D_H``.
+    unit : str
+        ``"g"``, ``"kN"`` or ``"HIC"``.
+    window : (float, float) or None, s
+        Where the peak is: ``(t0, t0 + w)``, or HIC's ``(t1, t2)``.
+    iarv, window_length : float
+        The IARV c and the window length w (s) used.
+    notes : list of str
+        Remarks on this measure (assumed forces, coarse sampling).
+    """
+
+    id: str
+    region: str
+    available: bool
+    unit: str
+    iarv: float
+    window_length: float
+    value: float | None = None
+    peak: float | None = None
+    window: tuple[float, float] | None = None
+    reason: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the JSON form of SPEC §8."""
+        if not self.available:
+            return {"value": None, "region": self.region, "available": False, "reason": self.reason}
+        out: dict[str, Any] = {
+            "value": self.value,
+            "region": self.region,
+            "peak": self.peak,
+            "unit": self.unit,
+            "window": list(self.window) if self.window is not None else None,
+            "window_length": self.window_length,
+            "iarv": self.iarv,
+            "available": True,
+        }
+        if self.notes:
+            out["notes"] = list(self.notes)
+        return out
+
+
+@dataclass
+class Report:
+    """The scores of one log.
+
+    Attributes
+    ----------
+    measures : dict of id -> MeasureResult
+        Every measure of the table, available or not, in table order.
+    regions : dict of region -> float or None
+        The largest available measure of each region (None if it has none).
+    aggregates : dict of method -> float or None
+        ``mean``, ``top3``, ``quadratic`` and ``max`` over the available measures.
+    method : str
+        The chosen aggregate; ``value`` is its value.
+    warnings : list of str
+        Things the user should know (short log, assumed forces, coarse sampling).
+    file, schema : str or None
+        Where the log came from and the schema's name, when known.
+    """
+
+    measures: dict[str, MeasureResult]
+    regions: dict[str, float | None]
+    aggregates: dict[str, float | None]
+    method: str = "mean"
+    warnings: list[str] = field(default_factory=list)
+    file: str | None = None
+    schema: str | None = None
+
+    @property
+    def value(self) -> float | None:
+        """The chosen aggregate's value (None if no measure is available)."""
+        return self.aggregates[self.method]
+
+    def available(self) -> dict[str, float]:
+        """Return ``{id: value}`` of the available measures."""
+        return {k: m.value for k, m in self.measures.items() if m.available and m.value is not None}
+
+    def with_method(self, method: str) -> "Report":
+        """Return a copy that reports ``method`` as the chosen aggregate."""
+        if method not in AGGREGATES:
+            raise ValueError(f"unknown aggregate {method!r} (known: {', '.join(AGGREGATES)})")
+        return Report(self.measures, self.regions, self.aggregates, method,
+                      list(self.warnings), self.file, self.schema)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the JSON form of SPEC §8 (field names other programs rely on)."""
+        return {
+            "file": self.file,
+            "schema": self.schema,
+            "aggregate": {"method": self.method, "value": self.value},
+            "aggregates": dict(self.aggregates),
+            "regions": dict(self.regions),
+            "measures": {k: m.to_dict() for k, m in self.measures.items()},
+            "warnings": list(self.warnings),
+        }

@@ -1,0 +1,41 @@
+"""Physical constants and unit conversion to SI.
+
+Inside injurycli everything is SI (s, m/s², N, kg); measures are reported in g
+(standard gravity) and kN. Readers convert with :func:`to_si`.
+"""
+
+from __future__ import annotations
+
+STANDARD_GRAVITY = 9.80665
+"""Standard gravity in m/s², used to express accelerations in g."""
+
+LBF = 4.4482216152605
+"""One pound-force in newtons."""
+
+LB = 0.45359237
+"""One pound (mass) in kilograms."""
+
+UNITS: dict[str, dict[str, float]] = {
+    "time": {"s": 1.0, "ms": 1e-3},
+    "acceleration": {"m/s^2": 1.0, "mm/s^2": 1e-3, "g": STANDARD_GRAVITY},
+    "force": {"N": 1.0, "kN": 1e3, "lbf": LBF},
+    "mass": {"kg": 1.0, "g": 1e-3, "lb": LB},
+}
+"""For each quantity, the known unit names and the factor that converts to SI."""
+
+
+def to_si(quantity: str, unit: str) -> float:
+    """Return the factor that converts ``unit`` of ``quantity`` to SI.
+
+    Examples
+    --------
+    >>> to_si("force", "kN")
+    1000.0
+    >>> to_si("acceleration", "g")
+    9.80665
+    """
+    try:
+        return UNITS[quantity][unit]
+    except KeyError:
+        known = ", ".join(UNITS.get(quantity, {})) or "none"
+        raise KeyError(f"unknown {quantity} unit {unit!r} (known: {known})") from None
