@@ -1,0 +1,185 @@
+"""The Head Injury Criterion, standard (FMVSS 208) and fixed-window (paper eq. 2).
+
+Standard form::
+
+    HIC = max over t1 < t2, t2 - t1 <= W of (t2 - t1) * [mean of |a| over [t1, t2]] ** 2.5
+
+with |a| the resultant head acceleration in g, time in s, t1 and t2 sample
+times, the integral by the trapezoid rule, and the window limit inclusive (a
+window of exactly W counts, to a relative tolerance of 1e-9).
+
+The search is exact, not approximate. A window is a pair of samples (i, j);
+writing ``I`` for its integral and ``L`` for its length, HIC = L**-1.5 * I**2.5
+falls with L and rises with I. A tile of pairs, starts in [i0, i1] and ends in
+[j0, j1], holds no window with an integral above c[j1] - c[i0] (|a| >= 0) nor
+one shorter than t[j0] - t[i1]: together they bound every HIC in the tile.
+Tiles covering all windows up to W are bounded at once, those that cannot beat
+the best window found so far are dropped, and the rest are halved, level by
+level, down to single windows evaluated exactly. The result is the maximum a
+brute force over all sample pairs finds, bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from injurycli.errors import InputArrayError
+from injurycli.window import WINDOW_RTOL, check_time, cumulative_integral, window_max
+
+HIC15 = 0.015
+"""Longest window of HIC15, s (FMVSS 208; IARV 700)."""
+HIC36 = 0.036
+"""Longest window of HIC36, s (FMVSS 208; IARV 1000)."""
+
+_PRUNE_RTOL = 1e-9  # keep blocks whose bound is within this of the best: rounding slack
+
+
+@dataclass(frozen=True)
+class HicResult:
+    """HIC and its window.
+
+    Attributes
+    ----------
+    value : float
+        The HIC (g**2.5 s).
+    t1, t2 : float, s
+        The window that gives it.
+    short : bool
+        Fixed form only: the log is shorter than W and the missing time was
+        counted as zero.
+    """
+
+    value: float
+    t1: float
+    t2: float
+    short: bool = False
+
+
+def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
+        mode: Literal["standard", "fixed"] = "standard") -> HicResult:
+    """Head Injury Criterion of a resultant acceleration trace.
+
+    Parameters
+    ----------
+    time : (N,) float, s
+        Strictly increasing sample times; steps may be uneven.
+    accel_g : (N,) float, g
+        Resultant head acceleration, ``|a|`` (>= 0).
+    window : float, s
+        W: the longest window (standard) or the window (fixed). 0.015 for HIC15.
+    mode : {"standard", "fixed"}
+        ``"standard"``: all sample-pair windows up to W (FMVSS 208).
+        ``"fixed"``: windows of exactly W anywhere in the log (paper eq. 2),
+        edges interpolated as in :func:`injurycli.window.window_max`; never
+        larger than the standard value.
+
+    Returns
+    -------
+    HicResult
+
+    Examples
+    --------
+    A constant 100 g for 20 ms gives 100**2.5 * min(T, W):
+
+    >>> t = np.arange(201) * 1e-4
+    >>> a = np.full(201, 100.0)
+    >>> hic(t, a, HIC15).value, hic(t, a, HIC36).value
+    (1500.0, 2000.0)
+    """
+    t = check_time(time)
+    a = np.asarray(accel_g, dtype=float)
+    if a.shape != t.shape:
+        raise InputArrayError(f"expected shape {t.shape}, found {a.shape}", key="acceleration")
+    if np.any(a < 0) or not np.all(np.isfinite(a)):
+        raise InputArrayError("resultant acceleration must be finite and >= 0", key="acceleration")
+    if not window > 0:
+        raise InputArrayError(f"window must be > 0, found {window}", key="window")
+    if mode == "fixed":
+        r = window_max(t, a, window)
+        return HicResult(window * r.average ** 2.5, r.t0, r.t1, r.short)
+    if mode != "standard":
+        raise InputArrayError(f"unknown HIC mode {mode!r} (known: standard, fixed)", key="hic")
+    return _hic_standard(t, a, window)
+
+
+def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
+    """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
+    n = t.size
+    j = np.searchsorted(t, t + limit, side="right") - 1
+    # searchsorted compares t[j] with t[i] + limit; the criterion is t[j] - t[i] <= limit.
+    # The two can differ in the last bit, so settle it with the criterion itself.
+    up = np.minimum(j + 1, n - 1)
+    j = np.where((up > j) & (t[up] - t <= limit), up, j)
+    j = np.where((j > 0) & (t[j] - t > limit), j - 1, j)
+    return np.maximum(j, np.arange(n))
+
+
+def _window_hic(t: np.ndarray, c: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    length = t[j] - t[i]
+    return length * ((c[j] - c[i]) / length) ** 2.5
+
+
+def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
+    n = t.size
+    c = cumulative_integral(t, a)
+    jmax = _last_within(t, window * (1.0 + WINDOW_RTOL))
+    if not np.any(jmax > np.arange(n)):
+        return HicResult(0.0, float(t[0]), float(t[1]))
+    step = float(np.min(np.diff(t)))
+
+    best, best_i, best_j = -np.inf, 0, 1
+
+    def consider(i: np.ndarray, j: np.ndarray) -> None:
+        """Evaluate windows (i, j) exactly and keep the best."""
+        nonlocal best, best_i, best_j
+        if i.size == 0:
+            return
+        h = _window_hic(t, c, i, j)
+        k = int(np.argmax(h))
+        if h[k] > best:
+            best, best_i, best_j = float(h[k]), int(i[k]), int(j[k])
+
+    # Incumbent: the longest windows of the starts with the largest integrals.
+    s = np.flatnonzero(jmax > np.arange(n))
+    few = min(64, s.size)
+    s = s[np.argpartition(c[jmax[s]] - c[s], s.size - few)[s.size - few:]]
+    consider(s, jmax[s])
+
+    # Tiles [i0, i1] x [j0, j1] of (start, end) sample pairs, halved each level.
+    size = 1 << max(0, int(np.ceil(np.log2(max(2, int(np.max(jmax - np.arange(n))))))) - 2)
+    i0 = np.arange(0, n, size)
+    i1 = np.minimum(i0 + size - 1, n - 1)
+    first, last = i0 // size, jmax[i1] // size
+    count = last - first + 1
+    i0, i1 = np.repeat(i0, count), np.repeat(i1, count)
+    j0 = (np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)) * size
+    j1 = np.minimum(j0 + size - 1, n - 1)
+    while i0.size:
+        # Every window of a tile has an integral <= c[j1'] - c[i0] (|a| >= 0) and a
+        # length >= t[j0] - t[i1]; HIC = L**-1.5 * I**2.5 gives the bound.
+        top = np.minimum(j1, jmax[i1])
+        shortest = np.maximum(t[j0] - t[i1], step)
+        bound = (c[top] - c[i0]) ** 2.5 / shortest ** 1.5
+        few = min(64, bound.size)
+        pick = np.argpartition(bound, bound.size - few)[bound.size - few:]
+        pick = pick[np.minimum(j1[pick], jmax[i0[pick]]) > i0[pick]]
+        consider(i0[pick], np.minimum(j1[pick], jmax[i0[pick]]))
+        keep = bound >= best * (1.0 - _PRUNE_RTOL)
+        i0, i1, j0, j1 = i0[keep], i1[keep], j0[keep], j1[keep]
+        single = (i0 == i1) & (j0 == j1)
+        ok = single & (j0 > i0) & (j0 <= jmax[i0])
+        consider(i0[ok], j0[ok])
+        i0, i1, j0, j1 = i0[~single], i1[~single], j0[~single], j1[~single]
+        # Halve both sides (a side of one sample stays whole).
+        im, jm = (i0 + i1) // 2, (j0 + j1) // 2
+        ia = np.concatenate([i0, i0, im + 1, im + 1])
+        ib = np.concatenate([im, im, i1, i1])
+        ja = np.concatenate([j0, jm + 1, j0, jm + 1])
+        jb = np.concatenate([jm, j1, jm, j1])
+        live = (ia <= ib) & (ja <= jb) & (jb > ia) & (ja <= jmax[ib])
+        i0, i1, j0, j1 = ia[live], ib[live], ja[live], jb[live]
+    return HicResult(best, float(t[best_i]), float(t[best_j]))

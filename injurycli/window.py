@@ -1,0 +1,167 @@
+"""The windowed measure D(v, w, c) of paper eq. 1, exact on uneven time steps.
+
+``D = max over t0 of (1 / (c w)) * integral of v over [t0, t0 + w]``.
+
+The signal is the straight line joining the samples, and the integral is exact
+for it: the trapezoid rule between samples, and the interpolated value where a
+window edge falls between two samples. Candidate windows start at a sample or
+end at a sample, fully inside the log; the maximum of a piecewise-quadratic
+window integral is always attained at one of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from injurycli.errors import InputArrayError
+
+WINDOW_RTOL = 1e-9
+"""Relative tolerance on a window's length when comparing it with the log."""
+
+
+@dataclass(frozen=True)
+class WindowMax:
+    """The largest window average of a signal.
+
+    Attributes
+    ----------
+    average : float
+        Peak window average, in the signal's unit (``integral / w``).
+    t0, t1 : float, s
+        The window, ``t1 = t0 + w``.
+    short : bool
+        True when the log is shorter than ``w`` (the missing time counted as zero).
+    """
+
+    average: float
+    t0: float
+    t1: float
+    short: bool = False
+
+    def measure(self, iarv: float) -> float:
+        """Return the normalised measure ``average / iarv`` (paper eq. 1)."""
+        return self.average / iarv
+
+
+def check_time(time: ArrayLike, name: str = "time") -> np.ndarray:
+    """Return ``time`` as a float (N,) array, N >= 2, finite and strictly increasing.
+
+    Raises
+    ------
+    InputArrayError
+        Naming the first bad sample.
+    """
+    t = np.asarray(time, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise InputArrayError(f"expected shape (N,) with N >= 2, found {t.shape}", key=name)
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise InputArrayError(f"sample {bad[0]} is not finite ({t[bad[0]]})", key=name)
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = bad[0] + 1
+        raise InputArrayError(
+            f"not strictly increasing at sample {i} (t = {t[i]:.9g} s after {t[i - 1]:.9g} s)",
+            key=name)
+    return t
+
+
+def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Trapezoid cumulative integral of the piecewise-linear signal.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+    v : (N,) float
+
+    Returns
+    -------
+    (N,) float
+        ``C[i]`` = integral of v from ``t[0]`` to ``t[i]``; ``C[0] = 0``.
+
+    Examples
+    --------
+    >>> cumulative_integral(np.array([0.0, 1.0, 3.0]), np.array([0.0, 2.0, 2.0]))
+    array([0., 1., 5.])
+    """
+    out = np.empty_like(v, dtype=float)
+    out[0] = 0.0
+    np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t), out=out[1:])
+    return out
+
+
+def integral_to(t: np.ndarray, v: np.ndarray, c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Integral of the piecewise-linear signal from ``t[0]`` to each time ``x``.
+
+    Parameters
+    ----------
+    t, v, c : (N,) float
+        Sample times (s), values, and :func:`cumulative_integral` of them.
+    x : (M,) float, s
+        Times within ``[t[0], t[-1]]``.
+    """
+    k = np.clip(np.searchsorted(t, x, side="right") - 1, 0, t.size - 2)
+    dx = x - t[k]
+    vx = v[k] + (v[k + 1] - v[k]) * (dx / (t[k + 1] - t[k]))
+    return c[k] + 0.5 * dx * (v[k] + vx)
+
+
+def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
+    """Largest average of a signal over a window of length ``window``.
+
+    Parameters
+    ----------
+    time : (N,) float, s
+        Strictly increasing sample times; steps may be uneven.
+    values : (N,) float
+        The signal v(t), any unit; linear between samples.
+    window : float, s
+        The window length w > 0.
+
+    Returns
+    -------
+    WindowMax
+        The peak average and where it is. A log shorter than ``w`` gives its one
+        window ``[t[0], t[0] + w]`` with the missing time counted as zero, and
+        ``short=True``.
+
+    Examples
+    --------
+    A 10 ms rectangular pulse of 5 units, seen through a 20 ms window, averages 2.5:
+
+    >>> t = np.linspace(0.0, 0.1, 1001)
+    >>> v = np.where((t >= 0.04) & (t <= 0.05), 5.0, 0.0)
+    >>> r = window_max(t, v, 0.020)
+    >>> round(r.average, 6)
+    2.525
+    """
+    t = check_time(time)
+    v = np.asarray(values, dtype=float)
+    if v.shape != t.shape:
+        raise InputArrayError(f"expected shape {t.shape}, found {v.shape}", key="values")
+    if not window > 0:
+        raise InputArrayError(f"window must be > 0, found {window}", key="window")
+    c = cumulative_integral(t, v)
+    tol = WINDOW_RTOL * window
+    if t[-1] - t[0] < window - tol:
+        return WindowMax(c[-1] / window, float(t[0]), float(t[0] + window), short=True)
+
+    # Windows that start at a sample.
+    starts = t[t + window <= t[-1] + tol]
+    ends_at = np.minimum(starts + window, t[-1])
+    ia = integral_to(t, v, c, ends_at) - c[: starts.size]
+    # Windows that end at a sample.
+    first_end = np.searchsorted(t, t[0] + window - tol, side="left")
+    ends = t[first_end:]
+    starts_at = np.maximum(ends - window, t[0])
+    ib = c[first_end:] - integral_to(t, v, c, starts_at)
+
+    a, b = int(np.argmax(ia)), int(np.argmax(ib))
+    if ia[a] >= ib[b]:
+        t0, best = float(starts[a]), ia[a]
+    else:
+        t0, best = float(starts_at[b]), ib[b]
+    return WindowMax(float(best / window), t0, t0 + window)
