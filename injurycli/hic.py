@@ -87,7 +87,7 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
 
     >>> t = np.arange(201) * 1e-4
     >>> a = np.full(201, 100.0)
-    >>> hic(t, a, HIC15).value, hic(t, a, HIC36).value
+    >>> round(hic(t, a, HIC15).value, 9), round(hic(t, a, HIC36).value, 9)
     (1500.0, 2000.0)
     """
     t = check_time(time)

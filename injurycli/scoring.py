@@ -7,10 +7,20 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Literal, Mapping
 
+import numpy as np
 from numpy.typing import ArrayLike
 
-from injurycli.inputs import AccelerationKind, Joint, QuaternionOrder, Segment
-from injurycli.report import Report
+from injurycli.aggregate import AGGREGATES, aggregates, regions
+from injurycli.criteria import REGIONS, Criterion, apply_overrides
+from injurycli.errors import InjuryError, InputArrayError
+from injurycli.hic import hic as hic_of
+from injurycli.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
+                              QuaternionOrder, Segment, as_joint, as_segment, as_series)
+from injurycli.measures import (QUANTITIES, Character, JointArrays, SegmentArrays,
+                                Unavailable, assumed_note, joint_notes)
+from injurycli.report import MeasureResult, Report
+from injurycli.rotation import to_wxyz
+from injurycli.window import check_time, window_max
 
 HicMode = Literal["standard", "fixed"]
 
@@ -66,5 +76,182 @@ def score_arrays(
     Returns
     -------
     Report
+
+    Examples
+    --------
+    A chest held at 30 g for 10 ms scores D_C = 30 / 60; nothing else is given,
+    so the other measures are unavailable and the mean is that one value:
+
+    >>> t = np.arange(0, 0.05, 1e-4)
+    >>> a = np.zeros((t.size, 3)); a[100:201, 2] = 30 * 9.80665
+    >>> r = score_arrays(t, {"chest": {"acceleration": a}})
+    >>> m = r.measures["D_C"]
+    >>> round(m.value, 9), round(m.peak, 9), round(r.value, 9)
+    (0.5, 30.0, 0.5)
+    >>> r.measures["D_H"].reason
+    'no segment head in schema'
     """
-    raise NotImplementedError
+    if aggregate not in AGGREGATES:
+        raise InjuryError(f"unknown aggregate {aggregate!r} (known: {', '.join(AGGREGATES)})",
+                          key="aggregate")
+    if hic not in ("standard", "fixed"):
+        raise InjuryError(f"unknown HIC form {hic!r} (known: standard, fixed)", key="hic")
+    character = character_arrays(time, segments, joints or {}, acceleration=acceleration,
+                                 gravity=gravity, quaternion=quaternion)
+    table = apply_overrides(criteria)
+    notes = list(warnings)
+    results = {c.id: score_measure(character, c, hic, notes) for c in table}
+    notes.extend(assumed_note(role, j) for role, j in character.joints.items() if j.assumed)
+    missing = [m for m in results.values() if not m.available and m.reason != DISABLED]
+    if require_all and missing:
+        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}"
+                          + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""),
+                          file=file)
+    values = {k: m.value for k, m in results.items() if m.available}
+    region_of = {c.id: c.region for c in table}
+    return Report(results, regions(values, region_of, REGIONS), aggregates(values.values()),
+                  aggregate, notes, file, schema)
+
+
+DISABLED = "disabled in criteria"
+
+
+def score_measure(character: Character, criterion: Criterion, hic: HicMode,
+                  warnings: list[str]) -> MeasureResult:
+    """Compute one measure of the table for a checked character.
+
+    Short-log warnings are appended to ``warnings``.
+    """
+    result = MeasureResult(criterion.id, criterion.region, False, criterion.unit,
+                           criterion.iarv, criterion.window)
+    if not criterion.enabled:
+        result.reason = DISABLED
+        return result
+    try:
+        v = QUANTITIES[criterion.quantity](character, criterion.side)
+    except Unavailable as exc:
+        result.reason = str(exc)
+        return result
+    t = character.time
+    if criterion.unit == "HIC":
+        h = hic_of(t, v, criterion.window, hic)
+        peak, window, short = h.value, (h.t1, h.t2), h.short
+    else:
+        w = window_max(t, v, criterion.window)
+        peak, window, short = w.average, (w.t0, w.t1), w.short
+    if short:
+        warnings.append(f"{criterion.id}: log is {t[-1] - t[0]:.6g} s long, shorter than the "
+                        f"{criterion.window:g} s window; the missing time counts as zero")
+    result.available = True
+    result.value = float(peak / criterion.iarv)
+    result.peak = float(peak)
+    result.window = (float(window[0]), float(window[1]))
+    result.notes = joint_notes(character, criterion.quantity, criterion.side)
+    return result
+
+
+def character_arrays(
+    time: ArrayLike,
+    segments: Mapping[str, Segment | Mapping[str, Any]],
+    joints: Mapping[str, Joint | Mapping[str, Any]],
+    *,
+    acceleration: AccelerationKind = "proper",
+    gravity: ArrayLike = (0.0, 0.0, -9.80665),
+    quaternion: QuaternionOrder = "wxyz",
+) -> Character:
+    """Check and convert the inputs of :func:`score_arrays` (same parameters).
+
+    Accelerations become proper, quaternions unit ``wxyz``, axes unit vectors,
+    and a joint with one force side gets the other as its negative.
+
+    Raises
+    ------
+    InputArrayError
+        Naming the role and field of the first bad input.
+    """
+    t = check_time(time)
+    n = t.size
+    if acceleration not in ("proper", "kinematic"):
+        raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
+                              key="acceleration")
+    g = np.asarray(gravity, dtype=float)
+    if g.shape != (3,):
+        raise InputArrayError(f"expected shape (3,), found {g.shape}", key="gravity")
+
+    segs: dict[str, SegmentArrays] = {}
+    for role, value in segments.items():
+        if role not in SEGMENT_ROLES:
+            raise InputArrayError(f"unknown segment role (known: {', '.join(SEGMENT_ROLES)})",
+                                  key=f"segments.{role}")
+        seg = as_segment(value)
+        out = SegmentArrays()
+        if seg.acceleration is not None:
+            a = _finite(as_series(seg.acceleration, 3, n, f"segments.{role}.acceleration"),
+                        t, f"segments.{role}.acceleration")
+            out.acceleration = a - g if acceleration == "kinematic" else a
+        if seg.orientation is not None:
+            q = _finite(as_series(seg.orientation, 4, n, f"segments.{role}.orientation"),
+                        t, f"segments.{role}.orientation")
+            out.orientation = to_wxyz(q, quaternion)
+        if seg.mass is not None:
+            if not (np.isfinite(seg.mass) and seg.mass > 0):
+                raise InputArrayError(f"must be > 0, found {seg.mass}", key=f"segments.{role}.mass")
+            out.mass = float(seg.mass)
+        if seg.long_axis is not None:
+            out.long_axis = _unit(seg.long_axis, f"segments.{role}.long_axis")
+        segs[role] = out
+
+    jnts: dict[str, JointArrays] = {}
+    for role, value in joints.items():
+        if role not in JOINT_ROLES:
+            raise InputArrayError(f"unknown joint role (known: {', '.join(JOINT_ROLES)})",
+                                  key=f"joints.{role}")
+        joint = as_joint(value)
+        fp = fc = None
+        if joint.force_on_parent is not None:
+            fp = _finite(as_series(joint.force_on_parent, 3, n, f"joints.{role}.force_on_parent"),
+                         t, f"joints.{role}.force_on_parent")
+        if joint.force_on_child is not None:
+            fc = _finite(as_series(joint.force_on_child, 3, n, f"joints.{role}.force_on_child"),
+                         t, f"joints.{role}.force_on_child")
+        if fp is None and fc is None:
+            raise InputArrayError("needs force_on_parent or force_on_child (or both)",
+                                  key=f"joints.{role}")
+        assumed = "force_on_parent" if fp is None else "force_on_child" if fc is None else None
+        if fp is None:
+            fp = -fc
+        if fc is None:
+            fc = -fp
+        if joint.axis_frame not in ("child", "parent"):
+            raise InputArrayError(f"must be 'child' or 'parent', found {joint.axis_frame!r}",
+                                  key=f"joints.{role}.axis_frame")
+        out_j = JointArrays(fp, fc, assumed, axis_frame=joint.axis_frame)
+        if joint.axis is not None:
+            out_j.axis = _unit(joint.axis, f"joints.{role}.axis")
+        if joint.axis_world is not None:
+            aw = _finite(as_series(joint.axis_world, 3, n, f"joints.{role}.axis_world"),
+                         t, f"joints.{role}.axis_world")
+            norm = np.linalg.norm(aw, axis=1, keepdims=True)
+            if np.any(norm == 0):
+                raise InputArrayError("axis must be non-zero", key=f"joints.{role}.axis_world")
+            out_j.axis_world = aw / norm
+        jnts[role] = out_j
+    return Character(t, segs, jnts)
+
+
+def _finite(arr: np.ndarray, t: np.ndarray, key: str) -> np.ndarray:
+    bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
+    if bad.size:
+        i = bad[0]
+        raise InputArrayError(f"sample {i} (t = {t[i]:.9g} s) is not finite", key=key)
+    return arr
+
+
+def _unit(v: ArrayLike, key: str) -> np.ndarray:
+    arr = np.asarray(v, dtype=float)
+    if arr.shape != (3,):
+        raise InputArrayError(f"expected shape (3,), found {arr.shape}", key=key)
+    norm = float(np.linalg.norm(arr))
+    if not (np.isfinite(norm) and norm > 0):
+        raise InputArrayError("must be a non-zero vector", key=key)
+    return arr / norm

@@ -1,0 +1,62 @@
+"""Quaternion helpers: unit quaternions body -> world, time on axis 0."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from injurycli.errors import InputArrayError
+
+
+def to_wxyz(q: np.ndarray, order: str) -> np.ndarray:
+    """Return quaternions ``(N, 4)`` in ``wxyz`` order, normalised to unit length.
+
+    Parameters
+    ----------
+    q : (N, 4) float
+        Quaternions in ``order``.
+    order : {"wxyz", "xyzw"}
+
+    Examples
+    --------
+    >>> to_wxyz(np.array([[0.0, 0.0, 0.0, 2.0]]), "xyzw")
+    array([[1., 0., 0., 0.]])
+    """
+    if order == "xyzw":
+        q = q[:, [3, 0, 1, 2]]
+    elif order != "wxyz":
+        raise InputArrayError(f"unknown quaternion order {order!r} (known: wxyz, xyzw)",
+                              key="quaternion")
+    norm = np.linalg.norm(q, axis=1, keepdims=True)
+    if np.any(norm == 0) or not np.all(np.isfinite(norm)):
+        raise InputArrayError("quaternions must be finite and non-zero", key="orientation")
+    return q / norm
+
+
+def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors from the body frame to the world frame.
+
+    Parameters
+    ----------
+    q_wxyz : (N, 4) float
+        Unit quaternions body -> world, ``wxyz``.
+    v : (3,) or (N, 3) float
+        Vectors in the body frame.
+
+    Returns
+    -------
+    (N, 3) float
+        The vectors in the world frame.
+
+    Examples
+    --------
+    A quarter turn about z takes x to y:
+
+    >>> s = np.sqrt(0.5)
+    >>> np.round(rotate(np.array([[s, 0, 0, s]]), np.array([1.0, 0, 0])), 12) + 0.0
+    array([[0., 1., 0.]])
+    """
+    w = q_wxyz[:, :1]
+    u = q_wxyz[:, 1:]
+    v = np.broadcast_to(v, u.shape)
+    uv = np.cross(u, v)
+    return v + 2.0 * (w * uv + np.cross(u, uv))
