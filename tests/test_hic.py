@@ -1,0 +1,152 @@
+"""HIC against closed forms, published values and an all-pairs brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from injurycli.errors import InputArrayError
+from injurycli.hic import HIC15, HIC36, hic
+
+
+def brute_force_hic(t, a, window):
+    """Every sample pair (i < j) with t_j - t_i <= W, trapezoid integral: obviously correct."""
+    t = np.asarray(t, float)
+    a = np.asarray(a, float)
+    n = len(t)
+    c = np.zeros(n)
+    for k in range(1, n):
+        c[k] = c[k - 1] + 0.5 * (a[k] + a[k - 1]) * (t[k] - t[k - 1])
+    i, j = np.triu_indices(n, k=1)
+    length = t[j] - t[i]
+    ok = length <= window * (1 + 1e-9)
+    i, j, length = i[ok], j[ok], length[ok]
+    h = length * ((c[j] - c[i]) / length) ** 2.5
+    k = int(np.argmax(h))
+    return h[k], t[i[k]], t[j[k]]
+
+
+def half_sine(amplitude, duration, rate):
+    t = np.arange(int(round(duration * rate)) + 1) / rate
+    return t, amplitude * np.sin(np.pi * t / duration)
+
+
+@pytest.mark.parametrize("amp,dur", [(100.0, 0.020), (60.0, 0.005), (150.0, 0.0155)])
+def test_constant_pulse_gives_a_to_the_2_5_times_min_t_w(amp, dur):
+    t = np.arange(int(round(dur * 1e4)) + 1) / 1e4
+    a = np.full(t.size, amp)
+    for w in (HIC15, HIC36):
+        expected = amp ** 2.5 * min(t[-1], w)
+        assert hic(t, a, w).value == pytest.approx(expected, rel=1e-12)
+
+
+def test_square_pulse_of_201_samples_includes_the_full_length_window():
+    t = np.arange(201) / 1e4
+    a = np.full(201, 100.0)
+    r15 = hic(t, a, HIC15)
+    assert r15.value == pytest.approx(1500.0, rel=1e-12)  # not 1490: W itself counts
+    assert r15.t2 - r15.t1 == pytest.approx(0.015, rel=1e-9)
+    assert hic(t, a, HIC36).value == pytest.approx(2000.0, rel=1e-12)
+
+
+def test_half_sine_80g_10ms_at_10khz():
+    t, a = half_sine(80.0, 0.010, 1e4)
+    r = hic(t, a, HIC15)
+    assert r.value == pytest.approx(237.2537, abs=1e-4)
+    # The best window is not the longest one: it is about 0.670 T, centred.
+    assert r.t2 - r.t1 == pytest.approx(0.0068, abs=1.5e-4)
+    assert (r.t1 + r.t2) / 2 == pytest.approx(0.005, abs=1e-4)
+
+
+def test_half_sine_at_100khz_approaches_the_analytic_value():
+    analytic = 0.414646 * 80.0 ** 2.5 * 0.010  # closed form for 0.670 T <= W
+    assert analytic == pytest.approx(237.3570, abs=1e-3)
+    t, a = half_sine(80.0, 0.010, 1e5)
+    assert hic(t, a, HIC15).value == pytest.approx(237.3570, rel=5e-4)
+
+
+def test_long_half_sine_closed_form_when_the_window_binds():
+    # For 0.670 T > W: HIC = (2AT/pi)^2.5 sin^2.5(pi W / 2T) / W^1.5.
+    amp, dur = 60.0, 0.030
+    t, a = half_sine(amp, dur, 1e5)
+    expected = (2 * amp * dur / np.pi) ** 2.5 * np.sin(np.pi * HIC15 / (2 * dur)) ** 2.5 / HIC15 ** 1.5
+    assert hic(t, a, HIC15).value == pytest.approx(expected, rel=5e-4)
+    t, a = half_sine(amp, dur, 1e4)
+    assert hic(t, a, HIC15).value == pytest.approx(321.6972, abs=1e-4)
+    assert hic(t, a, HIC36).value == pytest.approx(346.8618, abs=1e-4)
+
+
+def test_published_sine_example():
+    t = np.round(np.arange(0, 501) * 1e-4, 10)
+    a = np.abs(np.sin(20 * np.pi * t))
+    r = hic(t, a, 0.030)
+    assert round(r.value, 6) == 0.020480
+    assert (r.t1, r.t2) == (pytest.approx(0.010, abs=1e-12), pytest.approx(0.040, abs=1e-12))
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_equals_all_pairs_brute_force_on_random_signals(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(20, 400))
+    uneven = seed % 2 == 1
+    steps = rng.uniform(2e-5, 4e-4, n) if uneven else np.full(n, 1e-4)
+    t = np.cumsum(steps) + rng.uniform(-1, 1)
+    kind = seed % 3
+    if kind == 0:
+        a = rng.uniform(0, 100, n)
+    elif kind == 1:
+        a = np.abs(rng.normal(0, 30, n)) ** 1.5
+    else:
+        a = np.zeros(n)
+        a[n // 3: n // 3 + 20] = rng.uniform(50, 200, 20)
+    w = float(rng.choice([HIC15, HIC36, 0.003]))
+    ref, t1, t2 = brute_force_hic(t, a, w)
+    r = hic(t, a, w)
+    assert r.value == pytest.approx(ref, rel=1e-9)
+    assert r.t2 - r.t1 <= w * (1 + 1e-9)
+
+
+def test_fixed_window_is_the_papers_eq2_and_never_above_standard():
+    t, a = half_sine(80.0, 0.010, 1e4)
+    fixed = hic(t, a, HIC15, mode="fixed")
+    standard = hic(t, a, HIC15, mode="standard")
+    assert fixed.value <= standard.value
+    assert fixed.t2 - fixed.t1 == pytest.approx(HIC15)
+    # The log (10 ms) is shorter than W: its one window is the whole log plus
+    # zeros. The trapezoid sum of A sin(k pi / n) over n intervals is
+    # (T / n) A cot(pi / 2n).
+    assert fixed.short
+    n = 100
+    integral = 0.010 / n * 80.0 / np.tan(np.pi / (2 * n))
+    assert fixed.value == pytest.approx(HIC15 * (integral / HIC15) ** 2.5, rel=1e-12)
+
+
+def test_fixed_window_of_a_constant_pulse_longer_than_w():
+    t = np.arange(301) / 1e4
+    a = np.full(301, 50.0)
+    assert hic(t, a, HIC15, mode="fixed").value == pytest.approx(50.0 ** 2.5 * HIC15, rel=1e-12)
+
+
+def test_rejects_negative_or_misshaped_input():
+    t = np.arange(10) / 1e4
+    with pytest.raises(InputArrayError):
+        hic(t, -np.ones(10))
+    with pytest.raises(InputArrayError):
+        hic(t, np.ones(9))
+    with pytest.raises(InputArrayError):
+        hic(t[::-1], np.ones(10))
+
+
+finite = st.floats(0.0, 300.0, allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(finite, min_size=3, max_size=120), st.floats(0.1, 20.0), st.floats(-5.0, 5.0))
+def test_hic_scales_as_k_to_the_2_5_and_ignores_a_time_shift(values, k, shift):
+    a = np.array(values)
+    t = np.arange(a.size) * 2e-4
+    base = hic(t, a, HIC15).value
+    assert hic(t, k * a, HIC15).value == pytest.approx(k ** 2.5 * base, rel=1e-9, abs=1e-300)
+    assert hic(t + shift, a, HIC15).value == pytest.approx(base, rel=1e-9, abs=1e-300)

@@ -1,0 +1,262 @@
+"""The seventeen measures: hand-computed signals, frames, signs and missing inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from injurycli import InjuryError, score_arrays
+from injurycli.criteria import MEASURE_IDS
+from injurycli.errors import InputArrayError
+
+G = 9.80665
+DT = 1e-4
+N = 601  # 60 ms at 10 kHz
+
+
+def qmul(p, q):
+    """Hamilton product of wxyz quaternions (rows)."""
+    pw, px, py, pz = np.moveaxis(np.atleast_2d(p), -1, 0)
+    qw, qx, qy, qz = np.moveaxis(np.atleast_2d(q), -1, 0)
+    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
+                     pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx,
+                     pw * qz + px * qy - py * qx + pz * qw], axis=-1)
+
+
+def matrix(q):
+    """Rotation matrix of one wxyz unit quaternion (textbook formula)."""
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def axis_angle(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+
+
+def pulse(level, start=200, length=101):
+    """Per-sample profile: ``level`` over samples [start, start + length), 0 elsewhere."""
+    p = np.zeros(N)
+    p[start:start + length] = level
+    return p
+
+
+def plateau_measure(level, window, iarv):
+    """D of a plateau at ``level`` lasting 10 ms (longer than the window)."""
+    assert window <= 0.010
+    return level / iarv
+
+
+@pytest.fixture
+def time():
+    return np.arange(N) * DT
+
+
+def test_accelerations_in_g_for_head_chest_pelvis_and_feet(time):
+    segs = {role: {"acceleration": np.outer(pulse(level * G), [0.6, 0.0, 0.8])}
+            for role, level in (("head", 80.0), ("chest", 30.0), ("pelvis", 65.0),
+                                ("foot_l", 75.0), ("foot_r", 15.0))}
+    r = score_arrays(time, segs)
+    assert r.measures["D_C"].value == pytest.approx(30 / 60, rel=1e-12)
+    assert r.measures["D_C"].peak == pytest.approx(30.0, rel=1e-12)
+    assert r.measures["D_PE"].value == pytest.approx(65 / 130, rel=1e-12)
+    assert r.measures["D_PL"].value == pytest.approx(75 / 150, rel=1e-12)
+    assert r.measures["D_PR"].value == pytest.approx(15 / 150, rel=1e-12)
+    # 80 g held 10 ms (with one-step ramps): HIC15 covers the 10 ms plateau and
+    # the ramps; the plateau alone gives 80^2.5 * 0.010.
+    assert r.measures["D_H"].peak >= 80 ** 2.5 * 0.010
+    assert r.measures["D_H"].value == pytest.approx(r.measures["D_H"].peak / 700)
+    assert r.measures["D_H"].unit == "HIC" and r.measures["D_C"].unit == "g"
+
+
+def test_kinematic_accelerations_are_made_proper(time):
+    # A body at rest: kinematic acceleration 0 reads +1 g up as proper acceleration.
+    rest = {"chest": {"acceleration": np.zeros((N, 3))}}
+    r = score_arrays(time, rest, acceleration="kinematic", gravity=(0, 0, -G))
+    assert r.measures["D_C"].peak == pytest.approx(1.0, rel=1e-12)
+    # Free fall: kinematic -g reads 0.
+    fall = {"chest": {"acceleration": np.tile([0, 0, -G], (N, 1))}}
+    r = score_arrays(time, fall, acceleration="kinematic", gravity=(0, 0, -G))
+    assert r.measures["D_C"].peak == pytest.approx(0.0, abs=1e-12)
+
+
+def femur_inputs(q, u_local, a_world, mass=7.0):
+    return {"acceleration": a_world, "orientation": np.tile(q, (N, 1)),
+            "mass": mass, "long_axis": u_local}
+
+
+def test_femur_and_tibia_by_hand(time):
+    # Identity orientation, bone along local y; acceleration 100 g along y and
+    # 40 g along x: axial = m * 100 g, planar = m * 40 g.
+    a = np.outer(pulse(1.0), [40 * G, 100 * G, 0.0])
+    seg = femur_inputs([1, 0, 0, 0], [0, 2.0, 0], a)
+    r = score_arrays(time, {"upper_leg_l": seg, "lower_leg_r": dict(seg, mass=3.0)})
+    assert r.measures["D_FAL"].peak == pytest.approx(7.0 * 100 * G / 1e3, rel=1e-12)
+    assert r.measures["D_FPL"].peak == pytest.approx(7.0 * 40 * G / 1e3, rel=1e-12)
+    assert r.measures["D_FAL"].value == pytest.approx(7.0 * 100 * G / 1e3 / 9.1, rel=1e-12)
+    assert r.measures["D_TR"].value == pytest.approx(3.0 * 100 * G / 1e3 / 8.0, rel=1e-12)
+    assert r.measures["D_FAR"].reason == "no segment upper_leg_r in schema"
+
+
+def test_same_situation_in_a_rotated_segment_frame_and_either_quaternion_order(time):
+    rng = np.random.default_rng(1)
+    a = rng.normal(0, 300, (N, 3))
+    q = axis_angle(rng.normal(size=3), 1.1)
+    u = rng.normal(size=3)
+    u_world = matrix(q) @ u
+    # Independent answer: project the world acceleration on the world bone axis.
+    axial = 7.0 * np.abs(a @ u_world / np.linalg.norm(u_world)) / 1e3
+    base = score_arrays(time, {"upper_leg_l": femur_inputs(q, u, a)})
+
+    # The same bone described in a segment frame turned by p: orientation q p,
+    # axis p^-1 u p.
+    p = axis_angle([0.3, -1, 0.2], 2.0)
+    p_inv = p * [1, -1, -1, -1]
+    q2 = qmul(q, p)[0]
+    u2 = matrix(p_inv) @ u
+    turned = score_arrays(time, {"upper_leg_l": femur_inputs(q2, u2, a)})
+    # The same data with xyzw quaternions.
+    xyzw = score_arrays(time, {"upper_leg_l": femur_inputs(q[[1, 2, 3, 0]], u, a)},
+                        quaternion="xyzw")
+    # A quaternion and its negative are the same rotation.
+    negated = score_arrays(time, {"upper_leg_l": femur_inputs(-q, u, a)})
+    for r in (base, turned, xyzw, negated):
+        for mid in ("D_FAL", "D_FPL"):
+            assert r.measures[mid].value == pytest.approx(base.measures[mid].value, rel=1e-9)
+    from injurycli.window import window_max
+    assert base.measures["D_FAL"].peak == pytest.approx(
+        window_max(time, axial, 0.010).average, rel=1e-9)
+
+
+def neck_case(time, on_head, on_chest, q_head=(1, 0, 0, 0), axis=(0, 1, 0)):
+    segs = {"head": {"acceleration": np.zeros((N, 3)), "orientation": np.tile(q_head, (N, 1))},
+            "chest": {"acceleration": np.zeros((N, 3))}}
+    joints = {"neck": {"force_on_child": on_head, "force_on_parent": on_chest, "axis": axis}}
+    return score_arrays(time, segs, joints)
+
+
+def test_neck_compression_pushes_the_head_away_from_the_chest(time):
+    # Head frame: identity; the neck's Y axis (chest -> head) is world +y.
+    f = np.outer(pulse(2000.0, length=400), [0, 1, 0])  # 2 kN for 40 ms
+    r = neck_case(time, on_head=f, on_chest=-f)
+    # Compression: both terms count, 2 + 2 kN (the paper's double counting).
+    assert r.measures["D_NC"].peak == pytest.approx(4.0, rel=1e-12)
+    assert r.measures["D_NC"].value == pytest.approx(4.0 / 4.0, rel=1e-12)
+    assert r.measures["D_NT"].peak == pytest.approx(0.0, abs=1e-12)
+    # Tension: the neck pulls the head towards the chest.
+    r = neck_case(time, on_head=-f, on_chest=f)
+    assert r.measures["D_NT"].peak == pytest.approx(4.0, rel=1e-12)
+    assert r.measures["D_NT"].value == pytest.approx(4.0 / 3.3, rel=1e-12)
+    assert r.measures["D_NC"].peak == pytest.approx(0.0, abs=1e-12)
+
+
+def test_neck_axis_follows_the_head_orientation_and_frames_agree(time):
+    # The character lies on its back: head frame turned so local y is world +z.
+    q = axis_angle([1, 0, 0], np.pi / 2)
+    assert np.allclose(matrix(q) @ [0, 1, 0], [0, 0, 1])
+    f = np.outer(pulse(1500.0, length=400), [0, 0, 1])
+    r = neck_case(time, on_head=f, on_chest=-f, q_head=q)
+    assert r.measures["D_NC"].peak == pytest.approx(3.0, rel=1e-12)
+    # Same in xyzw order and with the axis given in world coordinates.
+    segs = {"head": {"acceleration": np.zeros((N, 3)), "orientation": np.tile(q[[1, 2, 3, 0]], (N, 1))}}
+    r2 = score_arrays(time, segs, {"neck": {"force_on_child": f, "force_on_parent": -f}},
+                      quaternion="xyzw")
+    r3 = score_arrays(time, segs, {"neck": {"force_on_child": f, "force_on_parent": -f,
+                                            "axis_world": np.tile([0, 0, 5.0], (N, 1))}},
+                      quaternion="xyzw")
+    assert r2.measures["D_NC"].value == pytest.approx(r.measures["D_NC"].value, rel=1e-12)
+    assert r3.measures["D_NC"].value == pytest.approx(r.measures["D_NC"].value, rel=1e-12)
+
+
+def test_neck_axis_in_the_parent_frame(time):
+    q = axis_angle([0, 0, 1], np.pi / 2)  # chest frame: local x is world y
+    f = np.outer(pulse(1000.0, length=400), [0, 1, 0])
+    segs = {"head": {"acceleration": np.zeros((N, 3))},
+            "chest": {"acceleration": np.zeros((N, 3)), "orientation": np.tile(q, (N, 1))}}
+    joints = {"neck": {"force_on_child": f, "force_on_parent": -f, "axis": [1, 0, 0],
+                       "axis_frame": "parent"}}
+    r = score_arrays(time, segs, joints)
+    assert r.measures["D_NC"].peak == pytest.approx(2.0, rel=1e-12)
+
+
+def test_wrist_and_ankle_sum_both_sides_and_one_side_is_assumed(time):
+    f = np.outer(pulse(3000.0), [0.0, 0.6, 0.8])  # |f| = 3 kN
+    joints = {"wrist_l": {"force_on_child": f, "force_on_parent": -f},
+              "ankle_r": {"force_on_child": f}}
+    segs = {r: {"acceleration": np.zeros((N, 3))}
+            for r in ("lower_arm_l", "hand_l", "lower_leg_r", "foot_r")}
+    r = score_arrays(time, segs, joints)
+    assert r.measures["D_WL"].peak == pytest.approx(6.0, rel=1e-12)
+    assert r.measures["D_WL"].value == pytest.approx(6.0 / 8.0, rel=1e-12)
+    assert r.measures["D_AR"].peak == pytest.approx(6.0, rel=1e-12)
+    assert any("ankle_r" in n and "Newton" in n for n in r.measures["D_AR"].notes)
+    assert any("ankle_r" in w for w in r.warnings)
+    assert not r.measures["D_WL"].notes
+    assert r.measures["D_WR"].reason == "no segment lower_arm_r in schema"
+
+
+def test_unavailable_measures_say_why(time):
+    z = np.zeros((N, 3))
+    segs = {"upper_leg_l": {"acceleration": z, "orientation": np.tile([1, 0, 0, 0], (N, 1)),
+                            "long_axis": [0, 0, 1]},
+            "upper_leg_r": {"acceleration": z, "mass": 7.0, "long_axis": [0, 0, 1]},
+            "lower_leg_l": {"acceleration": z, "mass": 3.0,
+                            "orientation": np.tile([1, 0, 0, 0], (N, 1))},
+            "head": {"acceleration": z}, "chest": {"acceleration": z},
+            "hand_l": {"acceleration": z}, "lower_arm_l": {"acceleration": z}}
+    r = score_arrays(time, segs, {"neck": {"force_on_child": z}})
+    assert r.measures["D_FAL"].reason == "no mass for segment upper_leg_l"
+    assert r.measures["D_FAR"].reason == "no orientation for segment upper_leg_r"
+    assert r.measures["D_TL"].reason == "no long axis for segment lower_leg_l"
+    assert "no orientation for segment head" in r.measures["D_NC"].reason
+    assert r.measures["D_WL"].reason == "no joint wrist_l in schema"
+    assert r.measures["D_H"].available and r.measures["D_C"].available
+    with pytest.raises(InjuryError, match="not available"):
+        score_arrays(time, segs, require_all=True)
+
+
+def test_overrides_and_disabling(time):
+    segs = {"chest": {"acceleration": np.outer(pulse(30 * G), [1, 0, 0])},
+            "pelvis": {"acceleration": np.outer(pulse(65 * G), [1, 0, 0])}}
+    r = score_arrays(time, segs, criteria={"D_C": {"iarv": 75, "window": 0.005},
+                                           "D_PE": {"enabled": False}})
+    assert r.measures["D_C"].value == pytest.approx(30 / 75, rel=1e-12)
+    assert r.measures["D_C"].window_length == 0.005
+    w = r.measures["D_C"].window
+    assert w[1] - w[0] == pytest.approx(0.005)
+    assert not r.measures["D_PE"].available
+    assert r.measures["D_PE"].reason == "disabled in criteria"
+    assert r.aggregates["mean"] == pytest.approx(30 / 75, rel=1e-12)
+    # Disabled measures do not trip require_all; missing ones do.
+    with pytest.raises(InjuryError):
+        score_arrays(time, segs, criteria={"D_PE": {"enabled": False}}, require_all=True)
+
+
+def test_short_log_warns(time):
+    t = time[:21]  # 2 ms
+    r = score_arrays(t, {"chest": {"acceleration": np.tile([0, 0, 40 * G], (21, 1))}})
+    # 3 ms window over a 2 ms log at 40 g: 40 * 2 / 3.
+    assert r.measures["D_C"].peak == pytest.approx(40 * 0.002 / 0.003, rel=1e-12)
+    assert any("D_C" in w and "shorter than" in w for w in r.warnings)
+
+
+def test_bad_arrays_name_the_field(time):
+    with pytest.raises(InputArrayError, match="segments.chest.acceleration"):
+        score_arrays(time, {"chest": {"acceleration": np.zeros((N, 2))}})
+    bad = np.zeros((N, 3))
+    bad[17, 1] = np.nan
+    with pytest.raises(InputArrayError, match=r"sample 17 \(t = 0.0017 s\)"):
+        score_arrays(time, {"chest": {"acceleration": bad}})
+    with pytest.raises(InputArrayError, match="segments.elbow"):
+        score_arrays(time, {"elbow": {"acceleration": bad}})
+    with pytest.raises(InputArrayError, match="joints.neck"):
+        score_arrays(time, {}, {"neck": {}})
+
+
+def test_every_measure_in_the_report_in_table_order(time):
+    r = score_arrays(time, {})
+    assert list(r.measures) == list(MEASURE_IDS)
+    assert r.value is None and all(v is None for v in r.regions.values())
