@@ -580,3 +580,29 @@ def test_cmu_joint_forces_obey_newton_across_body_chains(cmu):
     assert len(time) == 30 and set(segments) == set(rec.segment_bodies)
     assert segments["upper_leg_l"].mass == pytest.approx(cmu.body_mass[body_id(cmu, "lfemur")])
     assert joints["neck"].axis == pytest.approx(yaml.safe_load((SCHEMAS / "cmu-humanoid.yaml").read_text())["joints"]["neck"]["axis"])
+
+
+def test_cmu_recording_scores_all_seventeen_measures(cmu):
+    from injurycli import score_arrays
+
+    data = mujoco.MjData(cmu)
+    rec = MujocoRecorder(cmu, data, SCHEMAS / "cmu-humanoid.yaml")
+    rec.step(150)  # 0.3 s of falling onto the floor
+    time, segments, joints = rec.inputs()
+    report = score_arrays(time, segments, joints)
+    values = report.available()
+    assert len(values) == 17, report.to_dict()
+    assert all(np.isfinite(v) and v >= 0 for v in values.values())
+    assert not [w for w in report.warnings if "assumed" in w]  # both joint sides were logged
+
+
+def test_importing_the_recorder_loads_neither_mujoco_nor_h5py():
+    import subprocess
+
+    code = (
+        "import sys, injurycli.recorders.mujoco, injurycli.recorders.cmu_schema, injurycli.models; "
+        "bad = [m for m in ('mujoco', 'h5py') if m in sys.modules]; "
+        "print(','.join(bad)); sys.exit(1 if bad else 0)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, f"pulled in {out.stdout.strip()} {out.stderr}"
