@@ -1,0 +1,498 @@
+"""The character schema (SPEC §6): what a character is and how its log names channels.
+
+A schema is YAML, loaded with a safe loader and validated against the JSON Schema
+shipped as ``injurycli/data/character.schema.json`` (point an editor at it to
+check and complete schema files), then against the rules a JSON Schema cannot
+express. Every problem is collected and raised at once in one
+:class:`~injurycli.errors.SchemaError`, one line per problem, each naming the
+file and the key path::
+
+    cmu.yaml: segments.upper_leg_l.mass: must be > 0, found -7
+
+Values in the schema and in the log are in the schema's ``units``; ``gravity``
+is in ``units.acceleration``; criteria windows are always in seconds.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import os
+import string
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+from injurycli.criteria import MEASURE_IDS, apply_overrides
+from injurycli.errors import InjuryError, SchemaError
+from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
+from injurycli.units import UNITS
+
+Channel = str | tuple[str, ...]
+"""A log channel: one path (an (N, k) dataset, or CSV columns ``<path>.x`` ...),
+or one name per component (each an (N,) dataset or CSV column), in array order."""
+
+SEGMENT_CHANNELS: tuple[str, ...] = ("acceleration", "orientation", "angular_velocity")
+JOINT_CHANNELS: tuple[str, ...] = ("force_on_parent", "force_on_child")
+
+DEFAULT_UNITS: dict[str, str] = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg"}
+DEFAULT_CHANNELS: dict[str, Channel] = {
+    "time": "time",
+    "body": "bodies/{body}",
+    "acceleration": "bodies/{body}/acceleration",
+    "orientation": "bodies/{body}/orientation",
+    "angular_velocity": "bodies/{body}/angular_velocity",
+    "force_on_parent": "joints/{joint}/force_on_parent",
+    "force_on_child": "joints/{joint}/force_on_child",
+}
+"""The canonical layout of SPEC §7, as channel templates."""
+
+DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.80665)
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """Where a log keeps one segment role.
+
+    Attributes
+    ----------
+    body : str
+        The body's name in the log (fills ``{body}`` in the channel templates).
+    mass : float or None
+        In the schema's ``units.mass``; None to take it from the log.
+    long_axis : (3,) tuple of float or None
+        Local-frame long axis; None to take it from the log.
+    columns : mapping of channel kind -> Channel
+        Explicit names that replace the templates for this segment.
+    """
+
+    body: str
+    mass: float | None = None
+    long_axis: tuple[float, float, float] | None = None
+    columns: Mapping[str, Channel] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """Where a log keeps one joint role.
+
+    Attributes
+    ----------
+    joint : str
+        The joint's name in the log (fills ``{joint}`` in the channel templates).
+    axis : (3,) tuple of float or None
+        The joint's Y axis in the ``axis_frame`` segment's local frame.
+    axis_frame : {"child", "parent"}
+    axis_channel : Channel or None
+        A world-frame axis channel in the log, (N, 3).
+    columns : mapping of channel kind -> Channel
+    """
+
+    joint: str
+    axis: tuple[float, float, float] | None = None
+    axis_frame: str = "child"
+    axis_channel: Channel | None = None
+    columns: Mapping[str, Channel] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Schema:
+    """A validated character schema.
+
+    Examples
+    --------
+    >>> s = load_schema("canonical")
+    >>> s.name, s.quaternion, s.segment_channel("head", "acceleration")
+    ('canonical', 'wxyz', 'bodies/head/acceleration')
+    >>> s.joint_channel("neck", "force_on_child")
+    'joints/neck/force_on_child'
+    """
+
+    name: str
+    segments: Mapping[str, SegmentSpec]
+    joints: Mapping[str, JointSpec] = field(default_factory=dict)
+    description: str = ""
+    units: Mapping[str, str] = field(default_factory=lambda: dict(DEFAULT_UNITS))
+    acceleration: str = "proper"
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
+    quaternion: str = "wxyz"
+    missing_roles: str = "error"
+    channels: Mapping[str, Channel] = field(default_factory=lambda: dict(DEFAULT_CHANNELS))
+    criteria: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    hic: str | None = None
+    source: str = ""
+
+    def factor(self, quantity: str) -> float:
+        """The factor that converts this schema's unit of ``quantity`` to SI."""
+        return UNITS[quantity][self.units[quantity]]
+
+    def segment_channel(self, role: str, kind: str) -> Channel:
+        """The log name of a segment role's channel (``acceleration``, ...)."""
+        spec = self.segments[role]
+        return _fill(spec.columns.get(kind, self.channels[kind]), "{body}", spec.body)
+
+    def body_group(self, role: str) -> str:
+        """The log group whose attributes (``mass``, ``long_axis``) describe a segment."""
+        return _fill(self.channels["body"], "{body}", self.segments[role].body)  # type: ignore[return-value]
+
+    def joint_channel(self, role: str, kind: str) -> Channel:
+        """The log name of a joint role's force channel."""
+        spec = self.joints[role]
+        return _fill(spec.columns.get(kind, self.channels[kind]), "{joint}", spec.joint)
+
+    def axis_channel(self, role: str) -> Channel | None:
+        """The log name of a joint's world-frame axis channel, if the schema names one."""
+        spec = self.joints[role]
+        if spec.axis_channel is None:
+            return None
+        return _fill(spec.axis_channel, "{joint}", spec.joint)
+
+
+def _fill(channel: Channel, placeholder: str, name: str) -> Channel:
+    if isinstance(channel, str):
+        return channel.replace(placeholder, name)
+    return tuple(c.replace(placeholder, name) for c in channel)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+@lru_cache(maxsize=1)
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of character schema files, from package data."""
+    text = resources.files("injurycli").joinpath("data/character.schema.json").read_text("utf-8")
+    return json.loads(text)
+
+
+def _schemas_dir() -> Path:
+    packaged = resources.files("injurycli") / "schemas"
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parent.parent / "schemas"  # editable install / source tree
+
+
+def bundled_schemas() -> dict[str, Path]:
+    """The bundled schemas, name -> file, sorted by name.
+
+    Examples
+    --------
+    >>> "canonical" in bundled_schemas()
+    True
+    """
+    folder = _schemas_dir()
+    if not folder.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the closest candidate, or ``""``.
+
+    Examples
+    --------
+    >>> did_you_mean("hed", ["head", "chest"])
+    " (did you mean 'head'?)"
+    >>> did_you_mean("kn", ["N", "kN", "lbf"])
+    " (did you mean 'kN'?)"
+    >>> did_you_mean("zzz", ["head"])
+    ''
+    """
+    candidates = [str(c) for c in candidates]
+    lowered = {c.lower(): c for c in candidates}
+    if str(word).lower() in lowered:
+        return f" (did you mean '{lowered[str(word).lower()]}'?)"
+    match = difflib.get_close_matches(str(word).lower(), list(lowered), n=1, cutoff=0.6)
+    return f" (did you mean '{lowered[match[0]]}'?)" if match else ""
+
+
+def load_schema(spec: "Schema | str | os.PathLike[str]", *, source: str | None = None) -> Schema:
+    """Load and validate a character schema.
+
+    Parameters
+    ----------
+    spec : Schema, str or path
+        A :class:`Schema` (returned as is), a bundled schema's name
+        (``"canonical"``), a path to a YAML file, or YAML text.
+    source : str, optional
+        What to call the schema in messages when ``spec`` is YAML text
+        (default ``"<schema text>"``).
+
+    Raises
+    ------
+    SchemaError
+        With every problem found, one line each: ``file: key.path: message``.
+
+    Examples
+    --------
+    >>> s = load_schema("name: tiny\\nsegments: {head: {body: skull}}")
+    >>> s.segment_channel("head", "acceleration")
+    'bodies/skull/acceleration'
+    >>> load_schema("segments: {hed: {body: skull}}", source="tiny.yaml")
+    Traceback (most recent call last):
+    ...
+    injurycli.errors.SchemaError: tiny.yaml: segments.hed: unknown segment role (did you mean 'head'?)
+    """
+    if isinstance(spec, Schema):
+        return spec
+    bundled = bundled_schemas()
+    if isinstance(spec, str) and spec in bundled:
+        path = bundled[spec]
+        return parse_schema(path.read_text("utf-8"), source=path.name, default_name=spec)
+    if isinstance(spec, os.PathLike) or (isinstance(spec, str) and "\n" not in spec and os.path.exists(spec)):
+        path = Path(spec)
+        try:
+            text = path.read_text("utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise SchemaError([f"{path}: cannot read schema: {exc}"]) from None
+        return parse_schema(text, source=str(path), default_name=path.stem)
+    if isinstance(spec, str) and ("\n" in spec or ":" in spec):
+        return parse_schema(spec, source=source or "<schema text>")
+    raise SchemaError([
+        f"{spec}: no bundled schema or file of that name{did_you_mean(str(spec), bundled)}"
+        f" (bundled: {', '.join(bundled) or 'none'})"
+    ])
+
+
+def parse_schema(text: str, *, source: str = "<schema text>", default_name: str | None = None) -> Schema:
+    """Parse and validate YAML schema text; ``source`` names it in messages.
+
+    Examples
+    --------
+    >>> parse_schema("segments: {head: {body: h, mass: 0}}\\nunits: {force: kn}", source="x.yaml")
+    Traceback (most recent call last):
+    ...
+    injurycli.errors.SchemaError: x.yaml: segments.head.mass: must be > 0, found 0
+    x.yaml: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)
+    """
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SchemaError([f"{source}: {where}invalid YAML: {problem}"]) from None
+    if not isinstance(data, dict):
+        found = "an empty document" if data is None else f"a {type(data).__name__}"
+        raise SchemaError([f"{source}: a schema must be a YAML mapping, found {found}"])
+    problems = [f"{source}: {p}" for p in validate_schema_data(data)]
+    if problems:
+        raise SchemaError(problems)
+    return _build(data, source, default_name)
+
+
+def validate_schema_data(data: Mapping[str, Any]) -> list[str]:
+    """Every problem of a parsed schema, each as ``key.path: message``, sorted by path.
+
+    Examples
+    --------
+    >>> validate_schema_data({"segments": {"head": {"body": "h", "long_axis": [0, 0, 0]}},
+    ...                       "joints": {"neck": {"joint": "n"}}})
+    ['joints.neck: needs segment chest, which the schema does not map', 'segments.head.long_axis: must not be zero']
+    """
+    import jsonschema  # imported here: only schema validation needs it
+
+    validator = jsonschema.Draft202012Validator(json_schema())
+    problems: list[tuple[str, str]] = []
+    for error in validator.iter_errors(data):
+        problems.extend(_describe(error))
+    problems.extend(_semantic_problems(data))
+    if not problems:  # the table's own check, as the scoring core will apply it
+        try:
+            apply_overrides({k: v for k, v in _mapping(data.get("criteria")).items() if k != "hic"})
+        except InjuryError as exc:
+            problems.append(("", exc.message))
+    problems = sorted(set(problems))
+    return [f"{path}: {message}" if path else message for path, message in problems]
+
+
+_ROLE_KIND = {"segments": "segment role", "joints": "joint role", "criteria": "measure", "channels": "channel"}
+
+
+def _describe(error: Any) -> list[tuple[str, str]]:
+    """Turn one jsonschema error into (key path, message) pairs."""
+    path = ".".join(str(p) for p in error.absolute_path)
+    instance, schema, kind = error.instance, error.schema, error.validator
+
+    def at(key: str) -> str:
+        return f"{path}.{key}" if path else str(key)
+
+    if kind == "additionalProperties":
+        known = list(schema.get("properties", {}))
+        what = _ROLE_KIND.get(path, "key")
+        return [(at(k), f"unknown {what}{did_you_mean(k, known) or ' (known: ' + ', '.join(known) + ')'}")
+                for k in instance if k not in known]
+    if kind == "required":
+        return [(at(k), "required key missing") for k in error.validator_value if k not in instance]
+    if kind == "enum":
+        options = ", ".join(str(v) for v in error.validator_value)
+        return [(path, f"must be one of {options}, found {instance!r}"
+                       f"{did_you_mean(str(instance), error.validator_value)}")]
+    if kind == "type":
+        wanted = {"object": "a mapping", "array": "a list", "number": "a number",
+                  "string": "a string", "boolean": "true or false"}.get(error.validator_value, error.validator_value)
+        return [(path, f"must be {wanted}, found {instance!r}")]
+    if kind == "exclusiveMinimum":
+        return [(path, f"must be > {error.validator_value:g}, found {instance!r}")]
+    if kind in ("minItems", "maxItems") and schema.get("minItems") == schema.get("maxItems"):
+        return [(path, f"must be a list of {schema['minItems']} numbers, found {len(instance)}")]
+    if kind == "oneOf":
+        return [(path, f"must be a path or a list of 3 or 4 names, found {instance!r}")]
+    if kind == "minLength":
+        return [(path, "must not be empty")]
+    return [(path, error.message)]
+
+
+def _semantic_problems(data: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """The rules a JSON Schema cannot express.
+
+    Run alongside the structural checks, so each value is type-checked before use.
+    """
+    problems: list[tuple[str, str]] = []
+    segments = _mapping(data.get("segments"))
+    joints = _mapping(data.get("joints"))
+    for role, seg in segments.items():
+        seg = _mapping(seg)
+        if _is_vec3(seg.get("long_axis")):
+            problems.extend(_axis_problems(f"segments.{role}.long_axis", seg["long_axis"]))
+        for kind, channel in _mapping(seg.get("columns")).items():
+            if kind in SEGMENT_CHANNELS and _is_channel(channel):
+                problems.extend(_channel_problems(f"segments.{role}.columns.{kind}", channel, kind,
+                                                  allowed=("body",)))
+    for role, joint in joints.items():
+        if role not in JOINT_ROLES:
+            continue
+        joint = _mapping(joint)
+        parent, child = JOINT_ROLES[role]
+        missing = [s for s in (parent, child) if s not in segments]
+        if missing:
+            noun = "segment" if len(missing) == 1 else "segments"
+            problems.append((f"joints.{role}", f"needs {noun} {' and '.join(missing)}, which the schema does not map"))
+        if _is_vec3(joint.get("axis")):
+            problems.extend(_axis_problems(f"joints.{role}.axis", joint["axis"]))
+        if _is_channel(joint.get("axis_channel")):
+            problems.extend(_channel_problems(f"joints.{role}.axis_channel", joint["axis_channel"], "axis",
+                                              allowed=("joint",)))
+        for kind, channel in _mapping(joint.get("columns")).items():
+            if kind in JOINT_CHANNELS and _is_channel(channel):
+                problems.extend(_channel_problems(f"joints.{role}.columns.{kind}", channel, kind,
+                                                  allowed=("joint",)))
+    if _is_vec3(data.get("gravity")) and not all(math.isfinite(g) for g in data["gravity"]):
+        problems.append(("gravity", f"must be finite, found {data['gravity']!r}"))
+    for kind, channel in _mapping(data.get("channels")).items():
+        if kind not in DEFAULT_CHANNELS or not _is_channel(channel):
+            continue
+        if kind in ("time", "body") and not isinstance(channel, str):
+            continue  # the JSON Schema reports it
+        needs = {"time": (), "body": ("body",)}.get(kind, ("body",) if kind in SEGMENT_CHANNELS else ("joint",))
+        problems.extend(_channel_problems(f"channels.{kind}", channel, kind, allowed=needs, required=needs))
+    return problems
+
+
+def _mapping(value: Any) -> Mapping[str, Any]:
+    return value if isinstance(value, dict) else {}
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _is_vec3(value: Any) -> bool:
+    return isinstance(value, list) and len(value) == 3 and all(_is_number(v) for v in value)
+
+
+def _is_channel(value: Any) -> bool:
+    return (isinstance(value, str) and value != "") or (
+        isinstance(value, list) and 3 <= len(value) <= 4 and all(isinstance(v, str) and v for v in value))
+
+
+def _axis_problems(path: str, axis: list[float]) -> list[tuple[str, str]]:
+    if not all(math.isfinite(a) for a in axis):
+        return [(path, f"must be finite, found {axis!r}")]
+    if math.fsum(a * a for a in axis) == 0.0:
+        return [(path, "must not be zero")]
+    return []
+
+
+def _channel_problems(path: str, channel: Channel, kind: str, *, allowed: tuple[str, ...],
+                      required: tuple[str, ...] = ()) -> list[tuple[str, str]]:
+    names = [channel] if isinstance(channel, str) else list(channel)
+    if kind == "orientation" and not isinstance(channel, str) and len(names) != 4:
+        return [(path, f"an orientation needs 4 names, found {len(names)}")]
+    if kind != "orientation" and not isinstance(channel, str) and len(names) != 3:
+        return [(path, f"needs 3 names, found {len(names)}")]
+    problems = []
+    for name in names:
+        try:
+            fields = {f for _, f, _, _ in string.Formatter().parse(name) if f is not None}
+        except ValueError as exc:
+            problems.append((path, f"bad template {name!r}: {exc}"))
+            continue
+        unknown = sorted(fields - set(allowed))
+        if unknown:
+            hint = f" (only {{{allowed[0]}}} is filled in)" if allowed else " (no placeholders are filled in)"
+            problems.append((path, f"unknown placeholder {{{unknown[0]}}} in {name!r}{hint}"))
+        for need in required:
+            if need not in fields:
+                problems.append((path, f"must contain {{{need}}}, found {name!r}"))
+    return problems
+
+
+def _channel(value: Any) -> Channel:
+    return value if isinstance(value, str) else tuple(value)
+
+
+def _vec(value: Any) -> tuple[float, float, float] | None:
+    return None if value is None else tuple(float(v) for v in value)  # type: ignore[return-value]
+
+
+def _build(data: Mapping[str, Any], source: str, default_name: str | None) -> Schema:
+    segments = {
+        role: SegmentSpec(
+            body=seg["body"],
+            mass=None if seg.get("mass") is None else float(seg["mass"]),
+            long_axis=_vec(seg.get("long_axis")),
+            columns={k: _channel(v) for k, v in (seg.get("columns") or {}).items()},
+        )
+        for role, seg in sorted((data.get("segments") or {}).items(), key=lambda kv: SEGMENT_ROLES.index(kv[0]))
+    }
+    joints = {
+        role: JointSpec(
+            joint=j["joint"],
+            axis=_vec(j.get("axis")),
+            axis_frame=j.get("axis_frame", "child"),
+            axis_channel=None if j.get("axis_channel") is None else _channel(j["axis_channel"]),
+            columns={k: _channel(v) for k, v in (j.get("columns") or {}).items()},
+        )
+        for role, j in sorted((data.get("joints") or {}).items(), key=lambda kv: list(JOINT_ROLES).index(kv[0]))
+    }
+    criteria = dict(data.get("criteria") or {})
+    hic = criteria.pop("hic", None)
+    channels = dict(DEFAULT_CHANNELS)
+    channels.update({k: _channel(v) for k, v in (data.get("channels") or {}).items()})
+    return Schema(
+        name=str(data.get("name") or default_name or "unnamed"),
+        description=str(data.get("description") or ""),
+        units={**DEFAULT_UNITS, **(data.get("units") or {})},
+        acceleration=data.get("acceleration", "proper"),
+        gravity=_vec(data.get("gravity")) or DEFAULT_GRAVITY,
+        quaternion=data.get("quaternion", "wxyz"),
+        missing_roles=data.get("missing_roles", "error"),
+        segments=segments,
+        joints=joints,
+        channels=channels,
+        criteria={k: dict(v) for k, v in criteria.items()},
+        hic=hic,
+        source=source,
+    )
+
+
+__all__ = [
+    "Channel", "DEFAULT_CHANNELS", "JointSpec", "Schema", "SegmentSpec", "bundled_schemas",
+    "did_you_mean", "json_schema", "load_schema", "parse_schema", "validate_schema_data",
+    "MEASURE_IDS",
+]
