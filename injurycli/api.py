@@ -1,0 +1,159 @@
+"""Score or check a log on disk: read it, resolve its schema, validate, score.
+
+The schema is, in order: the one the caller gives; the one the log names in its
+root attribute ``schema`` (a bundled schema's name or a whole schema as YAML
+text; in CSV a leading ``# schema: NAME`` line); else ``canonical``, and the
+report's warnings say so.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import BinaryIO
+
+from injurycli.assemble import Assembled, assemble
+from injurycli.errors import InjuryError, SchemaError
+from injurycli.readers import LogData, display_name, read_log
+from injurycli.report import Report
+from injurycli.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
+from injurycli.scoring import score_arrays
+
+DEFAULT_SCHEMA = "canonical"
+
+Source = str | os.PathLike[str]
+
+
+@dataclass
+class CheckResult:
+    """What :func:`check_file` found in a valid log.
+
+    Attributes
+    ----------
+    file, schema : str
+    samples : int
+    duration : float, s
+    max_step : float, s
+    warnings : list of str
+    """
+
+    file: str
+    schema: str
+    samples: int
+    duration: float
+    max_step: float
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON form: ``{"file", "schema", "ok", "samples", "duration", "max_step", "warnings"}``."""
+        return {"file": self.file, "schema": self.schema, "ok": True, "samples": self.samples,
+                "duration": self.duration, "max_step": self.max_step, "warnings": list(self.warnings)}
+
+
+def resolve_schema(log: LogData, schema: Schema | Source | None) -> tuple[Schema, list[str]]:
+    """The schema to read ``log`` with, and any warning about how it was chosen."""
+    if schema is not None:
+        return load_schema(schema), []
+    named = log.attr("", "schema")
+    if named is None or (isinstance(named, str) and not named.strip()):
+        return load_schema(DEFAULT_SCHEMA), [
+            f"no schema given or named in the log; assuming '{DEFAULT_SCHEMA}'"]
+    source = f"{log.file} (schema attribute)"
+    if not isinstance(named, str):
+        raise SchemaError([f"{source}: must be a schema name or YAML text, found {named!r}"])
+    bundled = bundled_schemas()
+    if named.strip() in bundled:
+        return load_schema(named.strip()), []
+    if "\n" in named or ":" in named:
+        return parse_schema(named, source=source), []
+    raise SchemaError([f"{source}: no bundled schema named {named!r}{did_you_mean(named, bundled)}"
+                       f" (bundled: {', '.join(bundled) or 'none'})"])
+
+
+def load_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,
+              stdin: BinaryIO | None = None) -> tuple[Schema, Assembled, list[str]]:
+    """Read, resolve the schema of and validate one log.
+
+    Returns
+    -------
+    Schema, Assembled, list of str
+        The schema used, the checked SI arrays, and warnings about the schema.
+    """
+    log = read_log(path, stdin=stdin)
+    chosen, warnings = resolve_schema(log, schema)
+    return chosen, assemble(log, chosen, allow_coarse=allow_coarse), warnings
+
+
+def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,
+               stdin: BinaryIO | None = None) -> CheckResult:
+    """Validate a log against its schema without scoring it.
+
+    Raises
+    ------
+    InjuryError
+        A :class:`~injurycli.errors.LogError` or
+        :class:`~injurycli.errors.SchemaError` naming the file and the channel or key.
+    """
+    chosen, data, warnings = load_file(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
+    steps = data.time[1:] - data.time[:-1]
+    return CheckResult(file=display_name(path), schema=chosen.name, samples=int(data.time.shape[0]),
+                       duration=float(data.time[-1] - data.time[0]), max_step=float(steps.max()),
+                       warnings=warnings + data.warnings)
+
+
+def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
+               hic: str | None = None, require_all: bool = False, allow_coarse: bool = False,
+               stdin: BinaryIO | None = None) -> Report:
+    """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
+
+    Parameters
+    ----------
+    path : str or path
+        The log.
+    schema : Schema, str or path, optional
+        A bundled schema's name, a YAML file, YAML text or a :class:`Schema`;
+        default: the one the log names, else ``canonical``.
+    aggregate : {"mean", "top3", "quadratic", "max"}
+        The aggregate reported as ``Report.value``.
+    hic : {"standard", "fixed"}, optional
+        Default: the schema's ``criteria.hic``, else ``standard``.
+    require_all : bool
+        Fail if a measure is not available.
+    allow_coarse : bool
+        Score a log sampled coarser than half the shortest enabled window,
+        with a warning and a note on each affected measure.
+
+    Returns
+    -------
+    Report
+
+    Raises
+    ------
+    InjuryError
+        For any problem with the log, the schema or the options, naming the file.
+    """
+    name = display_name(path)
+    chosen, data, warnings = load_file(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
+    try:
+        report = score_arrays(
+            data.time, data.segments, data.joints,
+            acceleration=chosen.acceleration,  # type: ignore[arg-type]
+            gravity=data.gravity,
+            quaternion=chosen.quaternion,  # type: ignore[arg-type]
+            criteria=chosen.criteria,
+            hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
+            aggregate=aggregate,
+            require_all=require_all,
+            file=name,
+            schema=chosen.name,
+            warnings=warnings + data.warnings,
+        )
+    except InjuryError as exc:
+        raise exc.with_file(name)
+    for mid, notes in data.notes.items():
+        if mid in report.measures:
+            report.measures[mid].notes.extend(notes)
+    return report
+
+
+__all__ = ["CheckResult", "check_file", "load_file", "resolve_schema", "score_file"]

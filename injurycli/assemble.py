@@ -1,0 +1,264 @@
+"""Turn a log read from disk into the scoring core's inputs, through a schema.
+
+The schema says where each role's channels are; this module finds them in the
+:class:`~injurycli.readers.LogData`, checks them (:mod:`injurycli.logcheck`),
+converts them to SI and builds :class:`~injurycli.inputs.Segment` and
+:class:`~injurycli.inputs.Joint` objects.
+
+Which channels a mapped role needs: a segment its ``acceleration`` always;
+its ``orientation`` when it is an upper or lower leg (femur and tibia measures)
+or the segment that carries the neck axis (unless the schema names an
+``axis_channel``), and otherwise only if the log has it. A joint needs
+``force_on_parent`` or ``force_on_child``, or both. A mapped role that the log
+lacks entirely is an error, or, with ``missing_roles: unavailable`` (the
+``canonical`` schema), leaves its measures not available with a warning.
+
+Masses and long axes come from the schema, else from the attributes ``mass``
+and ``long_axis`` of the body's group (``channels.body``, by default
+``bodies/{body}``); the schema wins where both give one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from injurycli.criteria import Criterion, apply_overrides
+from injurycli.errors import LogError
+from injurycli.inputs import JOINT_ROLES, Joint, Segment
+from injurycli.logcheck import check_quaternions, check_sampling, check_series, check_time
+from injurycli.readers import LogData
+from injurycli.schema import Channel, Schema
+
+VECTOR = ("x", "y", "z")
+ORIENTED_ROLES = ("upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r")
+"""Segments whose orientation the femur and tibia measures need."""
+
+MAX_LISTED = 12
+
+
+@dataclass
+class Assembled:
+    """A log's arrays in SI, ready for :func:`injurycli.score_arrays`.
+
+    Attributes
+    ----------
+    time : (N,) float, s
+    segments : dict of role -> Segment
+        Accelerations (N, 3) m/s² as the schema says (proper or kinematic).
+    joints : dict of role -> Joint
+        Forces (N, 3) N.
+    gravity : (3,) float, m/s²
+    criteria : tuple of Criterion
+        The table with the schema's overrides.
+    warnings : list of str
+    notes : dict of measure id -> list of str
+    """
+
+    time: np.ndarray
+    segments: dict[str, Segment]
+    joints: dict[str, Joint]
+    gravity: np.ndarray
+    criteria: tuple[Criterion, ...]
+    warnings: list[str] = field(default_factory=list)
+    notes: dict[str, list[str]] = field(default_factory=dict)
+
+
+def _label(channel: Channel) -> str:
+    return channel if isinstance(channel, str) else ", ".join(channel)
+
+
+def _listing(log: LogData) -> str:
+    names = log.names()
+    shown = ", ".join(names[:MAX_LISTED])
+    if len(names) > MAX_LISTED:
+        shown += f", and {len(names) - MAX_LISTED} more"
+    return shown or "nothing"
+
+
+def missing(log: LogData, channel: Channel) -> LogError:
+    """The error for a channel the schema maps but the log lacks."""
+    return LogError(f"missing channel (the log has: {_listing(log)})", file=log.file, key=_label(channel))
+
+
+def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[np.ndarray | None, str]:
+    """Find a channel in a log.
+
+    Parameters
+    ----------
+    channel : Channel
+        A path (a dataset, or the columns ``<path>.x`` ...), or one name per component.
+    components : tuple of str
+        The component suffixes in array order, e.g. ``("w", "x", "y", "z")``.
+
+    Returns
+    -------
+    array or None, str
+        The array as stored (unchecked), or None if no part of it is in the log;
+        and the channel's name for messages.
+
+    Examples
+    --------
+    >>> log = LogData("x.csv", "csv", {"a.x": np.zeros(2), "a.y": np.ones(2), "a.z": np.zeros(2)})
+    >>> find(log, "a", VECTOR)[0].tolist()
+    [[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]
+    >>> find(log, "b", VECTOR)
+    (None, 'b')
+    """
+    arrays = log.arrays
+    if isinstance(channel, str):
+        if channel in arrays:
+            return arrays[channel], channel
+        columns = tuple(f"{channel}.{c}" for c in components)
+    else:
+        columns = tuple(channel)
+    present = [c in arrays for c in columns]
+    if not any(present):
+        return None, _label(channel)
+    if not all(present):
+        raise missing(log, columns[present.index(False)])
+    parts = [np.asarray(arrays[c]) for c in columns]
+    for column, part in zip(columns, parts):
+        if part.ndim != 1:
+            raise LogError(f"wrong shape: expected one value per sample, found {part.shape}",
+                           file=log.file, key=column)
+    lengths = {p.shape[0] for p in parts}
+    if len(lengths) > 1:
+        raise LogError(f"components have different lengths {sorted(lengths)}", file=log.file, key=_label(channel))
+    return np.stack(parts, axis=1), _label(channel)
+
+
+def assemble(log: LogData, schema: Schema, *, allow_coarse: bool = False) -> Assembled:
+    """Find, check and convert every channel the schema maps.
+
+    Raises
+    ------
+    LogError
+        The first problem found, naming the file, the channel and, where it
+        applies, the first bad sample and its time.
+    """
+    file = log.file
+    time_channel = schema.channels["time"]
+    assert isinstance(time_channel, str)
+    if time_channel not in log.arrays:
+        raise missing(log, time_channel)
+    time = check_time(np.asarray(log.arrays[time_channel]), file=file, key=time_channel)
+    time = time * schema.factor("time")
+    quat = tuple(schema.quaternion)
+    a_si, f_si, m_si = schema.factor("acceleration"), schema.factor("force"), schema.factor("mass")
+
+    def series(channel: Channel, components: tuple[str, ...]) -> tuple[np.ndarray | None, str]:
+        raw, key = find(log, channel, components)
+        if raw is None:
+            return None, key
+        return check_series(raw, len(components), time, file=file, key=key), key
+
+    absent: list[str] = []
+    segments: dict[str, Segment] = {}
+    neck_frame = _neck_frame_segment(schema)
+    for role, spec in schema.segments.items():
+        acc_channel = schema.segment_channel(role, "acceleration")
+        ori_channel = schema.segment_channel(role, "orientation")
+        acc, _ = series(acc_channel, VECTOR)
+        ori, ori_key = series(ori_channel, quat)
+        if acc is None:
+            angular, _ = find(log, schema.segment_channel(role, "angular_velocity"), VECTOR)
+            if ori is None and angular is None and schema.missing_roles == "unavailable":
+                absent.append(role)
+                continue
+            raise missing(log, acc_channel)
+        if ori is None and (role in ORIENTED_ROLES or role == neck_frame):
+            raise missing(log, ori_channel)
+        if ori is not None:
+            check_quaternions(ori, time, file=file, key=ori_key)
+        group = schema.body_group(role)
+        mass = spec.mass if spec.mass is not None else _attr_mass(log, group)
+        long_axis = spec.long_axis if spec.long_axis is not None else _attr_axis(log, group)
+        segments[role] = Segment(
+            acceleration=acc * a_si,
+            orientation=ori,
+            mass=None if mass is None else mass * m_si,
+            long_axis=None if long_axis is None else np.asarray(long_axis, dtype=float),
+        )
+
+    joints: dict[str, Joint] = {}
+    for role, spec in schema.joints.items():
+        parent_channel = schema.joint_channel(role, "force_on_parent")
+        child_channel = schema.joint_channel(role, "force_on_child")
+        parent, _ = series(parent_channel, VECTOR)
+        child, _ = series(child_channel, VECTOR)
+        if parent is None and child is None:
+            if schema.missing_roles == "unavailable":
+                absent.append(role)
+                continue
+            raise missing(log, child_channel)
+        axis_world = None
+        axis_channel = schema.axis_channel(role)
+        if axis_channel is not None:
+            axis_world, axis_key = series(axis_channel, VECTOR)
+            if axis_world is None:
+                raise missing(log, axis_channel)
+            norms = np.linalg.norm(axis_world, axis=1)
+            zero = np.flatnonzero(norms == 0)
+            if zero.size:
+                raise LogError(f"zero-length axis at sample {int(zero[0])} (t = {time[zero[0]]:.6g} s)",
+                               file=file, key=axis_key)
+        joints[role] = Joint(
+            force_on_parent=None if parent is None else parent * f_si,
+            force_on_child=None if child is None else child * f_si,
+            axis=None if spec.axis is None else np.asarray(spec.axis, dtype=float),
+            axis_frame=spec.axis_frame,  # type: ignore[arg-type]
+            axis_world=axis_world,
+        )
+
+    criteria = apply_overrides(schema.criteria)
+    sampling = check_sampling(time, criteria, file=file, key=time_channel, allow_coarse=allow_coarse)
+    warnings: list[str] = []
+    if absent:
+        warnings.append(f"not in the log, so their measures are not available: {', '.join(absent)}")
+    warnings.extend(sampling.warnings)
+    return Assembled(
+        time=time,
+        segments=segments,
+        joints=joints,
+        gravity=np.asarray(schema.gravity, dtype=float) * a_si,
+        criteria=criteria,
+        warnings=warnings,
+        notes={mid: [note] for mid, note in sampling.notes.items()},
+    )
+
+
+def _neck_frame_segment(schema: Schema) -> str | None:
+    spec = schema.joints.get("neck")
+    if spec is None or spec.axis_channel is not None:
+        return None
+    parent, child = JOINT_ROLES["neck"]
+    return child if spec.axis_frame == "child" else parent
+
+
+def _attr_mass(log: LogData, group: str) -> float | None:
+    value = log.attr(group, "mass")
+    if value is None:
+        return None
+    if not _is_number(value) or not value > 0 or not math.isfinite(value):
+        raise LogError(f"attribute mass must be a number > 0, found {value!r}", file=log.file, key=group)
+    return float(value)
+
+
+def _attr_axis(log: LogData, group: str) -> list[float] | None:
+    value = log.attr(group, "long_axis")
+    if value is None:
+        return None
+    ok = (isinstance(value, (list, tuple)) and len(value) == 3 and all(_is_number(v) for v in value)
+          and all(math.isfinite(v) for v in value) and any(v != 0 for v in value))
+    if not ok:
+        raise LogError(f"attribute long_axis must be 3 finite numbers, not all zero, found {value!r}",
+                       file=log.file, key=group)
+    return [float(v) for v in value]
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)

@@ -1,0 +1,78 @@
+"""HDF5 logs (SPEC §7), read with h5py, which is imported only here and only when needed."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from injurycli.errors import LogError, MissingDependencyError
+from injurycli.readers import LogData
+
+
+def _h5py() -> Any:
+    try:
+        import h5py
+    except ImportError:  # pragma: no cover - h5py is a core dependency
+        raise MissingDependencyError("h5py", "all", "reading HDF5 logs") from None
+    return h5py
+
+
+def read_hdf5(path: Path, name: str) -> LogData:
+    """Read every dataset and attribute of an HDF5 log file."""
+    return _read(path, name)
+
+
+def read_hdf5_bytes(data: bytes, name: str) -> LogData:
+    """Read an HDF5 log held in memory."""
+    return _read(io.BytesIO(data), name)
+
+
+def _read(target: Any, name: str) -> LogData:
+    h5py = _h5py()
+    try:
+        fh = h5py.File(target, "r")
+    except OSError as exc:
+        reason = str(exc).split("(")[0].strip() or "unreadable"
+        raise LogError(f"truncated or corrupt HDF5 file ({reason})", file=name) from None
+    log = LogData(file=name, format="hdf5")
+    try:
+        with fh:
+            log.attrs[""] = _attrs(fh.attrs)
+
+            def visit(path: str, obj: Any) -> None:
+                if len(obj.attrs):
+                    log.attrs[path] = _attrs(obj.attrs)
+                if isinstance(obj, h5py.Dataset):
+                    log.arrays[path] = _dataset(obj)
+
+            fh.visititems(visit)
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise LogError(f"truncated or corrupt HDF5 file ({str(exc).split('(')[0].strip()})", file=name) from None
+    return log
+
+
+def _dataset(ds: Any) -> np.ndarray:
+    value = ds[()]
+    arr = np.asarray(value)
+    if arr.dtype.kind == "O" or arr.dtype.kind == "S":
+        return arr  # kept as is; the log check reports the dtype
+    return arr
+
+
+def _attrs(attrs: Any) -> dict[str, Any]:
+    return {key: _attr_value(attrs[key]) for key in attrs}
+
+
+def _attr_value(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", errors="replace")
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "SO":
+            return [v.decode("utf-8", "replace") if isinstance(v, bytes) else v for v in value.tolist()]
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
