@@ -14,6 +14,7 @@ from typing import BinaryIO
 
 from injurycli.assemble import Assembled, assemble
 from injurycli.errors import InjuryError, SchemaError
+from injurycli.inputs import JOINT_ROLES
 from injurycli.readers import LogData, display_name, read_log
 from injurycli.report import Report
 from injurycli.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
@@ -153,7 +154,17 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     for mid, notes in data.notes.items():
         if mid in report.measures:
             report.measures[mid].notes.extend(notes)
+    _blame_log(report, data.absent)
     return report
+
+
+def _blame_log(report: Report, absent: list[str]) -> None:
+    """Say "in the log", not "in schema", for roles the schema maps but the log lacks."""
+    for role in absent:
+        kind = "joint" if role in JOINT_ROLES else "segment"
+        for m in report.measures.values():
+            if m.reason == f"no {kind} {role} in schema":
+                m.reason = f"no {kind} {role} in the log"
 
 
 __all__ = ["CheckResult", "check_file", "load_file", "resolve_schema", "score_file"]

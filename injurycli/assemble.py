@@ -65,6 +65,8 @@ class Assembled:
     criteria: tuple[Criterion, ...]
     warnings: list[str] = field(default_factory=list)
     notes: dict[str, list[str]] = field(default_factory=dict)
+    absent: list[str] = field(default_factory=list)
+    """Roles the schema maps that the log lacks (``missing_roles: unavailable``)."""
 
 
 def _label(channel: Channel) -> str:
@@ -228,6 +230,7 @@ def assemble(log: LogData, schema: Schema, *, allow_coarse: bool = False) -> Ass
         criteria=criteria,
         warnings=warnings,
         notes={mid: [note] for mid, note in sampling.notes.items()},
+        absent=absent,
     )
 
 

@@ -1,0 +1,256 @@
+"""Output renderers of the CLI: table (people), json, ndjson and csv (programs).
+
+All take plain records: a report's ``to_dict()`` (SPEC §8), a check result's
+``to_dict()``, or an error record ``{"file": ..., "error": ...}``; they return
+text and print nothing. No click here.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from typing import Any, Iterable, Mapping, Sequence
+
+from injurycli.aggregate import AGGREGATES
+from injurycli.criteria import MEASURE_IDS, REGIONS, Criterion
+
+Record = Mapping[str, Any]
+
+RED = "\x1b[1;31m"
+RESET = "\x1b[0m"
+
+
+def to_json(records: Sequence[Record], *, several: bool) -> str:
+    """One JSON object, or an array of them when several logs were given.
+
+    Examples
+    --------
+    >>> print(to_json([{"file": "a.h5", "error": "empty file"}], several=False))
+    {
+      "file": "a.h5",
+      "error": "empty file"
+    }
+    """
+    payload: Any = list(records) if several else records[0]
+    return json.dumps(payload, indent=2)
+
+
+def to_ndjson_line(record: Record) -> str:
+    """One record as one line of JSON.
+
+    Examples
+    --------
+    >>> to_ndjson_line({"file": "a.h5", "error": "empty file"})
+    '{"file": "a.h5", "error": "empty file"}'
+    """
+    return json.dumps(record, separators=(", ", ": "))
+
+
+def csv_header(check: bool = False) -> list[str]:
+    """The columns of the csv format: one row per log.
+
+    Examples
+    --------
+    >>> csv_header()[:8]
+    ['file', 'schema', 'method', 'value', 'mean', 'top3', 'quadratic', 'max']
+    >>> csv_header(check=True)
+    ['file', 'schema', 'ok', 'samples', 'duration', 'max_step', 'warnings', 'error']
+    """
+    if check:
+        return ["file", "schema", "ok", "samples", "duration", "max_step", "warnings", "error"]
+    return (["file", "schema", "method", "value", *AGGREGATES, *REGIONS, *MEASURE_IDS]
+            + ["warnings", "error"])
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def csv_row(record: Record, check: bool = False) -> list[str]:
+    """One log's csv row (empty cells for what is not available)."""
+    if check:
+        cells = [record.get(k) for k in ("file", "schema", "ok", "samples", "duration", "max_step")]
+        if "error" in record:
+            cells[2] = False
+    else:
+        agg = record.get("aggregate") or {}
+        aggregates = record.get("aggregates") or {}
+        regions = record.get("regions") or {}
+        measures = record.get("measures") or {}
+        cells = [record.get("file"), record.get("schema"), agg.get("method"), agg.get("value"),
+                 *(aggregates.get(a) for a in AGGREGATES), *(regions.get(r) for r in REGIONS),
+                 *((measures.get(m) or {}).get("value") for m in MEASURE_IDS)]
+    cells += ["; ".join(record.get("warnings") or []), record.get("error")]
+    return [_cell(c) for c in cells]
+
+
+def to_csv_lines(rows: Iterable[Sequence[str]]) -> str:
+    """Rows as CSV text (no trailing newline).
+
+    Examples
+    --------
+    >>> to_csv_lines([["file", "value"], ["a, b.h5", "0.5"]])
+    'file,value\\n"a, b.h5",0.5'
+    """
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerows(rows)
+    return out.getvalue().rstrip("\n")
+
+
+def _num(x: float | None, digits: int = 3) -> str:
+    if x is None:
+        return "-"
+    if abs(x) >= 1e5:
+        return f"{x:.0f}"
+    return f"{x:.{digits}f}"
+
+
+def _peak(x: float | None, unit: str) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.1f}" if unit == "HIC" or abs(x) >= 100 else f"{x:.3f}"
+
+
+def _mark(text: str, value: float | None, color: bool) -> str:
+    """Mark a value at or above 1 (the IARV) with '*', and in red on a terminal."""
+    if value is None or value < 1.0:
+        return text + " "
+    return f"{RED}{text}*{RESET}" if color else text + "*"
+
+
+def _align(rows: list[list[str]], marks: list[list[float | None]] | None, color: bool,
+           right: set[int]) -> list[str]:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = []
+    for k, row in enumerate(rows):
+        cells = []
+        for i, text in enumerate(row):
+            padded = text.rjust(widths[i]) if i in right else text.ljust(widths[i])
+            if marks is not None and i == 2 and k > 0:
+                padded = _mark(padded, marks[k][0], color)
+            elif i == 2:
+                padded += " "
+            cells.append(padded)
+        lines.append("  ".join(cells).rstrip())
+    return lines
+
+
+def table(record: Record, *, color: bool = False) -> str:
+    """A report for people: every available measure with its value, physical peak
+    and window, then the regions and the chosen aggregate. Values at or above 1
+    are marked ``*`` (and red when ``color``).
+
+    Examples
+    --------
+    >>> rec = {"file": "a.h5", "schema": "canonical",
+    ...        "aggregate": {"method": "mean", "value": 1.25},
+    ...        "aggregates": {"mean": 1.25, "top3": 1.25, "quadratic": 1.5625, "max": 1.25},
+    ...        "regions": {"chest": 1.25},
+    ...        "measures": {"D_C": {"value": 1.25, "region": "chest", "peak": 75.0, "unit": "g",
+    ...                             "window": [0.1, 0.103], "available": True},
+    ...                     "D_H": {"value": None, "available": False, "reason": "no segment head in schema"}}}
+    >>> print(table(rec))
+    a.h5  (schema canonical)
+      measure  region  value     peak  unit  window (s)
+      D_C      chest   1.250*  75.000  g     0.1000-0.1030
+      not available: D_H (no segment head in schema)
+      regions: chest 1.250*
+      aggregate mean: 1.250*  (mean 1.250, top3 1.250, quadratic 1.562, max 1.250)
+    """
+    lines = [f"{record.get('file')}  (schema {record.get('schema')})"]
+    if "error" in record:
+        lines.append(f"  error: {record['error']}")
+        return "\n".join(lines)
+    measures: Mapping[str, Any] = record.get("measures") or {}
+    rows = [["measure", "region", "value", "peak", "unit", "window (s)"]]
+    marks: list[list[float | None]] = [[None]]
+    notes: list[str] = []
+    unavailable: list[str] = []
+    for mid, m in measures.items():
+        if not m.get("available"):
+            if m.get("reason") != "disabled in criteria":
+                unavailable.append(f"{mid} ({m.get('reason')})")
+            continue
+        window = m.get("window")
+        span = f"{window[0]:.4f}-{window[1]:.4f}" if window else "-"
+        rows.append([mid, m.get("region", ""), _num(m.get("value")), _peak(m.get("peak"), m.get("unit", "")),
+                     m.get("unit", ""), span])
+        marks.append([m.get("value")])
+        notes.extend(f"{mid}: {n}" for n in m.get("notes") or [])
+    if len(rows) > 1:
+        lines.extend("  " + line for line in _align(rows, marks, color, right={2, 3}))
+    else:
+        lines.append("  no measure is available")
+    if unavailable:
+        lines.append("  not available: " + ", ".join(unavailable))
+    lines.extend(f"  note: {n}" for n in notes)
+    regions = record.get("regions") or {}
+    shown = [f"{r} {_mark(_num(v), v, color).rstrip()}" for r, v in regions.items() if v is not None]
+    lines.append("  regions: " + ("  ".join(shown) if shown else "none available"))
+    agg = record.get("aggregate") or {}
+    others = ", ".join(f"{k} {_num(v)}" for k, v in (record.get("aggregates") or {}).items())
+    value = agg.get("value")
+    lines.append(f"  aggregate {agg.get('method')}: {_mark(_num(value), value, color).rstrip()}  ({others})")
+    return "\n".join(lines)
+
+
+def check_table(record: Record) -> str:
+    """One line for a checked log.
+
+    Examples
+    --------
+    >>> check_table({"file": "a.h5", "schema": "canonical", "ok": True, "samples": 2001,
+    ...              "duration": 1.0, "max_step": 0.0005})
+    'a.h5: ok (schema canonical, 2001 samples over 1 s, longest step 0.0005 s)'
+    """
+    if "error" in record:
+        return f"{record['file']}: error: {record['error']}"
+    return (f"{record['file']}: ok (schema {record['schema']}, {record['samples']} samples over "
+            f"{record['duration']:.6g} s, longest step {record['max_step']:.6g} s)")
+
+
+def criteria_records(table_: Iterable[Criterion]) -> list[dict[str, Any]]:
+    """The criteria table as JSON-ready records."""
+    return [{"id": c.id, "region": c.region, "unit": c.unit, "window": c.window, "iarv": c.iarv,
+             "enabled": c.enabled, "window_estimated": c.window_estimated,
+             "description": c.description, "source": c.source} for c in table_]
+
+
+def criteria_table(table_: Iterable[Criterion]) -> str:
+    """The criteria table for people, with sources; ``*`` marks windows the paper estimated.
+
+    Examples
+    --------
+    >>> from injurycli.criteria import default_criteria
+    >>> print(criteria_table(default_criteria()[:1]))
+    id   region  unit  window (s)  iarv   source
+    D_H  head    HIC   0.015       700.0  Mertz, Prasad, Irwin 1997 (SAE 973318); FMVSS 208 S6.2 for the HIC15 definition
+    """
+    rows = [["id", "region", "unit", "window (s)", "iarv", "source"]]
+    for c in table_:
+        window = f"{c.window:g}" + ("*" if c.window_estimated else "")
+        iarv = f"{c.iarv:g}" if c.iarv != int(c.iarv) else f"{c.iarv:.1f}"
+        rows.append([c.id + ("" if c.enabled else " (disabled)"), c.region, c.unit, window, iarv, c.source])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(cell.ljust(widths[i]) for i, cell in enumerate(r)).rstrip() for r in rows)
+
+
+def schemas_table(schemas: Iterable[tuple[str, str]]) -> str:
+    """Bundled schemas, name and description.
+
+    Examples
+    --------
+    >>> print(schemas_table([("canonical", "Canonical layout")]))
+    canonical  Canonical layout
+    """
+    items = list(schemas)
+    width = max((len(n) for n, _ in items), default=0)
+    return "\n".join(f"{n.ljust(width)}  {d}".rstrip() for n, d in items)
