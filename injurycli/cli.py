@@ -101,7 +101,7 @@ def _use_color(flag: bool | None) -> bool:
         return False
     if flag is not None:
         return flag
-    return click.get_text_stream("stdout").isatty()
+    return sys.stdout.isatty()
 
 
 def _say_error(exc: InjuryError) -> None:
@@ -157,7 +157,7 @@ def _run(logs: Sequence[str], *, schema: str | None, aggregate: str, fmt: str, t
          hic: str | None, require_all: bool, allow_coarse: bool, check: bool, color: bool) -> int:
     from injurycli.api import check_file, score_file
 
-    stdin = click.get_binary_stream("stdin")
+    stdin = sys.stdin.buffer
     several = len(logs) > 1
     status = failed = above = 0
     collected: list[dict[str, Any]] = []
@@ -203,6 +203,8 @@ def _emit(record: dict[str, Any], *, fmt: str, check: bool, color: bool, first: 
         click.echo(render.to_ndjson_line(record))
     elif fmt == "csv":
         click.echo(render.to_csv_lines([render.csv_row(record, check)]))
+    elif "error" in record:
+        return  # for people the error is on stderr already
     elif check:
         click.echo(render.check_table(record))
     else:

@@ -1,0 +1,57 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner
+
+from injurycli.cli import main
+from logmaker import hand_checked_log, small_log, write_csv, write_h5
+
+
+class Run:
+    """Invoke injury-score in-process; stdout and stderr kept apart (click >= 8.2)."""
+
+    def __init__(self) -> None:
+        self.runner = CliRunner()
+
+    def __call__(self, *args: Any, input: bytes | str | None = None, env: dict | None = None):
+        result = self.runner.invoke(main, [str(a) for a in args], input=input, env=env,
+                                    catch_exceptions=False)
+        assert "Traceback" not in result.stderr
+        return result
+
+    def json(self, *args: Any, **kw: Any) -> Any:
+        result = self("-f", "json", *args, **kw)
+        return result, json.loads(result.stdout)
+
+
+@pytest.fixture
+def run() -> Run:
+    return Run()
+
+
+@pytest.fixture(scope="session")
+def logs(tmp_path_factory) -> dict[str, Path]:
+    """The hand-checked character written once as HDF5, CSV and gzipped CSV, and a small log."""
+    d = tmp_path_factory.mktemp("logs")
+    log = hand_checked_log()
+    return {
+        "h5": write_h5(d / "fall.h5", log),
+        "csv": write_csv(d / "fall.csv", log),
+        "gz": write_csv(d / "fall.csv.gz", log),
+        "small": write_h5(d / "small.h5", small_log()),
+        "small_csv": write_csv(d / "small.csv", small_log()),
+    }
+
+
+def stderr_lines(result) -> list[str]:
+    return [line for line in result.stderr.splitlines() if line.strip()]
+
+
+def errors(result) -> list[str]:
+    """stderr lines that are not warnings or the batch summary."""
+    return [line for line in stderr_lines(result)
+            if ": warning: " not in line and " logs: " not in line]
