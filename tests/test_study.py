@@ -1,0 +1,100 @@
+"""The fall study: the paper's reported behaviour on short CMU falls, and its outputs."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from injurycli.criteria import MEASURE_IDS  # noqa: E402
+from injurycli.study import Fall, FallSimulator, draw_falls, run_study, write_plots, write_tables  # noqa: E402
+
+# In the T-pose the CMU humanoid faces world -y with its left hand towards +x, so
+# about X: 0 is feet first, pi head first and -pi/2 on its back.
+FEET, HEAD, BACK = 0.0, math.pi, -math.pi / 2
+DURATION = 1.2  # enough to land from 4 m: the study's 4 s adds only lying still
+
+
+@pytest.fixture(scope="module")
+def falls():
+    """Score a handful of falls once for all the behaviour tests."""
+    wanted = {"head3": Fall(3.0, HEAD, 0.0), "head2": Fall(2.0, HEAD, 0.0),
+              "head4": Fall(4.0, HEAD, 0.0), "feet3": Fall(3.0, FEET, 0.0),
+              "back3": Fall(3.0, BACK, 0.0)}
+    result = run_study(wanted.values(), None, duration=DURATION)
+    return {k: t.report for k, t in zip(wanted, result.trials)}
+
+
+def test_facing_directions_of_the_t_pose():
+    sim = FallSimulator()
+    m, d = sim.model, sim.data
+    body = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("head", "lfoot", "lhand", "rhand", "thorax")}
+    root = sim.root
+
+    def facing():
+        left = d.xpos[body["lhand"]] - d.xpos[body["rhand"]]
+        up = d.xpos[body["head"]] - d.xpos[root]
+        f = np.cross(left, up)
+        return f / np.linalg.norm(f)
+
+    sim.reset(Fall(3.0, FEET, 0.0))
+    assert facing() @ [0, -1, 0] > 0.95
+    sim.reset(Fall(3.0, BACK, 0.0))
+    # On its back: head and feet level, the face towards the sky.
+    assert abs(d.xpos[body["head"]][2] - d.xpos[body["lfoot"]][2]) < 0.3
+    assert facing()[2] > 0.95
+    sim.reset(Fall(3.0, HEAD, 0.0))
+    assert d.xpos[body["head"]][2] < d.xpos[body["lfoot"]][2] - 1.0
+    sim.reset(Fall(3.0, FEET, 0.0))
+    # T-pose: hands out at shoulder height, about 1.4 m apart.
+    assert abs(d.xpos[body["lhand"]][0] - d.xpos[body["rhand"]][0]) > 1.2
+    assert abs(d.xpos[body["lhand"]][2] - d.xpos[body["head"]][2]) < 0.3
+    # The whole-body centre of mass starts at the requested height, at rest.
+    assert d.subtree_com[sim.root][2] == pytest.approx(3.0, abs=1e-9)
+    assert np.all(d.qvel == 0)
+
+
+def test_every_measure_is_available_on_a_cmu_fall(falls):
+    r = falls["head3"]
+    assert all(r.measures[m].available for m in MEASURE_IDS), {
+        m: r.measures[m].reason for m in MEASURE_IDS if not r.measures[m].available}
+
+
+def test_head_first_makes_neck_compression_the_largest_measure(falls):
+    values = falls["head3"].available()
+    assert max(values, key=values.get) == "D_NC"
+
+
+def test_feet_first_loads_the_ankles_far_more_than_back_first(falls):
+    for side in ("D_AL", "D_AR"):
+        assert falls["feet3"].measures[side].value > 3 * falls["back3"].measures[side].value
+
+
+def test_davg_rises_with_drop_height(falls):
+    davg = [falls[k].aggregates["mean"] for k in ("head2", "head3", "head4")]
+    assert davg[0] < davg[1] < davg[2]
+
+
+def test_study_writes_logs_tables_and_plots(tmp_path):
+    pytest.importorskip("matplotlib")
+    falls = draw_falls(2, seed=5)
+    result = run_study(falls, tmp_path, duration=0.3)
+    trials_csv, summary_csv = write_tables(result, tmp_path)
+    pngs = write_plots(result, tmp_path)
+    assert sorted(p.name for p in (tmp_path / "logs").iterdir()) == ["fall_00.h5", "fall_01.h5"]
+    rows = list(csv.DictReader(trials_csv.open()))
+    assert [float(r["height_m"]) for r in rows] == pytest.approx([f.height for f in falls], rel=1e-5)
+    for row in rows:
+        values = [float(row[m]) for m in MEASURE_IDS if row[m]]
+        assert float(row["D_AVG"]) == pytest.approx(np.mean(values), rel=1e-5)
+        assert float(row["max"]) == pytest.approx(max(values), rel=1e-5)
+    summary = {r["measure"]: r for r in csv.DictReader(summary_csv.open())}
+    col = [float(r["D_NC"]) for r in rows]
+    assert float(summary["D_NC"]["mean"]) == pytest.approx(np.mean(col), rel=1e-5)
+    assert float(summary["D_NC"]["std"]) == pytest.approx(np.std(col, ddof=1), rel=1e-5)
+    for p in pngs:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
