@@ -1,0 +1,1 @@
+"""Recorders: write the motion logs that injurycli scores, from inside a physics engine."""

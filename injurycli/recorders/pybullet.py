@@ -1,0 +1,546 @@
+"""Record a PyBullet character as an injurycli log (HDF5, SPEC §7).
+
+:class:`PyBulletRecorder` is attached to one multibody in a PyBullet client and
+to a character schema (SPEC §6). After every simulation step it samples, for
+each link that the schema maps onto a segment role,
+
+- the centre-of-mass linear acceleration, world frame, m/s², as a **proper**
+  acceleration (+1 g upward at rest, 0 in free fall),
+- the orientation of the link's centre-of-mass (inertial) frame, body -> world,
+  in the component order the schema states (PyBullet's own order is ``xyzw``),
+- the angular velocity, world frame, rad/s,
+
+and for each joint that the schema maps onto a joint role the constraint force
+the joint applies to its child link and to its parent link, world frame, N.
+:meth:`PyBulletRecorder.save` writes them in the canonical HDF5 layout with the
+schema and the engine settings as root attributes, so that ``injury-score
+log.h5`` needs no other input.
+
+How the numbers are obtained
+----------------------------
+Acceleration: a backward difference of centre-of-mass velocities,
+``a[k] = (v(t_k) - v(t_{k-1})) / dt - g``, with ``v`` from ``getBaseVelocity`` or
+``getLinkState(..., computeLinkVelocity=1)`` and ``g`` the engine's gravity
+vector. Bullet integrates with semi-implicit Euler, so this velocity change is
+exactly what the solver applied during step ``k``, contact impulses included: a
+one-step impact impulse appears in full in one sample (a central difference would
+spread it over two and halve it). The value is the mean acceleration over
+``(t_{k-1}, t_k]`` and is stamped ``t_k``, i.e. it lags its stamp by half a step.
+The first sample is the one after the first step following construction.
+
+Joint forces: ``enableJointForceTorqueSensor`` is switched on for every mapped
+joint; ``getJointState(...)[2][:3]`` is then the force **exerted on the child
+link by the parent link**, expressed in the child link's **centre-of-mass
+(inertial) frame** (not the URDF link frame, where a URDF gives the inertial
+origin a rotation). The recorder rotates it into the world frame with the
+child's ``getLinkState(...)[1]`` orientation; ``force_on_parent`` is its
+negative. Read after step ``k`` it is the force of that same step: for a link
+whose only other loads are gravity it equals ``m * a_proper`` of the recorded
+acceleration (see ``tests/test_recorder_pybullet.py``).
+
+Use ``numSubSteps`` 0 or 1: with sub-steps, a ``stepSimulation`` call spans
+several solver steps, the acceleration is their mean, but the sensor reports
+only the last one.
+
+Contact settings and impact numbers
+-----------------------------------
+With PyBullet's default (rigid) contacts an impact is resolved within one or
+two time steps, so peak accelerations grow like ``1/timestep`` and are not a
+property of the character. Give the colliding links a compliant contact,
+``changeDynamics(body, link, contactStiffness=k, contactDamping=d)``, so that
+the contact itself has a duration, and pick a timestep well below it (1 ms or
+less). ``docs/pybullet.md`` has measured numbers and recommended values; the
+script ``bench/pybullet_contacts.py`` reproduces them.
+
+PyBullet gives every body a linear damping of 0.04 by default, which acts as a
+drag force; a falling body then reads a small, real proper acceleration
+instead of exactly 0. Set ``linearDamping=0`` with ``changeDynamics`` where
+that matters.
+
+Examples
+--------
+A box on a plane reads +1 g upward:
+
+>>> import pybullet as p, pybullet_data
+>>> cid = p.connect(p.DIRECT)
+>>> p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+>>> p.setGravity(0, 0, -9.81, physicsClientId=cid)
+>>> plane = p.loadURDF("plane.urdf", physicsClientId=cid)
+>>> box = p.loadURDF("cube_small.urdf", [0, 0, 0.025], physicsClientId=cid)
+>>> schema = {"name": "box", "segments": {"pelvis": {"body": "baseLink"}}}
+>>> rec = PyBulletRecorder(box, schema, client=cid)
+>>> rec.step(100)
+>>> [round(float(x), 2) for x in rec.arrays()["bodies"]["baseLink"]["acceleration"][-1]]
+[0.0, 0.0, 9.81]
+>>> p.disconnect(cid)
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, Mapping
+
+import numpy as np
+
+from injurycli.errors import InjuryError, MissingDependencyError, SchemaError
+from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
+
+if TYPE_CHECKING:  # pragma: no cover
+    from types import ModuleType
+
+__all__ = ["PyBulletRecorder", "humanoid_schema_path", "load_schema"]
+
+DEFAULT_CHANNELS: dict[str, str] = {
+    "acceleration": "bodies/{body}/acceleration",
+    "orientation": "bodies/{body}/orientation",
+    "angular_velocity": "bodies/{body}/angular_velocity",
+    "force_on_parent": "joints/{joint}/force_on_parent",
+    "force_on_child": "joints/{joint}/force_on_child",
+}
+"""Dataset paths of the canonical HDF5 layout (SPEC §7)."""
+
+_SI_UNITS = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg"}
+
+HUMANOID_SCHEMA = "pybullet-humanoid.yaml"
+
+
+def _import_pybullet() -> "ModuleType":
+    try:
+        import pybullet
+    except ImportError:
+        raise MissingDependencyError("pybullet", "pybullet", "the PyBullet recorder") from None
+    return pybullet
+
+
+def humanoid_schema_path() -> Path:
+    """Return the path of the bundled schema for ``pybullet_data``'s humanoid.
+
+    Returns
+    -------
+    pathlib.Path
+        ``pybullet-humanoid.yaml``, from the installed package or the source tree.
+    """
+    here = Path(__file__).resolve().parent.parent
+    for candidate in (here / "schemas" / HUMANOID_SCHEMA, here.parent / "schemas" / HUMANOID_SCHEMA):
+        if candidate.is_file():
+            return candidate
+    raise InjuryError("bundled schema not found", file=HUMANOID_SCHEMA)
+
+
+def _schema_file(schema: str | os.PathLike[str] | Mapping[str, Any]) -> str | None:
+    """The file a schema argument names, or None for YAML text and mappings."""
+    if isinstance(schema, os.PathLike):
+        return os.fspath(schema)
+    if isinstance(schema, str) and "\n" not in schema and Path(schema).is_file():
+        return schema
+    return None
+
+
+def load_schema(schema: str | os.PathLike[str] | Mapping[str, Any]) -> tuple[dict[str, Any], str]:
+    """Parse a character schema minimally, for recording.
+
+    Parameters
+    ----------
+    schema : path, YAML text or mapping
+        A path to a YAML file, the YAML text itself, or an already parsed
+        mapping (SPEC §6).
+
+    Returns
+    -------
+    (dict, str)
+        The parsed schema and its YAML text (the file's own text where one was
+        given, so comments survive into the log).
+    """
+    import yaml
+
+    file = _schema_file(schema)
+    if isinstance(schema, Mapping):
+        data: Any = dict(schema)
+        text = yaml.safe_dump(data, sort_keys=False)
+    else:
+        text = Path(file).read_text(encoding="utf-8") if file else str(schema)
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise SchemaError(f"not valid YAML: {exc}", file=file) from None
+    if not isinstance(data, dict):
+        raise SchemaError(f"expected a mapping at the top level, found {type(data).__name__}", file=file)
+    return data, text
+
+
+@dataclass
+class _Plan:
+    """What to sample: PyBullet link indices by log name (-1 is the base)."""
+
+    bodies: dict[str, int] = field(default_factory=dict)
+    joints: dict[str, int] = field(default_factory=dict)  # joint name -> child link index
+    quaternion: Literal["xyzw", "wxyz"] = "xyzw"
+    acceleration: Literal["proper", "kinematic"] = "proper"
+    schema_gravity: tuple[float, float, float] | None = None
+    channels: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CHANNELS))
+
+
+def _names(pb: "ModuleType", body: int, client: int) -> tuple[dict[str, int], dict[str, tuple[int, int]]]:
+    """Link name -> index, and joint name -> (child link, parent link)."""
+    links = {pb.getBodyInfo(body, physicsClientId=client)[0].decode(): -1}
+    joints: dict[str, tuple[int, int]] = {}
+    for j in range(pb.getNumJoints(body, physicsClientId=client)):
+        info = pb.getJointInfo(body, j, physicsClientId=client)
+        links[info[12].decode()] = j
+        joints[info[1].decode()] = (j, info[16])
+    return links, joints
+
+
+def _plan(schema: Mapping[str, Any], links: Mapping[str, int],
+          joints: Mapping[str, tuple[int, int]], file: str | None) -> _Plan:
+    """Check the schema against the multibody and resolve names to indices."""
+    problems: list[str] = []
+
+    def bad(key: str, message: str) -> None:
+        problems.append(f"{file + ': ' if file else ''}{key}: {message}")
+
+    plan = _Plan()
+    quaternion = schema.get("quaternion", "xyzw")
+    if quaternion not in ("xyzw", "wxyz"):
+        bad("quaternion", f"expected 'xyzw' or 'wxyz', found {quaternion!r}")
+    else:
+        plan.quaternion = quaternion
+    kind = schema.get("acceleration", "proper")
+    if kind not in ("proper", "kinematic"):
+        bad("acceleration", f"expected 'proper' or 'kinematic', found {kind!r}")
+    else:
+        plan.acceleration = kind
+    if "gravity" in schema:
+        g = schema["gravity"]
+        if isinstance(g, (list, tuple)) and len(g) == 3:
+            plan.schema_gravity = tuple(float(x) for x in g)  # type: ignore[assignment]
+        else:
+            bad("gravity", f"expected 3 numbers, found {g!r}")
+    units = schema.get("units") or {}
+    for quantity, unit in dict(units).items():
+        if _SI_UNITS.get(quantity, unit) != unit:
+            bad(f"units.{quantity}", f"the recorder writes SI ({_SI_UNITS[quantity]}), found {unit!r}")
+    channels = schema.get("channels") or {}
+    for name, template in dict(channels).items():
+        if name in plan.channels:
+            plan.channels[name] = str(template)
+
+    segments = schema.get("segments") or {}
+    body_of_role: dict[str, str] = {}
+    for role, entry in dict(segments).items():
+        key = f"segments.{role}"
+        if role not in SEGMENT_ROLES:
+            bad(key, f"unknown segment role (known: {', '.join(SEGMENT_ROLES)})")
+            continue
+        name = entry.get("body") if isinstance(entry, Mapping) else None
+        if not isinstance(name, str):
+            bad(f"{key}.body", "expected the name of a link")
+            continue
+        if name not in links:
+            bad(f"{key}.body", f"no link {name!r} in the body (links: {', '.join(links)})")
+            continue
+        body_of_role[role] = name
+        plan.bodies[name] = links[name]
+
+    link_name = {index: name for name, index in links.items()}
+    for role, entry in dict(schema.get("joints") or {}).items():
+        key = f"joints.{role}"
+        if role not in JOINT_ROLES:
+            bad(key, f"unknown joint role (known: {', '.join(JOINT_ROLES)})")
+            continue
+        name = entry.get("joint") if isinstance(entry, Mapping) else None
+        if not isinstance(name, str):
+            bad(f"{key}.joint", "expected the name of a joint")
+            continue
+        if name not in joints:
+            bad(f"{key}.joint", f"no joint {name!r} in the body (joints: {', '.join(joints)})")
+            continue
+        child, parent = joints[name]
+        for side, index, seg_role in (("child", child, JOINT_ROLES[role][1]),
+                                      ("parent", parent, JOINT_ROLES[role][0])):
+            mapped = body_of_role.get(seg_role)
+            if mapped is not None and mapped != link_name[index]:
+                bad(f"{key}.joint", f"joint {name!r} has {side} link {link_name[index]!r}, "
+                                    f"but segments.{seg_role} is {mapped!r}")
+        plan.joints[name] = child
+    if problems:
+        raise SchemaError(problems, file=file)
+    return plan
+
+
+def _rotation(pb: "ModuleType", quaternion_xyzw: Any) -> np.ndarray:
+    return np.asarray(pb.getMatrixFromQuaternion(quaternion_xyzw), dtype=float).reshape(3, 3)
+
+
+class PyBulletRecorder:
+    """Sample a PyBullet multibody after every step, for injury scoring.
+
+    Parameters
+    ----------
+    body : int
+        The multibody's unique id (from ``loadURDF`` and the like).
+    schema : path, YAML text or mapping
+        The character schema (SPEC §6). Its ``segments`` name links (the base
+        link by its URDF name, as ``getBodyInfo`` reports it), its ``joints``
+        name joints. ``quaternion`` (default ``xyzw``) and ``acceleration``
+        (default ``proper``) say how to record; ``units`` must be SI.
+    client : int
+        The PyBullet physics client id.
+    engine_parameters : mapping, optional
+        Keyword arguments for ``setPhysicsEngineParameter`` (``erp``,
+        ``contactERP``, ``frictionERP``, ``numSolverIterations``, ...). They are
+        applied now and written as root attributes, since PyBullet cannot report
+        most of them back.
+    start_time : float, s
+        Simulation time at construction; the first sample is one step later.
+
+    Notes
+    -----
+    Construct the recorder right before stepping: it takes the velocities at
+    construction as the reference for the first acceleration. Step with
+    :meth:`step`, or call :meth:`sample` after each of your own
+    ``stepSimulation`` calls.
+    """
+
+    def __init__(self, body: int, schema: str | os.PathLike[str] | Mapping[str, Any], *,
+                 client: int = 0, engine_parameters: Mapping[str, Any] | None = None,
+                 start_time: float = 0.0) -> None:
+        self._pb = _import_pybullet()
+        self.body = body
+        self.client = client
+        self.schema, self.schema_text = load_schema(schema)
+        links, joints = _names(self._pb, body, client)
+        self._plan = _plan(self.schema, links, joints, _schema_file(schema))
+        self.engine_parameters = dict(engine_parameters or {})
+        if self.engine_parameters:
+            self._pb.setPhysicsEngineParameter(**self.engine_parameters, physicsClientId=client)
+        for child in self._plan.joints.values():
+            self._pb.enableJointForceTorqueSensor(body, child, True, physicsClientId=client)
+        self._links = sorted({i for i in self._plan.bodies.values() if i >= 0}
+                             | set(self._plan.joints.values()))
+        self._time = float(start_time)
+        self._times: list[float] = []
+        self._steps: list[float] = []
+        self._gravity: list[np.ndarray] = []
+        self._acc: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
+        self._orn: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
+        self._omega: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
+        self._force: dict[str, list[np.ndarray]] = {j: [] for j in self._plan.joints}
+        self._v_prev = self._velocities(self._link_states())
+
+    # -- sampling -----------------------------------------------------------------
+
+    def _link_states(self) -> dict[int, tuple]:
+        pb = self._pb
+        states: dict[int, tuple] = {}
+        if self._links:
+            rows = pb.getLinkStates(self.body, self._links, computeLinkVelocity=1,
+                                    computeForwardKinematics=1, physicsClientId=self.client)
+            states = {i: (row[0], row[1], row[6], row[7]) for i, row in zip(self._links, rows)}
+        if -1 in self._plan.bodies.values():
+            pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+            lin, ang = pb.getBaseVelocity(self.body, physicsClientId=self.client)
+            states[-1] = (pos, orn, lin, ang)
+        return states
+
+    def _velocities(self, states: Mapping[int, tuple]) -> dict[str, np.ndarray]:
+        return {name: np.asarray(states[i][2], dtype=float) for name, i in self._plan.bodies.items()}
+
+    def _engine(self) -> tuple[float, np.ndarray, Mapping[str, Any]]:
+        params = self._pb.getPhysicsEngineParameters(physicsClientId=self.client)
+        g = np.array([params["gravityAccelerationX"], params["gravityAccelerationY"],
+                      params["gravityAccelerationZ"]], dtype=float)
+        return float(params["fixedTimeStep"]), g, params
+
+    def sample(self) -> None:
+        """Record one sample; call it after each ``stepSimulation``.
+
+        The acceleration is the velocity change since the previous sample (or
+        construction) divided by the engine's current ``fixedTimeStep``.
+        """
+        dt, g, _ = self._engine()
+        states = self._link_states()
+        velocities = self._velocities(states)
+        for name, index in self._plan.bodies.items():
+            acc = (velocities[name] - self._v_prev[name]) / dt
+            if self._plan.acceleration == "proper":
+                acc = acc - g
+            xyzw = np.asarray(states[index][1], dtype=float)
+            self._acc[name].append(acc)
+            self._orn[name].append(xyzw if self._plan.quaternion == "xyzw" else xyzw[[3, 0, 1, 2]])
+            self._omega[name].append(np.asarray(states[index][3], dtype=float))
+        if self._plan.joints:
+            children = list(self._plan.joints.values())
+            rows = self._pb.getJointStates(self.body, children, physicsClientId=self.client)
+            for (name, child), row in zip(self._plan.joints.items(), rows):
+                local = np.asarray(row[2][:3], dtype=float)
+                self._force[name].append(_rotation(self._pb, states[child][1]) @ local)
+        self._v_prev = velocities
+        self._time += dt
+        self._times.append(self._time)
+        self._steps.append(dt)
+        self._gravity.append(g)
+
+    def step(self, n: int = 1) -> None:
+        """Advance the simulation ``n`` steps, sampling after each."""
+        for _ in range(n):
+            self._pb.stepSimulation(physicsClientId=self.client)
+            self.sample()
+
+    def __len__(self) -> int:
+        return len(self._times)
+
+    # -- results ------------------------------------------------------------------
+
+    def arrays(self) -> dict[str, Any]:
+        """Return what was recorded, as arrays.
+
+        Returns
+        -------
+        dict
+            ``time`` : (N,) float, s.
+            ``bodies`` : {body: {``acceleration`` (N, 3) m/s², ``orientation``
+            (N, 4) unit quaternion body -> world in the schema's order,
+            ``angular_velocity`` (N, 3) rad/s, world frame}}.
+            ``joints`` : {joint: {``force_on_child``, ``force_on_parent``
+            (N, 3) N, world frame}}.
+        """
+        n = len(self._times)
+
+        def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
+            return np.array(rows, dtype=float).reshape(n, width)
+
+        return {
+            "time": np.array(self._times, dtype=float),
+            "bodies": {name: {"acceleration": stack(self._acc[name], 3),
+                              "orientation": stack(self._orn[name], 4),
+                              "angular_velocity": stack(self._omega[name], 3)}
+                       for name in self._plan.bodies},
+            "joints": {name: {"force_on_child": stack(self._force[name], 3),
+                              "force_on_parent": -stack(self._force[name], 3)}
+                       for name in self._plan.joints},
+        }
+
+    def masses(self) -> dict[str, float]:
+        """Mass of every recorded body in kg, from ``getDynamicsInfo``."""
+        return {name: float(self._pb.getDynamicsInfo(self.body, i, physicsClientId=self.client)[0])
+                for name, i in self._plan.bodies.items()}
+
+    def attributes(self) -> dict[str, Any]:
+        """Root attributes for the log: the schema and the engine's settings.
+
+        Returns
+        -------
+        dict
+            ``schema`` (YAML text), ``engine`` ("pybullet"), ``engine_version``,
+            ``engine_api_version``, ``timestep`` (s; omitted if it varied, then
+            ``timestep_min``/``timestep_max``), ``gravity`` (3,) m/s²,
+            ``numSolverIterations``, ``numSubSteps``, every entry of
+            ``engine_parameters``, and ``contactStiffness``/``contactDamping``
+            where all recorded links share one value set by ``changeDynamics``.
+        """
+        pb = self._pb
+        dt, g, params = self._engine()
+        steps = np.array(self._steps) if self._steps else np.array([dt])
+        attrs: dict[str, Any] = {
+            "schema": self.schema_text,
+            "engine": "pybullet",
+            "engine_version": importlib.metadata.version("pybullet"),
+            "engine_api_version": int(pb.getAPIVersion(physicsClientId=self.client)),
+            "acceleration": self._plan.acceleration,
+            "quaternion": self._plan.quaternion,
+            "gravity": np.array(self._gravity[-1] if self._gravity else g),
+            "numSolverIterations": int(params["numSolverIterations"]),
+            "numSubSteps": int(params["numSubSteps"]),
+        }
+        if np.ptp(steps) <= 1e-12 * steps.max():
+            attrs["timestep"] = float(steps[0])
+        else:
+            attrs["timestep_min"], attrs["timestep_max"] = float(steps.min()), float(steps.max())
+        for key, value in self.engine_parameters.items():
+            attrs[key] = value
+        for key, value in self._contact_settings().items():
+            if len(set(value.values())) == 1:
+                attrs[key] = next(iter(value.values()))
+        return attrs
+
+    def _contact_settings(self) -> dict[str, dict[str, float]]:
+        """contactStiffness / contactDamping by body, where set (PyBullet reports -1 if not)."""
+        out: dict[str, dict[str, float]] = {"contactStiffness": {}, "contactDamping": {}}
+        for name, i in self._plan.bodies.items():
+            info = self._pb.getDynamicsInfo(self.body, i, physicsClientId=self.client)
+            if info[9] >= 0:
+                out["contactStiffness"][name] = float(info[9])
+            if info[8] >= 0:
+                out["contactDamping"][name] = float(info[8])
+        return {k: v for k, v in out.items() if v}
+
+    def save(self, path: str | os.PathLike[str], *, dtype: Literal["float32", "float64"] = "float64",
+             compression: Literal["gzip"] | None = None, compression_level: int = 4) -> Path:
+        """Write the log in the canonical HDF5 layout (SPEC §7).
+
+        Parameters
+        ----------
+        path : path
+            The file to write (overwritten).
+        dtype : {"float64", "float32"}
+            Storage type of the channels; ``/time`` is always float64.
+        compression : {None, "gzip"}
+            Dataset compression.
+        compression_level : int
+            gzip level, 0–9.
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+        """
+        if dtype not in ("float32", "float64"):
+            raise InjuryError(f"expected 'float32' or 'float64', found {dtype!r}", key="dtype")
+        if compression not in (None, "gzip"):
+            raise InjuryError(f"expected None or 'gzip', found {compression!r}", key="compression")
+        if not self._times:
+            raise InjuryError("nothing recorded yet: step the simulation first")
+        data = self.arrays()
+        contact = self._contact_settings()
+        datasets: dict[str, np.ndarray] = {}
+        groups: dict[str, dict[str, Any]] = {}
+        for name, channels in data["bodies"].items():
+            for channel, values in channels.items():
+                datasets[self._plan.channels[channel].format(body=name)] = values
+            group = self._plan.channels["acceleration"].format(body=name).rpartition("/")[0]
+            groups.setdefault(group, {})["mass"] = self.masses()[name]
+            for key, by_body in contact.items():
+                if name in by_body:
+                    groups[group][key] = by_body[name]
+        for name, channels in data["joints"].items():
+            for channel, values in channels.items():
+                datasets[self._plan.channels[channel].format(joint=name)] = values
+        _write_hdf5(Path(path), data["time"], datasets, groups, self.attributes(),
+                    dtype=dtype, compression=compression, compression_level=compression_level)
+        return Path(path)
+
+
+def _write_hdf5(path: Path, time: np.ndarray, datasets: Mapping[str, np.ndarray],
+                group_attrs: Mapping[str, Mapping[str, Any]], root_attrs: Mapping[str, Any], *,
+                dtype: str, compression: str | None, compression_level: int) -> None:
+    """Write ``/time``, the channel datasets, and the group and root attributes."""
+    import h5py
+
+    options: dict[str, Any] = {}
+    if compression:
+        options = {"compression": compression, "compression_opts": compression_level}
+    with h5py.File(path, "w") as f:
+        f.create_dataset("time", data=np.asarray(time, dtype="float64"), **options)
+        for name, values in datasets.items():
+            f.create_dataset(name.strip("/"), data=np.asarray(values, dtype=dtype), **options)
+        for group, attrs in group_attrs.items():
+            target = f.require_group(group.strip("/")) if group else f
+            for key, value in attrs.items():
+                target.attrs[key] = value
+        for key, value in root_attrs.items():
+            f.attrs[key] = value
+
