@@ -91,7 +91,7 @@ from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
 if TYPE_CHECKING:  # pragma: no cover
     from types import ModuleType
 
-__all__ = ["PyBulletRecorder", "humanoid_schema_path", "load_schema"]
+__all__ = ["PyBulletRecorder", "humanoid_schema_path", "load_schema", "relax_joints"]
 
 DEFAULT_CHANNELS: dict[str, str] = {
     "acceleration": "bodies/{body}/acceleration",
@@ -269,6 +269,31 @@ def _plan(schema: Mapping[str, Any], links: Mapping[str, int],
     if problems:
         raise SchemaError(problems, file=file)
     return plan
+
+
+def relax_joints(body: int, client: int = 0) -> None:
+    """Switch off the joint motors PyBullet gives a multibody, making it a ragdoll.
+
+    ``loadURDF`` attaches a velocity motor to every revolute, prismatic and
+    spherical joint that holds it still; a falling character with those motors
+    lands as a rigid statue.
+
+    Parameters
+    ----------
+    body : int
+        The multibody's unique id.
+    client : int
+        The PyBullet physics client id.
+    """
+    pb = _import_pybullet()
+    for j in range(pb.getNumJoints(body, physicsClientId=client)):
+        kind = pb.getJointInfo(body, j, physicsClientId=client)[2]
+        if kind in (pb.JOINT_REVOLUTE, pb.JOINT_PRISMATIC):
+            pb.setJointMotorControl2(body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=client)
+        elif kind == pb.JOINT_SPHERICAL:
+            pb.setJointMotorControlMultiDof(body, j, pb.POSITION_CONTROL, targetPosition=[0, 0, 0, 1],
+                                            positionGain=0, velocityGain=0, force=[0, 0, 0],
+                                            physicsClientId=client)
 
 
 def _rotation(pb: "ModuleType", quaternion_xyzw: Any) -> np.ndarray:
