@@ -13,7 +13,7 @@ pybullet_data = pytest.importorskip("pybullet_data")
 h5py = pytest.importorskip("h5py")
 yaml = pytest.importorskip("yaml")
 
-from injurycli.errors import MissingDependencyError, SchemaError  # noqa: E402
+from injurycli.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
 from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES  # noqa: E402
 from injurycli.recorders.pybullet import (  # noqa: E402
     PyBulletRecorder, humanoid_schema_path, relax_joints,
@@ -128,6 +128,14 @@ def test_kinematic_schema_reads_gravity_down_in_free_fall(client):
     rec.step(20)
     acc = rec.arrays()["bodies"]["baseLink"]["acceleration"]
     np.testing.assert_allclose(acc, np.tile([0, 0, -G], (20, 1)), atol=1e-9)
+
+
+def test_kinematic_schema_with_other_gravity_is_refused(client):
+    body = box(client, 10.0)
+    schema = dict(BOX_SCHEMA, acceleration="kinematic", gravity=[0, -9.81, 0])
+    rec = PyBulletRecorder(body, schema, client=client)
+    with pytest.raises(InjuryError, match="gravity"):
+        rec.step()
 
 
 def test_default_damping_reads_as_bullets_drag_law(client):

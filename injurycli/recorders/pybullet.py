@@ -44,18 +44,22 @@ only the last one.
 
 Contact settings and impact numbers
 -----------------------------------
-With PyBullet's default (rigid) contacts an impact is resolved within one or
-two time steps, so peak accelerations grow like ``1/timestep`` and are not a
-property of the character. Give the colliding links a compliant contact,
-``changeDynamics(body, link, contactStiffness=k, contactDamping=d)``, so that
-the contact itself has a duration, and pick a timestep well below it (1 ms or
-less). ``docs/pybullet.md`` has measured numbers and recommended values; the
-script ``bench/pybullet_contacts.py`` reproduces them.
+With PyBullet's default (rigid) contacts an impact is stopped within one or
+two steps, so peak accelerations follow ``Δv / dt`` and are not a property of
+the character: a 5 kg box landing at 4.43 m/s peaks at 110, 485 and 1820 g with
+steps of 1/240, 1/1000 and 1/4000 s. Give the links that can hit something a
+compliant contact, ``changeDynamics(body, link, contactStiffness=k,
+contactDamping=d)``, lasting at least 10 steps and 3 ms, with a damping ratio of
+0.3 or less (a large ``d`` acts in full at touchdown and brings the step-size
+dependence back), and step at 1 ms or less: with k = 3e4 N/m, d = 30 N·s/m the
+same box reads 60.0 and 62.3 g at 1 and 0.25 ms. ``docs/pybullet.md`` has the
+full measurements and the recommended settings; ``bench/pybullet_contacts.py``
+reproduces them.
 
-PyBullet gives every body a linear damping of 0.04 by default, which acts as a
-drag force; a falling body then reads a small, real proper acceleration
-instead of exactly 0. Set ``linearDamping=0`` with ``changeDynamics`` where
-that matters.
+PyBullet gives every body a linear damping of 0.04 by default, which Bullet
+applies as a drag of ``d·|v|·(1+|v|)`` m/s²; a falling body then reads a small,
+real proper acceleration instead of exactly 0. Set ``linearDamping=0`` with
+``changeDynamics`` where that matters.
 
 Examples
 --------
@@ -387,6 +391,10 @@ class PyBulletRecorder:
         construction) divided by the engine's current ``fixedTimeStep``.
         """
         dt, g, _ = self._engine()
+        if self._plan.acceleration == "kinematic" and self._plan.schema_gravity is not None \
+                and not np.allclose(self._plan.schema_gravity, g, rtol=1e-6, atol=1e-9):
+            raise InjuryError(f"a kinematic log needs the schema's gravity to be the engine's, "
+                              f"{g.tolist()}; found {list(self._plan.schema_gravity)}", key="gravity")
         states = self._link_states()
         velocities = self._velocities(states)
         for name, index in self._plan.bodies.items():
