@@ -539,13 +539,14 @@ class PyBulletRecorder:
             raise InjuryError("nothing recorded yet: step the simulation first")
         data = self.arrays()
         contact = self._contact_settings()
+        masses = self.masses()
         datasets: dict[str, np.ndarray] = {}
         groups: dict[str, dict[str, Any]] = {}
         for name, channels in data["bodies"].items():
             for channel, values in channels.items():
                 datasets[self._plan.channels[channel].format(body=name)] = values
             group = self._plan.channels["acceleration"].format(body=name).rpartition("/")[0]
-            groups.setdefault(group, {})["mass"] = self.masses()[name]
+            groups.setdefault(group, {})["mass"] = masses[name]
             for key, by_body in contact.items():
                 if name in by_body:
                     groups[group][key] = by_body[name]
