@@ -217,16 +217,30 @@ class FallSimulator:
         d.qfrc_applied[self.dof_index] = np.clip(-self.kp * q - self.kd * qd,
                                                  -self.torque_limit, self.torque_limit)
 
-    def run(self, fall: Fall, duration: float = DURATION) -> Any:
-        """Simulate one fall and return its :class:`MujocoRecorder`."""
+    def run(self, fall: Fall, duration: float = DURATION, start: float = 0.0) -> Any:
+        """Simulate one fall and return its :class:`MujocoRecorder`.
+
+        Parameters
+        ----------
+        fall : Fall
+        duration : float, s
+            Simulated time from the release.
+        start : float, s
+            Record from this time on (the first part of the fall, in the air,
+            is simulated but not logged).
+        """
         from injurycli.recorders.mujoco import MujocoRecorder
         from injurycli.schema import bundled_schemas
 
         self.reset(fall)
-        steps = int(round(duration / self.model.opt.timestep))
+        dt = self.model.opt.timestep
+        skip, steps = int(round(start / dt)), int(round(duration / dt))
+        for _ in range(skip):
+            self.control()
+            self.mj.mj_step(self.model, self.data)
         rec = MujocoRecorder(self.model, self.data, bundled_schemas()[SCHEMA],
-                             capacity=steps + 1)
-        for _ in range(steps):
+                             capacity=steps - skip + 1)
+        for _ in range(steps - skip):
             self.control()
             rec.step()
         rec.record()
@@ -326,7 +340,8 @@ def write_plots(result: StudyResult, out: Path) -> list[Path]:
     x = np.arange(len(MEASURE_IDS))
     mean = [stats[m][0] if stats[m] else 0.0 for m in MEASURE_IDS]
     std = [stats[m][1] if stats[m] else 0.0 for m in MEASURE_IDS]
-    ax.bar(x, mean, yerr=std, capsize=3, color="#4a7ab5")
+    below = np.minimum(std, mean)  # measures are >= 0: keep the bars' spread above zero
+    ax.bar(x, mean, yerr=[below, std], capsize=3, color="#4a7ab5")
     ax.axhline(1.0, color="#b33", lw=1, ls="--", label="IARV (1.0)")
     ax.set_xticks(x, MEASURE_IDS, rotation=60)
     ax.set_ylabel("mean measure (± 1 s.d.)")

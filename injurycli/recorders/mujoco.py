@@ -569,6 +569,7 @@ class MujocoRecorder:
         filters = {"compression": compression}
         if compression == "gzip":
             filters["compression_opts"] = compression_level
+            filters["shuffle"] = True  # byte-shuffling helps gzip on float data
 
         with h5py.File(path, "w") as f:
             f.create_dataset("time", data=rec.time / scale["time"], dtype=np.float64, **filters)
