@@ -306,8 +306,19 @@ def validate_schema_data(data: Mapping[str, Any]) -> list[str]:
             apply_overrides({k: v for k, v in _mapping(data.get("criteria")).items() if k != "hic"})
         except InjuryError as exc:
             problems.append(("", exc.message))
-    problems = sorted(set(problems))
+    problems = _one_per_mistake(sorted(set(problems)))
     return [f"{path}: {message}" if path else message for path, message in problems]
+
+
+def _one_per_mistake(problems: list[tuple[str, str]]) -> list[tuple[str, str]]:
+    """Drop "required key missing" for a key that a misspelt one is suggested as."""
+    suggested = set()
+    for path, message in problems:
+        if "(did you mean '" in message:
+            parent = path.rpartition(".")[0]
+            name = message.split("(did you mean '")[1].split("'")[0]
+            suggested.add(f"{parent}.{name}" if parent else name)
+    return [(p, m) for p, m in problems if not (m == "required key missing" and p in suggested)]
 
 
 _ROLE_KIND = {"segments": "segment role", "joints": "joint role", "criteria": "measure", "channels": "channel"}
@@ -436,6 +447,7 @@ def _channel_problems(path: str, channel: Channel, kind: str, *, allowed: tuple[
         if unknown:
             hint = f" (only {{{allowed[0]}}} is filled in)" if allowed else " (no placeholders are filled in)"
             problems.append((path, f"unknown placeholder {{{unknown[0]}}} in {name!r}{hint}"))
+            continue
         for need in required:
             if need not in fields:
                 problems.append((path, f"must contain {{{need}}}, found {name!r}"))
