@@ -18,7 +18,7 @@ from injurycli.inputs import JOINT_ROLES
 from injurycli.readers import LogData, display_name, read_log
 from injurycli.report import Report
 from injurycli.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
-from injurycli.scoring import score_arrays
+from injurycli.scoring import DISABLED, score_arrays
 
 DEFAULT_SCHEMA = "canonical"
 
@@ -144,7 +144,7 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
             criteria=chosen.criteria,
             hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
             aggregate=aggregate,
-            require_all=require_all,
+            require_all=False,  # applied below, once reasons name the log where it lacks a role
             file=name,
             schema=chosen.name,
             warnings=warnings + data.warnings,
@@ -155,6 +155,10 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         if mid in report.measures:
             report.measures[mid].notes.extend(notes)
     _blame_log(report, data.absent)
+    missing = [m for m in report.measures.values() if not m.available and m.reason != DISABLED]
+    if require_all and missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}{more}", file=name)
     return report
 
 

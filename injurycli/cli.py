@@ -75,6 +75,11 @@ def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequenc
     return out
 
 
+def above(value: float, limit: float) -> bool:
+    """Strictly above, ignoring rounding noise: within 1e-9 (relative) counts as equal."""
+    return value > limit + 1e-9 * max(1.0, abs(limit))
+
+
 def exceeded(record: dict[str, Any], thresholds: Sequence[Threshold]) -> list[str]:
     """The thresholds a scored record exceeds (strictly above), as phrases."""
     found = []
@@ -91,7 +96,7 @@ def exceeded(record: dict[str, Any], thresholds: Sequence[Threshold]) -> list[st
         else:
             values = [record["measures"][th.target]["value"]]
         worst = max((v for v in values if v is not None), default=None)
-        if worst is not None and worst > th.limit:
+        if worst is not None and above(worst, th.limit):
             found.append(f"{th.label(method)} ({worst:.6g})")
     return found
 
@@ -121,7 +126,8 @@ def _say_error(exc: InjuryError) -> None:
               help="table for people; json (an array for several logs), ndjson or csv for programs.")
 @click.option("--fail-above", "thresholds", multiple=True, metavar="X|NAME=X", callback=_parse_threshold,
               help="Exit 1 if the chosen aggregate is above X; NAME=X tests a measure (D_H), a region "
-                   "(neck), an aggregate (max) or any measure (any). Repeatable.")
+                   "(neck), an aggregate (max) or any measure (any). Repeatable. Values within "
+                   "1e-9 of X are not above it.")
 @click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None,
               help="HIC over every window up to 15 ms (FMVSS 208, default) or over windows of exactly "
                    "15 ms (paper eq. 2). Default: the schema's criteria.hic, else standard.")
@@ -210,7 +216,7 @@ def _emit(record: dict[str, Any], *, fmt: str, check: bool, color: bool, first: 
     else:
         if not first:
             click.echo("")
-        click.echo(render.table(record, color=color))
+        click.echo(render.table(record, color=color), color=color)
 
 
 def _list_schemas(fmt: str) -> int:

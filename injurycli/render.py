@@ -121,7 +121,7 @@ def _peak(x: float | None, unit: str) -> str:
 
 def _mark(text: str, value: float | None, color: bool) -> str:
     """Mark a value at or above 1 (the IARV) with '*', and in red on a terminal."""
-    if value is None or value < 1.0:
+    if value is None or value < 1.0 - 1e-9:  # rounding noise below 1 still reaches the IARV
         return text + " "
     return f"{RED}{text}*{RESET}" if color else text + "*"
 

@@ -1,0 +1,210 @@
+"""The injury-score command: formats, thresholds and exit status, batches, listings."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import errors, stderr_lines
+from injurycli import __version__
+from injurycli.criteria import MEASURE_IDS
+from logmaker import G, IDENTITY, const, small_log, write_h5
+
+MEAN = 0.5589720678  # tests/test_end_to_end.py derives it by hand
+
+
+def test_table_one_log(run, logs):
+    result = run("--schema", "canonical", logs["h5"])
+    assert result.exit_code == 0
+    assert result.stdout.splitlines()[0] == f"{logs['h5']}  (schema canonical)"
+    assert "aggregate mean: 0.559  (mean 0.559, top3 1.027, quadratic 3.284, max 1.282)" in result.stdout
+    assert "\x1b[" not in result.stdout  # not a terminal
+    # diagnostics only on stderr
+    assert all(line.startswith("injury-score: warning: ") for line in stderr_lines(result))
+    assert "warning" not in result.stdout
+
+
+def test_table_marks_unavailable_measures(run, logs):
+    result = run(logs["small"])
+    assert "not available: D_NC (no joint neck in the log)" in result.stdout
+    assert "D_C      chest" in result.stdout
+
+
+def test_table_several_logs(run, logs):
+    result = run(logs["h5"], logs["small"])
+    assert result.exit_code == 0
+    assert result.stdout.count("(schema canonical)") == 2
+    assert stderr_lines(result)[-1] == "injury-score: 2 logs: 2 scored, 0 failed"
+
+
+def test_colour_only_when_asked_and_never_with_no_color(run, logs):
+    assert "\x1b[1;31m1.000*" in run("--color", logs["h5"]).stdout
+    assert "\x1b[" not in run("--color", logs["h5"], env={"NO_COLOR": "1"}).stdout
+
+
+def test_json_one_log_is_an_object(run, logs):
+    result, rec = run.json(logs["h5"])
+    assert set(rec) == {"file", "schema", "aggregate", "aggregates", "regions", "measures", "warnings"}
+    assert rec["aggregate"]["method"] == "mean"
+    assert rec["aggregate"]["value"] == pytest.approx(MEAN)
+    assert set(rec["measures"]["D_H"]) >= {"value", "region", "peak", "unit", "window", "iarv", "available"}
+
+
+def test_json_several_logs_is_an_array(run, logs):
+    _, recs = run.json(logs["h5"], logs["small"])
+    assert [r["file"] for r in recs] == [str(logs["h5"]), str(logs["small"])]
+
+
+def test_ndjson_one_line_per_log(run, logs):
+    result = run("-f", "ndjson", logs["h5"], logs["small"], logs["csv"])
+    lines = result.stdout.splitlines()
+    assert len(lines) == 3
+    assert [json.loads(line)["file"] for line in lines] == [str(logs[k]) for k in ("h5", "small", "csv")]
+    single = run("-f", "ndjson", logs["small"]).stdout.splitlines()
+    assert len(single) == 1 and json.loads(single[0])["schema"] == "canonical"
+
+
+def test_csv_one_row_per_log(run, logs):
+    result = run("-f", "csv", logs["h5"], logs["small"])
+    rows = list(csv.DictReader(io.StringIO(result.stdout)))
+    assert len(rows) == 2
+    assert float(rows[0]["value"]) == pytest.approx(MEAN)
+    assert float(rows[0]["D_C"]) == pytest.approx(1.0)
+    assert rows[1]["D_NC"] == "" and float(rows[1]["D_C"]) == pytest.approx(0.5)
+    assert list(rows[0])[:4] == ["file", "schema", "method", "value"]
+    assert set(MEASURE_IDS) <= set(rows[0])
+    one = list(csv.DictReader(io.StringIO(run("-f", "csv", logs["small"]).stdout)))
+    assert len(one) == 1
+
+
+@pytest.mark.parametrize("args, status", [
+    (["--fail-above", "0.5"], 1),            # mean 0.559
+    (["--fail-above", "0.6"], 0),
+    (["--fail-above", "0.5589"], 1),
+    (["--fail-above", "0.559"], 0),
+    (["--aggregate", "max", "--fail-above", "1.2"], 1),   # max 1.282
+    (["--aggregate", "max", "--fail-above", "1.3"], 0),
+    (["--fail-above", "D_C=0.99"], 1),       # D_C is 1.0
+    (["--fail-above", "D_C=1.0"], 0),        # at the threshold is not above it
+    (["--fail-above", "neck=0.7"], 0),       # neck 0.667
+    (["--fail-above", "legs=1.25"], 1),      # legs 1.282
+    (["--fail-above", "any=1.25"], 1),
+    (["--fail-above", "top3=1.1"], 0),       # top3 1.027
+    (["--fail-above", "0.6", "--fail-above", "D_H=0.3"], 1),
+])
+def test_fail_above(run, logs, args, status):
+    result = run(*args, logs["h5"])
+    assert result.exit_code == status
+    if status == 1:
+        assert any(" above " in line for line in errors(result))
+
+
+def test_fail_above_is_a_usage_error_when_malformed(run, logs):
+    result = run("--fail-above", "D_CC=1", logs["h5"])
+    assert result.exit_code == 2
+    assert "did you mean 'D_C'" in result.stderr
+    assert run("--fail-above", "lots", logs["h5"]).exit_code == 2
+
+
+def test_batch_with_a_bad_log_still_scores_the_others(run, logs, tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"")
+    result, recs = run.json(logs["h5"], bad, logs["small"])
+    assert result.exit_code == 2
+    assert [("error" in r) for r in recs] == [False, True, False]
+    assert recs[1] == {"file": str(bad), "error": f"{bad}: empty file"}
+    assert recs[2]["measures"]["D_C"]["value"] == pytest.approx(0.5)
+    assert errors(result) == [f"injury-score: {bad}: empty file"]
+    assert stderr_lines(result)[-1] == "injury-score: 3 logs: 2 scored, 1 failed"
+
+
+def test_worst_status_wins(run, logs, tmp_path):
+    bad = tmp_path / "missing.csv"
+    assert run("--fail-above", "0.4", logs["small"], logs["h5"]).exit_code == 1
+    result = run("--fail-above", "0.4", logs["h5"], bad, "-f", "csv")
+    assert result.exit_code == 2
+    assert "1 above the threshold" in stderr_lines(result)[-1]
+    rows = list(csv.DictReader(io.StringIO(result.stdout)))
+    assert rows[1]["error"].endswith("missing.csv: no such file") and rows[1]["value"] == ""
+
+
+def test_require_all(run, logs):
+    assert run("--require-all", logs["h5"]).exit_code == 0
+    result = run("--require-all", logs["small"])
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {logs['small']}: measure D_NC is not available: "
+                              "no joint neck in the log (and 14 more)"]
+
+
+def test_hic_fixed_is_at_most_standard(run, tmp_path):
+    # A 5 ms, 100 g half-sine: the standard HIC picks a window shorter than 15 ms.
+    log = small_log()
+    t = log["time"]
+    a = np.where((t >= 0.05) & (t <= 0.055), 100 * G * np.sin(np.pi * (t - 0.05) / 0.005), 0.0)
+    log["bodies"]["head"]["acceleration"] = np.column_stack([a, 0 * a, 0 * a])
+    path = write_h5(tmp_path / "pulse.h5", log)
+    _, standard = run.json(path)
+    _, fixed = run.json("--hic", "fixed", path)
+    s, f = standard["measures"]["D_H"], fixed["measures"]["D_H"]
+    assert f["window"][1] - f["window"][0] == pytest.approx(0.015)
+    assert s["window"][1] - s["window"][0] < 0.015
+    assert f["peak"] < s["peak"]
+
+
+def test_check_validates_without_scoring(run, logs, tmp_path):
+    result = run("--check", logs["h5"], logs["csv"])
+    assert result.exit_code == 0
+    assert result.stdout.splitlines()[0] == (f"{logs['h5']}: ok (schema canonical, 2001 samples over 1 s, "
+                                             "longest step 0.0005 s)")
+    _, rec = run.json("--check", logs["small"])
+    assert rec["ok"] is True and rec["samples"] == 401 and "measures" not in rec
+    bad = tmp_path / "nope.csv"
+    assert run("--check", bad).exit_code == 2
+
+
+def test_list_schemas(run):
+    result = run("--list-schemas")
+    assert result.exit_code == 0
+    assert result.stdout.startswith("canonical  ")
+    _, recs = run.json("--list-schemas")
+    assert {"name": "canonical", "description": recs[0]["description"]} in recs
+
+
+def test_criteria_table_with_sources(run, tmp_path):
+    result = run("--criteria")
+    assert result.exit_code == 0
+    lines = result.stdout.splitlines()
+    assert lines[0].split() == ["id", "region", "unit", "window", "(s)", "iarv", "source"]
+    assert len([line for line in lines if line.startswith("D_")]) == 17
+    assert "Mertz" in result.stdout and "0.01*" in result.stdout
+    _, recs = run.json("--criteria")
+    assert [r["id"] for r in recs] == list(MEASURE_IDS)
+    schema = tmp_path / "s.yaml"
+    schema.write_text("segments: {head: {body: h}}\ncriteria: {D_C: {iarv: 75}}\n")
+    _, recs = run.json("--criteria", "--schema", schema)
+    assert next(r for r in recs if r["id"] == "D_C")["iarv"] == 75
+
+
+def test_version_help_and_usage(run):
+    assert run("--version").stdout.strip() == f"injury-score, version {__version__}"
+    help_text = run("--help").stdout
+    for option in ("--schema", "--aggregate", "--format", "--fail-above", "--hic", "--require-all",
+                   "--check", "--list-schemas", "--criteria", "--allow-coarse", "--version"):
+        assert option in help_text
+    assert "Examples:" in help_text and "injury-score fall.h5" in help_text
+    result = run()
+    assert result.exit_code == 2 and "give at least one LOG" in result.stderr
+    assert run("--format", "xml", "x.h5").exit_code == 2
+
+
+def test_python_dash_m(logs):
+    out = subprocess.run([sys.executable, "-m", "injurycli", "-f", "json", str(logs["small"])],
+                         capture_output=True, text=True)
+    assert out.returncode == 0
+    assert json.loads(out.stdout)["schema"] == "canonical"

@@ -1,0 +1,141 @@
+"""Readers: HDF5 and CSV of the same log score identically; gzip, stdin, content
+sniffing; engine layouts through the schema's channels and columns; lazy h5py."""
+
+from __future__ import annotations
+
+import gzip
+import shutil
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from injurycli.readers import read_log
+from logmaker import csv_text, small_log, write_h5
+
+
+def available(rec):
+    return {k: m for k, m in rec["measures"].items() if m["available"]}
+
+
+def without_file(rec):
+    return {k: v for k, v in rec.items() if k != "file"}
+
+
+def test_hdf5_and_csv_of_the_same_log_give_identical_json(run, logs):
+    _, from_h5 = run.json(logs["h5"])
+    _, from_csv = run.json(logs["csv"])
+    _, from_gz = run.json(logs["gz"])
+    assert from_h5["file"].endswith("fall.h5") and from_csv["file"].endswith("fall.csv")
+    assert without_file(from_h5) == without_file(from_csv) == without_file(from_gz)
+    assert from_h5["measures"]["D_FPL"]["available"]  # masses and long axes came through both
+
+
+def test_stdin(run, logs):
+    _, from_file = run.json(logs["csv"])
+    result, from_stdin = run.json("-", input=logs["csv"].read_bytes())
+    assert result.exit_code == 0
+    assert from_stdin["file"] == "<stdin>"
+    assert without_file(from_stdin) == without_file(from_file)
+
+
+def test_stdin_gzip_and_hdf5_are_sniffed(run, logs):
+    _, from_file = run.json(logs["small"])
+    _, gz = run.json("-", input=gzip.compress(csv_text(small_log()).encode()))
+    _, h5 = run.json("-", input=logs["small"].read_bytes())
+    assert without_file(gz) == without_file(h5) == without_file(from_file)
+
+
+def test_format_is_found_by_content_not_extension(run, logs, tmp_path):
+    shutil.copy(logs["small"], tmp_path / "run.dat")
+    shutil.copy(logs["small_csv"], tmp_path / "run.txt")
+    _, a = run.json(tmp_path / "run.dat")
+    _, b = run.json(tmp_path / "run.txt")
+    assert without_file(a) == without_file(b)
+    assert read_log(tmp_path / "run.dat").format == "hdf5"
+    assert read_log(tmp_path / "run.txt").format == "csv"
+
+
+ENGINE_CSV_SCHEMA = """\
+name: engine-export
+channels: {time: frame_time, acceleration: ["{body}Ax", "{body}Ay", "{body}Az"]}
+segments:
+  head: {body: Head, columns: {orientation: [HeadQw, HeadQx, HeadQy, HeadQz]}}
+  chest: {body: Chest}
+"""
+
+
+def test_custom_named_csv_export_is_read_through_a_schema(run, logs, tmp_path):
+    log = small_log()
+    head, chest = log["bodies"]["head"], log["bodies"]["chest"]
+    table = np.column_stack([log["time"], chest["acceleration"], head["acceleration"], head["orientation"]])
+    header = "frame_time,ChestAx,ChestAy,ChestAz,HeadAx,HeadAy,HeadAz,HeadQw,HeadQx,HeadQy,HeadQz"
+    export = tmp_path / "export.csv"
+    np.savetxt(export, table, fmt="%.17g", delimiter=",", header=header, comments="")
+    schema = tmp_path / "engine.yaml"
+    schema.write_text(ENGINE_CSV_SCHEMA)
+    result, rec = run.json("--schema", schema, export)
+    assert result.exit_code == 0, result.stderr
+    _, canonical = run.json(logs["small"])
+    assert rec["schema"] == "engine-export"
+    assert available(rec) == available(canonical) and set(available(rec)) == {"D_H", "D_C"}
+    assert rec["measures"]["D_C"]["value"] == pytest.approx(0.5)
+
+
+def test_other_hdf5_layout_through_channel_templates(run, logs, tmp_path):
+    log = small_log()
+    path = tmp_path / "engine.h5"
+    with h5py.File(path, "w") as f:
+        f["sim/t"] = log["time"]
+        for name, body in log["bodies"].items():
+            acc = body["acceleration"]
+            for i, c in enumerate("xyz"):  # one dataset per component
+                f[f"sim/{name}/acc_{c}"] = acc[:, i]
+            if "orientation" in body:
+                f[f"sim/{name}/quat"] = body["orientation"][:, [1, 2, 3, 0]]  # xyzw, as PyBullet
+    schema = tmp_path / "engine.yaml"
+    schema.write_text("quaternion: xyzw\n"
+                      "channels:\n  time: sim/t\n"
+                      "  acceleration: ['sim/{body}/acc_x', 'sim/{body}/acc_y', 'sim/{body}/acc_z']\n"
+                      "  orientation: sim/{body}/quat\n"
+                      "segments: {head: {body: head}, chest: {body: chest}}\n")
+    _, rec = run.json("--schema", schema, path)
+    _, canonical = run.json(logs["small"])
+    assert available(rec) == available(canonical) and set(available(rec)) == {"D_H", "D_C"}
+
+
+def test_schema_mass_wins_over_the_log_attribute(run, tmp_path):
+    from logmaker import hand_checked_log
+    path = write_h5(tmp_path / "fall.h5", hand_checked_log())
+    schema = tmp_path / "heavy.yaml"
+    text = open(__import__("injurycli.schema", fromlist=["x"]).bundled_schemas()["canonical"]).read()
+    schema.write_text(text.replace("upper_leg_l: {body: upper_leg_l}",
+                                   "upper_leg_l: {body: upper_leg_l, mass: 20}"))
+    _, rec = run.json("--schema", schema, path)
+    assert rec["measures"]["D_FAL"]["value"] == pytest.approx(20 * 455 / 1000 / 9.1)  # log says 10 kg
+    assert rec["measures"]["D_FAR"]["value"] == pytest.approx(10 * 273 / 1000 / 9.1)
+
+
+def test_csv_attributes_come_from_leading_comment_lines(tmp_path):
+    path = tmp_path / "x.csv"
+    path.write_text("# schema: canonical\n# bodies/upper_leg_l/long_axis: [0, 0, 1]\n"
+                    "# bodies/upper_leg_l/mass: 7.5\n# just a remark\ntime,a.x\n0,1\n1,2\n")
+    log = read_log(path)
+    assert log.attr("", "schema") == "canonical"
+    assert log.attr("bodies/upper_leg_l", "mass") == 7.5
+    assert log.attr("bodies/upper_leg_l", "long_axis") == [0, 0, 1]
+    assert log.names() == ["time", "a"]
+
+
+def test_reading_csv_does_not_import_h5py_and_the_library_does_not_import_click(logs):
+    code = (
+        "import sys\n"
+        "from injurycli.api import score_file\n"
+        f"r = score_file({str(logs['small_csv'])!r})\n"
+        "assert r.measures['D_C'].available\n"
+        "assert 'h5py' not in sys.modules, 'h5py imported'\n"
+        "assert 'click' not in sys.modules, 'click imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
