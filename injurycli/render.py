@@ -246,11 +246,14 @@ def criteria_table(table_: Iterable[Criterion]) -> str:
 def schemas_table(schemas: Iterable[tuple[str, str]]) -> str:
     """Bundled schemas, name and description.
 
+    Long descriptions are cut to 72 characters (``--format json`` has them whole).
+
     Examples
     --------
-    >>> print(schemas_table([("canonical", "Canonical layout")]))
+    >>> print(schemas_table([("canonical", "Canonical layout"), ("x", "word " * 20)]))
     canonical  Canonical layout
+    x          word word word word word word word word word word word word word word...
     """
-    items = list(schemas)
+    items = [(n, d if len(d) <= 72 else d[:69].rstrip() + "...") for n, d in schemas]
     width = max((len(n) for n, _ in items), default=0)
     return "\n".join(f"{n.ljust(width)}  {d}".rstrip() for n, d in items)

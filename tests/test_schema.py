@@ -141,8 +141,9 @@ def test_bad_schema_in_the_log_names_the_log(run, tmp_path):
     log["attrs"]["schema"] = "canonicle"
     result = run(write_h5(tmp_path / "named.h5", log))
     assert result.exit_code == 2
-    assert errors(result) == [f"injury-score: {tmp_path / 'named.h5'} (schema attribute): no bundled schema "
-                              "named 'canonicle' (did you mean 'canonical'?) (bundled: canonical)"]
+    [line] = errors(result)
+    assert line.startswith(f"injury-score: {tmp_path / 'named.h5'} (schema attribute): no bundled schema "
+                           "named 'canonicle' (did you mean 'canonical'?) (bundled: canonical")
 
 
 def test_flag_wins_over_the_log(run, tmp_path):

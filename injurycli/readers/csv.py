@@ -10,7 +10,6 @@ read as YAML scalars or flow lists).
 from __future__ import annotations
 
 import csv
-import io
 
 import numpy as np
 

@@ -46,20 +46,12 @@ def _read(target: Any, name: str) -> LogData:
                 if len(obj.attrs):
                     log.attrs[path] = _attrs(obj.attrs)
                 if isinstance(obj, h5py.Dataset):
-                    log.arrays[path] = _dataset(obj)
+                    log.arrays[path] = np.asarray(obj[()])  # dtype kept; the log check judges it
 
             fh.visititems(visit)
     except (OSError, RuntimeError, KeyError) as exc:
         raise LogError(f"truncated or corrupt HDF5 file ({str(exc).split('(')[0].strip()})", file=name) from None
     return log
-
-
-def _dataset(ds: Any) -> np.ndarray:
-    value = ds[()]
-    arr = np.asarray(value)
-    if arr.dtype.kind == "O" or arr.dtype.kind == "S":
-        return arr  # kept as is; the log check reports the dtype
-    return arr
 
 
 def _attrs(attrs: Any) -> dict[str, Any]:
