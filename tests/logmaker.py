@@ -133,3 +133,13 @@ def write_csv(path: Path, log: dict[str, Any], quaternion: str = "wxyz") -> Path
     else:
         path.write_text(text)
     return path
+
+
+if __name__ == "__main__":  # python tests/logmaker.py DIR: the hand-checked log as fall.h5 and fall.csv
+    import sys
+
+    out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
+    out.mkdir(parents=True, exist_ok=True)
+    write_h5(out / "fall.h5", hand_checked_log())
+    write_csv(out / "fall.csv", hand_checked_log())
+    print(out / "fall.h5", out / "fall.csv")
