@@ -139,3 +139,21 @@ def test_reading_csv_does_not_import_h5py_and_the_library_does_not_import_click(
         "assert 'click' not in sys.modules, 'click imported'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+from hypothesis import given, settings, strategies as st
+from hypothesis.extra.numpy import arrays
+
+
+@settings(max_examples=25, deadline=None)
+@given(arrays(np.float64, (7, 3), elements=st.floats(-1e6, 1e6, allow_nan=False, width=64)))
+def test_csv_and_hdf5_hold_the_same_numbers(tmp_path_factory, values):
+    from injurycli.readers import read_bytes
+    from injurycli.assemble import find, VECTOR
+    log = {"time": np.arange(7) * 0.001, "bodies": {"head": {"acceleration": values}}, "joints": {}}
+    d = tmp_path_factory.mktemp("prop")
+    from_csv = read_bytes(csv_text(log).encode(), "x.csv")
+    from_h5 = read_log(write_h5(d / "x.h5", log))
+    a, _ = find(from_csv, "bodies/head/acceleration", VECTOR)
+    b, _ = find(from_h5, "bodies/head/acceleration", VECTOR)
+    assert np.array_equal(a, values) and np.array_equal(b, values)
