@@ -170,7 +170,6 @@ def character_arrays(
         Naming the role and field of the first bad input.
     """
     t = check_time(time)
-    n = t.size
     if acceleration not in ("proper", "kinematic"):
         raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
                               key="acceleration")
@@ -186,13 +185,11 @@ def character_arrays(
         seg = as_segment(value)
         out = SegmentArrays()
         if seg.acceleration is not None:
-            a = _finite(as_series(seg.acceleration, 3, n, f"segments.{role}.acceleration"),
-                        t, f"segments.{role}.acceleration")
+            a = _series(seg.acceleration, 3, t, f"segments.{role}.acceleration")
             out.acceleration = a - g if acceleration == "kinematic" else a
         if seg.orientation is not None:
-            q = _finite(as_series(seg.orientation, 4, n, f"segments.{role}.orientation"),
-                        t, f"segments.{role}.orientation")
-            out.orientation = to_wxyz(q, quaternion)
+            out.orientation = to_wxyz(_series(seg.orientation, 4, t, f"segments.{role}.orientation"),
+                                      quaternion)
         if seg.mass is not None:
             if not (np.isfinite(seg.mass) and seg.mass > 0):
                 raise InputArrayError(f"must be > 0, found {seg.mass}", key=f"segments.{role}.mass")
@@ -209,11 +206,9 @@ def character_arrays(
         joint = as_joint(value)
         fp = fc = None
         if joint.force_on_parent is not None:
-            fp = _finite(as_series(joint.force_on_parent, 3, n, f"joints.{role}.force_on_parent"),
-                         t, f"joints.{role}.force_on_parent")
+            fp = _series(joint.force_on_parent, 3, t, f"joints.{role}.force_on_parent")
         if joint.force_on_child is not None:
-            fc = _finite(as_series(joint.force_on_child, 3, n, f"joints.{role}.force_on_child"),
-                         t, f"joints.{role}.force_on_child")
+            fc = _series(joint.force_on_child, 3, t, f"joints.{role}.force_on_child")
         if fp is None and fc is None:
             raise InputArrayError("needs force_on_parent or force_on_child (or both)",
                                   key=f"joints.{role}")
@@ -229,8 +224,7 @@ def character_arrays(
         if joint.axis is not None:
             out_j.axis = _unit(joint.axis, f"joints.{role}.axis")
         if joint.axis_world is not None:
-            aw = _finite(as_series(joint.axis_world, 3, n, f"joints.{role}.axis_world"),
-                         t, f"joints.{role}.axis_world")
+            aw = _series(joint.axis_world, 3, t, f"joints.{role}.axis_world")
             norm = np.linalg.norm(aw, axis=1, keepdims=True)
             if np.any(norm == 0):
                 raise InputArrayError("axis must be non-zero", key=f"joints.{role}.axis_world")
@@ -239,7 +233,9 @@ def character_arrays(
     return Character(t, segs, jnts)
 
 
-def _finite(arr: np.ndarray, t: np.ndarray, key: str) -> np.ndarray:
+def _series(value: ArrayLike, width: int, t: np.ndarray, key: str) -> np.ndarray:
+    """``value`` as a finite float (N, width) array, or InputArrayError naming ``key``."""
+    arr = as_series(value, width, t.size, key)
     bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
     if bad.size:
         i = bad[0]

@@ -41,3 +41,13 @@ def test_readme_lists_every_cli_option():
         for opt in param.opts:
             if opt.startswith("--") and opt not in ("--color", "--version"):
                 assert opt in README or opt == "--hic" and "hic:" in README, opt
+
+
+def test_ci_runs_exactly_the_readmes_test_command():
+    commands = block("sh", "pytest").strip().splitlines()
+    test_command = next(c for c in commands if "pytest" in c)
+    ci = (Path(__file__).resolve().parent.parent / ".ci" / "run").read_text().splitlines()
+    assert test_command in ci
+    main_command = next(c for c in commands if "injury-score samples/" in c)
+    sample = main_command.rsplit(" ", 1)[1]
+    assert (Path(__file__).resolve().parent.parent / sample).is_file()
