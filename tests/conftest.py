@@ -55,3 +55,18 @@ def errors(result) -> list[str]:
     """stderr lines that are not warnings or the batch summary."""
     return [line for line in stderr_lines(result)
             if ": warning: " not in line and " logs: " not in line]
+
+
+# The engine and plotting tests skip where an extra is not installed, but CI
+# installs every extra (`.[all]`): there a missing one must fail, not skip.
+OPTIONAL = ("mujoco", "pybullet", "matplotlib")
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    import importlib.util
+    import os
+
+    if os.environ.get("CI"):
+        missing = [m for m in OPTIONAL if importlib.util.find_spec(m) is None]
+        if missing:
+            raise pytest.UsageError(f"CI needs the extras installed; missing: {', '.join(missing)}")
