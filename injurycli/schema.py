@@ -91,6 +91,11 @@ class JointSpec:
     axis_channel : Channel or None
         A world-frame axis channel in the log, (N, 3).
     columns : mapping of channel kind -> Channel
+    parent_body, child_body : str or None
+        For recorders only: the engine bodies on either side of a joint that
+        spans several of them (dm_control's CMU neck is thorax -> lowerneck ->
+        upperneck -> head). None means the body of the role's parent (child)
+        segment. Scoring a log does not use them.
     """
 
     joint: str
@@ -98,6 +103,8 @@ class JointSpec:
     axis_frame: str = "child"
     axis_channel: Channel | None = None
     columns: Mapping[str, Channel] = field(default_factory=dict)
+    parent_body: str | None = None
+    child_body: str | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +133,9 @@ class Schema:
     criteria: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     hic: str | None = None
     source: str = ""
+    text: str = field(default="", compare=False, repr=False)
+    """The YAML text the schema was parsed from ("" if built in code); recorders
+    embed it in the logs they write."""
 
     def factor(self, quantity: str) -> float:
         """The factor that converts this schema's unit of ``quantity`` to SI."""
@@ -239,19 +249,51 @@ def load_schema(spec: "Schema | str | os.PathLike[str]", *, source: str | None =
     """
     if isinstance(spec, Schema):
         return spec
+    text, name, default_name = read_schema_text(spec, source=source)
+    return parse_schema(text, source=name, default_name=default_name)
+
+
+def read_schema_text(spec: "str | os.PathLike[str]", *, source: str | None = None) -> tuple[str, str, str | None]:
+    """Find the YAML text that ``spec`` names, as :func:`load_schema` does, without parsing it.
+
+    Parameters
+    ----------
+    spec : str or path
+        A bundled schema's name, a path to a YAML file, or YAML text.
+    source : str, optional
+        What to call YAML text in messages (default ``"<schema text>"``).
+
+    Returns
+    -------
+    text : str
+    source : str
+        The file (or ``source``) to name in messages.
+    default_name : str or None
+        The schema's name if its text gives none: the bundled name or the file's stem.
+
+    Raises
+    ------
+    SchemaError
+        If a file cannot be read, or ``spec`` is neither a bundled name, a file nor YAML text.
+
+    Examples
+    --------
+    >>> read_schema_text("segments: {head: {body: skull}}", source="inline")
+    ('segments: {head: {body: skull}}', 'inline', None)
+    """
     bundled = bundled_schemas()
     if isinstance(spec, str) and spec in bundled:
         path = bundled[spec]
-        return parse_schema(path.read_text("utf-8"), source=path.name, default_name=spec)
+        return path.read_text("utf-8"), path.name, spec
     if isinstance(spec, os.PathLike) or (isinstance(spec, str) and "\n" not in spec and os.path.exists(spec)):
         path = Path(spec)
         try:
             text = path.read_text("utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise SchemaError([f"{path}: cannot read schema: {exc}"]) from None
-        return parse_schema(text, source=str(path), default_name=path.stem)
+        return text, str(path), path.stem
     if isinstance(spec, str) and ("\n" in spec or ":" in spec):
-        return parse_schema(spec, source=source or "<schema text>")
+        return spec, source or "<schema text>", None
     raise SchemaError([
         f"{spec}: no bundled schema or file of that name{did_you_mean(str(spec), bundled)}"
         f" (bundled: {', '.join(bundled) or 'none'})"
@@ -282,7 +324,7 @@ def parse_schema(text: str, *, source: str = "<schema text>", default_name: str 
     problems = [f"{source}: {p}" for p in validate_schema_data(data)]
     if problems:
         raise SchemaError(problems)
-    return _build(data, source, default_name)
+    return _build(data, source, default_name, text)
 
 
 def validate_schema_data(data: Mapping[str, Any]) -> list[str]:
@@ -462,7 +504,7 @@ def _vec(value: Any) -> tuple[float, float, float] | None:
     return None if value is None else tuple(float(v) for v in value)  # type: ignore[return-value]
 
 
-def _build(data: Mapping[str, Any], source: str, default_name: str | None) -> Schema:
+def _build(data: Mapping[str, Any], source: str, default_name: str | None, text: str = "") -> Schema:
     segments = {
         role: SegmentSpec(
             body=seg["body"],
@@ -479,6 +521,8 @@ def _build(data: Mapping[str, Any], source: str, default_name: str | None) -> Sc
             axis_frame=j.get("axis_frame", "child"),
             axis_channel=None if j.get("axis_channel") is None else _channel(j["axis_channel"]),
             columns={k: _channel(v) for k, v in (j.get("columns") or {}).items()},
+            parent_body=j.get("parent_body"),
+            child_body=j.get("child_body"),
         )
         for role, j in sorted((data.get("joints") or {}).items(), key=lambda kv: list(JOINT_ROLES).index(kv[0]))
     }
@@ -500,11 +544,12 @@ def _build(data: Mapping[str, Any], source: str, default_name: str | None) -> Sc
         criteria={k: dict(v) for k, v in criteria.items()},
         hic=hic,
         source=source,
+        text=text,
     )
 
 
 __all__ = [
     "Channel", "DEFAULT_CHANNELS", "JointSpec", "Schema", "SegmentSpec", "bundled_schemas",
-    "did_you_mean", "json_schema", "load_schema", "parse_schema", "validate_schema_data",
+    "did_you_mean", "json_schema", "load_schema", "parse_schema", "read_schema_text", "validate_schema_data",
     "MEASURE_IDS",
 ]

@@ -14,7 +14,8 @@ import h5py  # noqa: E402
 import yaml  # noqa: E402
 
 from injurycli.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
-from injurycli.recorders.mujoco import MujocoRecorder, read_schema  # noqa: E402
+from injurycli.recorders.loading import load_recorder_schema  # noqa: E402
+from injurycli.recorders.mujoco import MujocoRecorder  # noqa: E402
 
 G = 9.81
 SCHEMAS = Path(__file__).resolve().parents[1] / "schemas"
@@ -394,11 +395,12 @@ def test_schema_from_path_and_text(tmp_path):
     text = "segments:\n  head: {body: box}\n"
     path = tmp_path / "s.yaml"
     path.write_text(text)
-    assert read_schema(path) == ({"segments": {"head": {"body": "box"}}}, text)
-    assert read_schema(str(path))[1] == text
-    assert read_schema(text)[0] == {"segments": {"head": {"body": "box"}}}
-    with pytest.raises(SchemaError, match="expected a mapping"):
-        read_schema("missing.yaml")
+    schema, problems = load_recorder_schema(path)
+    assert (schema.segments["head"].body, schema.text, problems) == ("box", text, [])
+    assert load_recorder_schema(str(path))[0].text == text
+    assert load_recorder_schema(text)[0].segments["head"].body == "box"
+    with pytest.raises(SchemaError, match="no bundled schema or file of that name"):
+        load_recorder_schema("missing.yaml")
 
 
 def test_missing_mujoco_gives_install_hint(monkeypatch):

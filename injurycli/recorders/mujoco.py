@@ -5,7 +5,7 @@ and a character schema (SPEC §6); call :meth:`MujocoRecorder.step` instead of
 ``mujoco.mj_step`` (or :meth:`MujocoRecorder.record` in your own loop), then
 :meth:`MujocoRecorder.save` writes the canonical HDF5 layout::
 
-    rec = MujocoRecorder(model, data, "schemas/cmu-humanoid.yaml")
+    rec = MujocoRecorder(model, data, "cmu-humanoid")   # a bundled schema, or a path
     for _ in range(2000):
         data.ctrl[:] = policy(data)
         rec.step()
@@ -38,40 +38,28 @@ thorax -> lowerneck -> upperneck -> head, its wrist radius -> wrist -> hand):
 The chain between them is taken from the model: the force on the child
 segment is the force its parent body exerts on ``child_body``; the force on
 the parent segment is minus the force ``parent_body`` exerts on the first body
-of the chain below it. ``joints.<role>.joint`` names the log's joint group
-(default: the role name).
+of the chain below it. ``joints.<role>.joint`` names the log's joint group.
+Both keys are validated with the rest of the schema and kept in
+:class:`injurycli.schema.JointSpec`.
 
 The log honours the schema it embeds: ``channels`` templates, ``units``,
-``acceleration: kinematic`` and ``quaternion: xyzw`` are applied when saving.
+``acceleration: kinematic`` and ``quaternion: xyzw`` are applied when saving,
+by :func:`injurycli.recorders.writer.write_log`.
 """
 
 from __future__ import annotations
 
 import os
-import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal, Mapping
+from typing import Any, Literal
 
 import numpy as np
 
-from injurycli.errors import InjuryError, MissingDependencyError, SchemaError
-from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES, Joint, Segment
-from injurycli.units import to_si
-
-SchemaLike = str | os.PathLike | Mapping[str, Any]
-
-DEFAULT_CHANNELS: dict[str, str] = {
-    "acceleration": "bodies/{body}/acceleration",
-    "orientation": "bodies/{body}/orientation",
-    "angular_velocity": "bodies/{body}/angular_velocity",
-    "force_on_parent": "joints/{joint}/force_on_parent",
-    "force_on_child": "joints/{joint}/force_on_child",
-}
-"""The canonical dataset paths of SPEC §7."""
-
-BODY_CHANNELS = ("acceleration", "orientation", "angular_velocity")
-JOINT_CHANNELS = ("force_on_parent", "force_on_child")
+from injurycli.errors import InjuryError, MissingDependencyError
+from injurycli.inputs import JOINT_ROLES, Joint, Segment
+from injurycli.recorders.loading import SchemaLike, load_recorder_schema, raise_problems
+from injurycli.recorders.writer import write_log
+from injurycli.schema import JointSpec
 
 _INITIAL_CAPACITY = 1024
 
@@ -82,61 +70,6 @@ def _import_mujoco() -> Any:
     except ImportError:
         raise MissingDependencyError("mujoco", "mujoco", "Recording a MuJoCo simulation") from None
     return mujoco
-
-
-def read_schema(schema: SchemaLike) -> tuple[dict[str, Any], str]:
-    """Parse a character schema just enough for recording.
-
-    This is deliberately minimal (the full loader with validation lives in
-    the schema module); it only needs the mapping and its YAML text.
-
-    Parameters
-    ----------
-    schema : str, path or mapping
-        A path to a YAML file, YAML text, or an already parsed mapping.
-
-    Returns
-    -------
-    mapping : dict
-        The parsed schema.
-    text : str
-        Its YAML text, to embed in the log's ``schema`` attribute.
-
-    Raises
-    ------
-    SchemaError
-        If the file cannot be read or the YAML is not a mapping.
-
-    Examples
-    --------
-    >>> data, text = read_schema("name: demo\\nsegments: {head: {body: head}}\\n")
-    >>> data["segments"]["head"]["body"]
-    'head'
-    """
-    import yaml
-
-    source: str | None = None
-    if isinstance(schema, Mapping):
-        data: Any = dict(schema)
-        text = yaml.safe_dump(data, sort_keys=False)
-    else:
-        if isinstance(schema, os.PathLike) or ("\n" not in schema and Path(schema).is_file()):
-            source = os.fspath(schema)
-            try:
-                text = Path(source).read_text(encoding="utf-8")
-            except OSError as exc:
-                raise SchemaError(f"cannot read schema: {exc.strerror}", file=source) from None
-        else:
-            text = schema
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise SchemaError(f"not valid YAML: {exc}", file=source) from None
-    if not isinstance(data, dict):
-        found = type(data).__name__
-        hint = " (a path that does not exist is read as YAML text)" if isinstance(data, str) else ""
-        raise SchemaError(f"expected a mapping at the top level, found {found}{hint}", file=source)
-    return data, text
 
 
 @dataclass(frozen=True)
@@ -196,19 +129,29 @@ class MujocoRecorder:
     data : mujoco.MjData
         The simulation to record; the recorder reads it and, in :meth:`step`,
         advances it with ``mujoco.mj_step``.
-    schema : str, path or mapping
-        The character schema (SPEC §6): a YAML path, YAML text or a mapping.
-        See the module docstring for the keys ``parent_body``/``child_body``.
+    schema : Schema, str, path or mapping
+        The character schema (SPEC §6): a bundled schema's name
+        (``"cmu-humanoid"``), a YAML path, YAML text, a mapping or a
+        :class:`~injurycli.schema.Schema`, validated by
+        :func:`injurycli.schema.load_schema`. See the module docstring for the
+        keys ``parent_body``/``child_body``.
     capacity : int
         Samples to preallocate; the buffers double when full.
+
+    Attributes
+    ----------
+    schema : Schema
+    schema_text : str
+        The YAML text embedded in the log.
 
     Raises
     ------
     MissingDependencyError
         If mujoco is not installed.
     SchemaError
-        Listing every role whose body is unknown to the model, or whose joint
-        chain is not a path down the body tree.
+        Listing every problem of the schema itself, every role whose body is
+        unknown to the model, and every joint chain that is not a path down
+        the body tree, each with its key path.
 
     Notes
     -----
@@ -221,90 +164,68 @@ class MujocoRecorder:
         self._mj = _import_mujoco()
         self.model = model
         self.data = data
-        self.schema, self.schema_text = read_schema(schema)
-        self._resolve()
+        self.schema, problems = load_recorder_schema(schema)
+        self.schema_text = self.schema.text
+        self._resolve(problems)
         self._n = 0
         self._allocate(max(int(capacity), 1))
 
     # -- set-up -------------------------------------------------------------------
 
-    def _body_id(self, name: Any) -> int:
-        if not isinstance(name, str):
+    def _body_id(self, name: str | None) -> int:
+        if name is None:
             return -1
         return self._mj.mj_name2id(self.model, self._mj.mjtObj.mjOBJ_BODY, name)
 
-    def _resolve(self) -> None:
-        """Map schema roles to engine body ids, collecting every problem."""
-        m = self.model
-        problems: list[str] = []
-        segments = self.schema.get("segments") or {}
-        joints = self.schema.get("joints") or {}
-        if not isinstance(segments, Mapping):
-            problems.append("segments: expected a mapping")
-            segments = {}
-        if not isinstance(joints, Mapping):
-            problems.append("joints: expected a mapping")
-            joints = {}
-
+    def _resolve(self, schema_problems: list[str]) -> None:
+        """Map schema roles to engine body ids; raise with every problem, the schema's included."""
+        problems: list[tuple[str, str]] = []
         self.segment_bodies: dict[str, str] = {}
-        for role, entry in segments.items():
-            key = f"segments.{role}"
-            if role not in SEGMENT_ROLES:
-                problems.append(f"{key}: unknown segment role (known: {', '.join(SEGMENT_ROLES)})")
-                continue
-            body = entry.get("body") if isinstance(entry, Mapping) else None
-            if self._body_id(body) < 0:
-                problems.append(f"{key}.body: no body {body!r} in the MuJoCo model")
-                continue
-            self.segment_bodies[role] = body
-
+        for role, spec in self.schema.segments.items():
+            if self._body_id(spec.body) < 0:
+                problems.append((f"segments.{role}.body", f"no body {spec.body!r} in the MuJoCo model"))
+            else:
+                self.segment_bodies[role] = spec.body
         self.joint_chains: dict[str, JointChain] = {}
-        for role, entry in joints.items():
-            key = f"joints.{role}"
-            if role not in JOINT_ROLES:
-                problems.append(f"{key}: unknown joint role (known: {', '.join(JOINT_ROLES)})")
-                continue
-            entry = entry if isinstance(entry, Mapping) else {}
-            parent_role, child_role = JOINT_ROLES[role]
-            ends = {}
-            for side, seg_role in (("parent_body", parent_role), ("child_body", child_role)):
-                name = entry.get(side, self.segment_bodies.get(seg_role))
-                if name is None:
-                    problems.append(f"{key}.{side}: not given and segment {seg_role} is not mapped")
-                elif self._body_id(name) < 0:
-                    problems.append(f"{key}.{side}: no body {name!r} in the MuJoCo model")
-                else:
-                    ends[side] = self._body_id(name)
-            if len(ends) < 2:
-                continue
-            path = [ends["child_body"]]
-            while path[-1] not in (ends["parent_body"], 0):
-                path.append(int(m.body_parentid[path[-1]]))
-            if path[-1] != ends["parent_body"] or len(path) < 2:
-                problems.append(
-                    f"{key}: body {self._name(ends['child_body'])!r} is not below "
-                    f"{self._name(ends['parent_body'])!r} in the model's body tree"
-                )
-                continue
-            self.joint_chains[role] = JointChain(
-                role=role,
-                name=str(entry.get("joint", role)),
-                parent_body=ends["parent_body"],
-                child_body=ends["child_body"],
-                first_body=path[-2],
-                chain=tuple(self._name(b) for b in reversed(path)),
-            )
-        if problems:
-            raise SchemaError([f"{p}" for p in problems])
+        for role, spec in self.schema.joints.items():
+            chain = self._chain(role, spec, problems)
+            if chain is not None:
+                self.joint_chains[role] = chain
+        self.joint_names: list[str] = [c.name for c in self.joint_chains.values()]
+        if len(set(self.joint_names)) != len(self.joint_names):
+            problems.append(("joints", "two joint roles share one log joint name"))
+        raise_problems(self.schema, schema_problems, problems)
 
         self.body_names: list[str] = list(dict.fromkeys(self.segment_bodies.values()))
         self._body_ids = np.array([self._body_id(b) for b in self.body_names], dtype=int)
-        self._root_ids = np.asarray(m.body_rootid)[self._body_ids]
-        self.joint_names: list[str] = [c.name for c in self.joint_chains.values()]
-        if len(set(self.joint_names)) != len(self.joint_names):
-            raise SchemaError("joints: two joint roles share one log joint name")
+        self._root_ids = np.asarray(self.model.body_rootid)[self._body_ids]
         self._child_ids = np.array([c.child_body for c in self.joint_chains.values()], dtype=int)
         self._first_ids = np.array([c.first_body for c in self.joint_chains.values()], dtype=int)
+
+    def _chain(self, role: str, spec: JointSpec, problems: list[tuple[str, str]]) -> JointChain | None:
+        """The body chain of one joint role, or None after adding its problems."""
+        key = f"joints.{role}"
+        ends = {}
+        for side, seg_role in zip(("parent_body", "child_body"), JOINT_ROLES[role]):
+            name = getattr(spec, side) or self.segment_bodies.get(seg_role)
+            if name is None:
+                problems.append((f"{key}.{side}", f"not given and segment {seg_role} is not mapped"))
+            elif self._body_id(name) < 0:
+                problems.append((f"{key}.{side}", f"no body {name!r} in the MuJoCo model"))
+            else:
+                ends[side] = self._body_id(name)
+        if len(ends) < 2:
+            return None
+        path = [ends["child_body"]]
+        while path[-1] not in (ends["parent_body"], 0):
+            path.append(int(self.model.body_parentid[path[-1]]))
+        if path[-1] != ends["parent_body"] or len(path) < 2:
+            problems.append((key, f"body {self._name(ends['child_body'])!r} is not below "
+                                  f"{self._name(ends['parent_body'])!r} in the model's body tree"))
+            return None
+        return JointChain(role=role, name=spec.joint, parent_body=ends["parent_body"],
+                          child_body=ends["child_body"], first_body=path[-2],
+                          chain=tuple(self._name(b) for b in reversed(path)))
 
     def _name(self, body_id: int) -> str:
         return self._mj.mj_id2name(self.model, self._mj.mjtObj.mjOBJ_BODY, body_id)
@@ -436,28 +357,30 @@ class MujocoRecorder:
     def inputs(self) -> tuple[np.ndarray, dict[str, Segment], dict[str, Joint]]:
         """Return ``(time, segments, joints)`` for :func:`injurycli.score_arrays`.
 
-        Masses and long axes come from the schema where it gives them, else the
-        mass from the model; the neck ``axis``/``axis_frame`` from the schema.
-        Pass ``acceleration="proper"``, ``quaternion="wxyz"`` (the defaults).
+        Masses (converted from the schema's ``units.mass`` to kg) and long axes
+        come from the schema where it gives them, else the mass from the model;
+        the neck ``axis``/``axis_frame`` from the schema. Pass
+        ``acceleration="proper"``, ``quaternion="wxyz"`` (the defaults).
         """
         rec = self.arrays()
+        kg = self.schema.factor("mass")
         segments: dict[str, Segment] = {}
         for role, body in self.segment_bodies.items():
-            entry = self.schema["segments"][role]
+            spec = self.schema.segments[role]
             segments[role] = Segment(
                 acceleration=rec.bodies[body]["acceleration"],
                 orientation=rec.bodies[body]["orientation"],
-                mass=float(entry.get("mass", rec.masses[body])),
-                long_axis=entry.get("long_axis"),
+                mass=rec.masses[body] if spec.mass is None else spec.mass * kg,
+                long_axis=spec.long_axis,
             )
         joints: dict[str, Joint] = {}
         for role, chain in self.joint_chains.items():
-            entry = self.schema["joints"][role] or {}
+            spec = self.schema.joints[role]
             joints[role] = Joint(
                 force_on_parent=rec.joints[chain.name]["force_on_parent"],
                 force_on_child=rec.joints[chain.name]["force_on_child"],
-                axis=entry.get("axis"),
-                axis_frame=entry.get("axis_frame", "child"),
+                axis=spec.axis,
+                axis_frame=spec.axis_frame,  # type: ignore[arg-type]
             )
         return rec.time, segments, joints
 
@@ -521,7 +444,7 @@ class MujocoRecorder:
         default), values in the schema's ``units``, ``acceleration`` kind and
         ``quaternion`` order, so that the log matches the schema embedded in
         its root attribute ``schema``. Each body group gets a ``mass``
-        attribute (kg); the root gets :meth:`provenance`.
+        attribute (in ``units.mass``); the root gets :meth:`provenance`.
 
         Parameters
         ----------
@@ -539,78 +462,16 @@ class MujocoRecorder:
         ------
         InjuryError
             If nothing was recorded, or the dtype is not float32/float64.
-        SchemaError
-            If the schema names a unit injurycli does not know.
+
+        Warns
+        -----
+        UserWarning
+            For ``acceleration: kinematic`` with a schema gravity that is not
+            the model's.
         """
-        import h5py
-
-        if self._n == 0:
-            raise InjuryError("nothing recorded yet", file=os.fspath(path))
-        out_dtype = np.dtype(dtype)
-        if out_dtype not in (np.float32, np.float64):
-            raise InjuryError(f"dtype must be float32 or float64, found {out_dtype}")
-        if compression not in ("gzip", None):
-            raise InjuryError(f"compression must be 'gzip' or None, found {compression!r}")
-        channels = {**DEFAULT_CHANNELS, **(self.schema.get("channels") or {})}
-        scale = self._unit_scales()
-        rec = self.arrays()
         prov = self.provenance()
-        gravity = prov["gravity"]
-        kinematic = self.schema.get("acceleration", "proper") == "kinematic"
-        if kinematic:
-            declared = self.schema.get("gravity")
-            if declared is not None and not np.allclose(declared, gravity, rtol=0, atol=1e-9):
-                warnings.warn(
-                    f"schema gravity {list(declared)} differs from the model's {gravity.tolist()};"
-                    " a reader converting this kinematic log to proper acceleration will use the schema's",
-                    stacklevel=2,
-                )
-        xyzw = self.schema.get("quaternion", "wxyz") == "xyzw"
-        filters = {"compression": compression}
-        if compression == "gzip":
-            filters["compression_opts"] = compression_level
-            filters["shuffle"] = True  # byte-shuffling helps gzip on float data
-
-        with h5py.File(path, "w") as f:
-            f.create_dataset("time", data=rec.time / scale["time"], dtype=np.float64, **filters)
-            for body, chans in rec.bodies.items():
-                acc = chans["acceleration"] + gravity if kinematic else chans["acceleration"]
-                quat = chans["orientation"][:, [1, 2, 3, 0]] if xyzw else chans["orientation"]
-                values = {
-                    "acceleration": acc / scale["acceleration"],
-                    "orientation": quat,
-                    "angular_velocity": chans["angular_velocity"] * scale["time"],
-                }
-                for chan in BODY_CHANNELS:
-                    ds = f.create_dataset(
-                        channels[chan].format(body=body), data=values[chan], dtype=out_dtype, **filters
-                    )
-                    if chan == "acceleration":
-                        ds.parent.attrs["mass"] = rec.masses[body] / scale["mass"]
-            for joint, chans in rec.joints.items():
-                for chan in JOINT_CHANNELS:
-                    f.create_dataset(
-                        channels[chan].format(joint=joint),
-                        data=chans[chan] / scale["force"],
-                        dtype=out_dtype,
-                        **filters,
-                    )
-            f.attrs["schema"] = self.schema_text
-            f.attrs["recorder"] = "injurycli.recorders.mujoco"
-            for key, value in prov.items():
-                f.attrs[key] = value
-
-    def _unit_scales(self) -> dict[str, float]:
-        """SI factor of each quantity's unit in the schema (1 for SI)."""
-        units = self.schema.get("units") or {}
-        scales = {}
-        problems = []
-        for quantity, default in (("time", "s"), ("acceleration", "m/s^2"), ("force", "N"), ("mass", "kg")):
-            unit = units.get(quantity, default)
-            try:
-                scales[quantity] = to_si(quantity, unit)
-            except KeyError as exc:
-                problems.append(f"units.{quantity}: {exc.args[0]}")
-        if problems:
-            raise SchemaError(problems)
-        return scales
+        rec = self.arrays()
+        write_log(path, time=rec.time, bodies=rec.bodies, joints=rec.joints, masses=rec.masses,
+                  schema=self.schema, gravity=prov["gravity"],
+                  root_attrs={"recorder": "injurycli.recorders.mujoco", **prov},
+                  dtype=dtype, compression=compression, compression_level=compression_level)
