@@ -608,3 +608,30 @@ def test_importing_the_recorder_loads_neither_mujoco_nor_h5py():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, f"pulled in {out.stdout.strip()} {out.stderr}"
+
+
+def test_recorder_takes_a_bundled_schema_by_name(cmu, tmp_path):
+    rec = MujocoRecorder(cmu, mujoco.MjData(cmu), "cmu-humanoid")
+    assert rec.schema.name == "cmu-humanoid"
+    assert rec.joint_chains["neck"].chain == ("thorax", "lowerneck", "upperneck", "head")
+    rec.step(3)
+    rec.save(tmp_path / "log.h5")
+    with h5py.File(tmp_path / "log.h5", "r") as f:
+        assert f.attrs["schema"] == (SCHEMAS / "cmu-humanoid.yaml").read_text()
+
+
+def test_schema_problems_name_the_file_and_key_path(tmp_path):
+    """The schema's own problems (validation) and the model's, in one error."""
+    model, data = compile_(BOX_XML.format(z=1.0))
+    path = tmp_path / "box.yaml"
+    path.write_text("segments:\n  head: {body: box, mass: -2}\n  chest: {body: lid}\nunits: {force: kn}\n")
+    with pytest.raises(SchemaError) as err:
+        MujocoRecorder(model, data, path)
+    assert err.value.problems == [
+        f"{path}: segments.head.mass: must be > 0, found -2",
+        f"{path}: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)",
+        f"{path}: segments.chest.body: no body 'lid' in the MuJoCo model",
+    ]
+    with pytest.raises(SchemaError, match=r"^<schema mapping>: joints\.neck\.axis_frame: must be one of"):
+        MujocoRecorder(model, data, {"segments": {"head": {"body": "box"}, "chest": {"body": "box"}},
+                                     "joints": {"neck": {"joint": "n", "axis_frame": "up"}}})

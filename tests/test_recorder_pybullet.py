@@ -431,3 +431,59 @@ def test_humanoid_drop_records_every_mapped_channel(client, humanoid, tmp_path):
         head = f["bodies/neck/acceleration"][:]
     assert np.abs(head[:50]).max() < 1e-6 * G                       # falling: 0 g
     assert np.linalg.norm(head, axis=1).max() > 10 * G             # landing: an impact
+
+
+def test_recorder_takes_a_bundled_schema_by_name(client, humanoid):
+    rec = PyBulletRecorder(humanoid, "pybullet-humanoid", client=client)
+    assert rec.schema.name == "pybullet-humanoid"
+    assert rec.schema_text == humanoid_schema_path().read_text()
+    rec.step(3)
+    assert set(rec.arrays()["bodies"]) == {e["body"] for e in humanoid_schema()["segments"].values()}
+
+
+def test_schema_problems_name_the_file_and_key_path(client, tmp_path):
+    """The schema's own problems (validation) and the multibody's, in one error."""
+    body = box(client, 1.0)
+    path = tmp_path / "box.yaml"
+    path.write_text("segments:\n  pelvis: {body: baseLink, long_axis: [0, 0, 0]}\n  head: {body: skull}\n"
+                    "quaternion: zyxw\n")
+    with pytest.raises(SchemaError) as err:
+        PyBulletRecorder(body, path, client=client)
+    assert err.value.problems == [
+        f"{path}: quaternion: must be one of wxyz, xyzw, found 'zyxw'",
+        f"{path}: segments.pelvis.long_axis: must not be zero",
+        f"{path}: segments.head.body: no link 'skull' in the body (links: baseLink)",
+    ]
+
+
+def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
+    """Non-SI units, xyzw, kinematic, a renamed channel: the log reads back as recorded."""
+    from injurycli.api import load_file
+
+    dt = 1 / 500
+    p.setTimeStep(dt, physicsClientId=client)
+    body = box(client, 10.0)
+    p.resetBaseVelocity(body, [0, 0, 0], [0.3, 0.2, -0.1], physicsClientId=client)
+    schema = ("segments: {pelvis: {body: baseLink}}\n"
+              "units: {time: ms, acceleration: g, force: kN, mass: g}\n"
+              "acceleration: kinematic\ngravity: [0, 0, -9.81]\nquaternion: xyzw\n"
+              "channels: {acceleration: 'bodies/{body}/linacc'}\n")
+    rec = PyBulletRecorder(body, schema, client=client)
+    rec.step(10)
+    path = rec.save(tmp_path / "log.h5")
+    mass = p.getDynamicsInfo(body, -1, physicsClientId=client)[0]
+    xyzw = p.getBasePositionAndOrientation(body, physicsClientId=client)[1]
+    with h5py.File(path, "r") as f:
+        np.testing.assert_allclose(f["time"][:], 1e3 * dt * np.arange(1, 11), rtol=1e-12)   # ms
+        np.testing.assert_allclose(f["bodies/baseLink/linacc"][:], np.tile([0, 0, -G / 9.80665], (10, 1)),
+                                   atol=1e-9)                                                # g, kinematic
+        np.testing.assert_allclose(f["bodies/baseLink/orientation"][-1], xyzw, atol=1e-12)   # xyzw
+        assert f["bodies/baseLink"].attrs["mass"] == pytest.approx(1e3 * mass)              # g
+        assert f.attrs["schema"] == schema
+    _, log, _ = load_file(path, allow_coarse=True)   # 2 ms steps: too coarse to score, fine to read
+    recorded = rec.arrays()
+    np.testing.assert_allclose(log.time, recorded["time"], rtol=1e-12)
+    np.testing.assert_allclose(log.segments["pelvis"].acceleration,
+                               recorded["bodies"]["baseLink"]["acceleration"], atol=1e-9)
+    np.testing.assert_allclose(log.segments["pelvis"].orientation, recorded["bodies"]["baseLink"]["orientation"])
+    assert log.segments["pelvis"].mass == pytest.approx(mass)

@@ -61,22 +61,26 @@ applies as a drag of ``d·|v|·(1+|v|)`` m/s²; a falling body then reads a smal
 real proper acceleration instead of exactly 0. Set ``linearDamping=0`` with
 ``changeDynamics`` where that matters.
 
-Examples
---------
-A box on a plane reads +1 g upward:
+Example
+-------
+A box on a plane reads +1 g upward (a plain example, not a doctest: it needs
+pybullet)::
 
->>> import pybullet as p, pybullet_data
->>> cid = p.connect(p.DIRECT)
->>> p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
->>> p.setGravity(0, 0, -9.81, physicsClientId=cid)
->>> plane = p.loadURDF("plane.urdf", physicsClientId=cid)
->>> box = p.loadURDF("cube_small.urdf", [0, 0, 0.025], physicsClientId=cid)
->>> schema = {"name": "box", "segments": {"pelvis": {"body": "baseLink"}}}
->>> rec = PyBulletRecorder(box, schema, client=cid)
->>> rec.step(100)
->>> [round(float(x), 2) for x in rec.arrays()["bodies"]["baseLink"]["acceleration"][-1]]
-[0.0, 0.0, 9.81]
->>> p.disconnect(cid)
+    import pybullet as p, pybullet_data
+    cid = p.connect(p.DIRECT)
+    p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+    p.setGravity(0, 0, -9.81, physicsClientId=cid)
+    plane = p.loadURDF("plane.urdf", physicsClientId=cid)
+    box = p.loadURDF("cube_small.urdf", [0, 0, 0.025], physicsClientId=cid)
+    schema = {"name": "box", "segments": {"pelvis": {"body": "baseLink"}}}
+    rec = PyBulletRecorder(box, schema, client=cid)
+    rec.step(100)
+    rec.arrays()["bodies"]["baseLink"]["acceleration"][-1]   # [0, 0, 9.81]
+    rec.save("box.h5")
+    p.disconnect(cid)
+
+The schema may also be a bundled one by name (``"pybullet-humanoid"``), a
+path or YAML text; it is validated by :func:`injurycli.schema.load_schema`.
 """
 
 from __future__ import annotations
@@ -89,26 +93,20 @@ from typing import TYPE_CHECKING, Any, Literal, Mapping
 
 import numpy as np
 
-from injurycli.errors import InjuryError, MissingDependencyError, SchemaError
-from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
+from injurycli.errors import InjuryError, MissingDependencyError
+from injurycli.inputs import JOINT_ROLES
+from injurycli.recorders.loading import SchemaLike, load_recorder_schema, raise_problems
+from injurycli.recorders.writer import to_schema_convention, write_log
+from injurycli.schema import Schema, bundled_schemas
 
 if TYPE_CHECKING:  # pragma: no cover
     from types import ModuleType
 
-__all__ = ["PyBulletRecorder", "humanoid_schema_path", "load_schema", "relax_joints"]
+__all__ = ["PyBulletRecorder", "humanoid_schema_path", "relax_joints"]
 
-DEFAULT_CHANNELS: dict[str, str] = {
-    "acceleration": "bodies/{body}/acceleration",
-    "orientation": "bodies/{body}/orientation",
-    "angular_velocity": "bodies/{body}/angular_velocity",
-    "force_on_parent": "joints/{joint}/force_on_parent",
-    "force_on_child": "joints/{joint}/force_on_child",
-}
-"""Dataset paths of the canonical HDF5 layout (SPEC §7)."""
+HUMANOID_SCHEMA = "pybullet-humanoid"
 
-_SI_UNITS = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg"}
-
-HUMANOID_SCHEMA = "pybullet-humanoid.yaml"
+XYZW_TO_WXYZ = [3, 0, 1, 2]
 
 
 def _import_pybullet() -> "ModuleType":
@@ -125,54 +123,18 @@ def humanoid_schema_path() -> Path:
     Returns
     -------
     pathlib.Path
-        ``pybullet-humanoid.yaml``, from the installed package or the source tree.
+        ``pybullet-humanoid.yaml``, from the installed package or the source
+        tree; ``PyBulletRecorder(body, "pybullet-humanoid")`` loads it by name.
+
+    Examples
+    --------
+    >>> humanoid_schema_path().name
+    'pybullet-humanoid.yaml'
     """
-    here = Path(__file__).resolve().parent.parent
-    for candidate in (here / "schemas" / HUMANOID_SCHEMA, here.parent / "schemas" / HUMANOID_SCHEMA):
-        if candidate.is_file():
-            return candidate
-    raise InjuryError("bundled schema not found", file=HUMANOID_SCHEMA)
-
-
-def _schema_file(schema: str | os.PathLike[str] | Mapping[str, Any]) -> str | None:
-    """The file a schema argument names, or None for YAML text and mappings."""
-    if isinstance(schema, os.PathLike):
-        return os.fspath(schema)
-    if isinstance(schema, str) and "\n" not in schema and Path(schema).is_file():
-        return schema
-    return None
-
-
-def load_schema(schema: str | os.PathLike[str] | Mapping[str, Any]) -> tuple[dict[str, Any], str]:
-    """Parse a character schema minimally, for recording.
-
-    Parameters
-    ----------
-    schema : path, YAML text or mapping
-        A path to a YAML file, the YAML text itself, or an already parsed
-        mapping (SPEC §6).
-
-    Returns
-    -------
-    (dict, str)
-        The parsed schema and its YAML text (the file's own text where one was
-        given, so comments survive into the log).
-    """
-    import yaml
-
-    file = _schema_file(schema)
-    if isinstance(schema, Mapping):
-        data: Any = dict(schema)
-        text = yaml.safe_dump(data, sort_keys=False)
-    else:
-        text = Path(file).read_text(encoding="utf-8") if file else str(schema)
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise SchemaError(f"not valid YAML: {exc}", file=file) from None
-    if not isinstance(data, dict):
-        raise SchemaError(f"expected a mapping at the top level, found {type(data).__name__}", file=file)
-    return data, text
+    path = bundled_schemas().get(HUMANOID_SCHEMA)
+    if path is None:
+        raise InjuryError("bundled schema not found", file=f"{HUMANOID_SCHEMA}.yaml")
+    return path
 
 
 @dataclass
@@ -181,10 +143,6 @@ class _Plan:
 
     bodies: dict[str, int] = field(default_factory=dict)
     joints: dict[str, int] = field(default_factory=dict)  # joint name -> child link index
-    quaternion: Literal["xyzw", "wxyz"] = "xyzw"
-    acceleration: Literal["proper", "kinematic"] = "proper"
-    schema_gravity: tuple[float, float, float] | None = None
-    channels: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_CHANNELS))
 
 
 def _names(pb: "ModuleType", body: int, client: int) -> tuple[dict[str, int], dict[str, tuple[int, int]]]:
@@ -198,81 +156,31 @@ def _names(pb: "ModuleType", body: int, client: int) -> tuple[dict[str, int], di
     return links, joints
 
 
-def _plan(schema: Mapping[str, Any], links: Mapping[str, int],
-          joints: Mapping[str, tuple[int, int]], file: str | None) -> _Plan:
-    """Check the schema against the multibody and resolve names to indices."""
-    problems: list[str] = []
-
-    def bad(key: str, message: str) -> None:
-        problems.append(f"{file + ': ' if file else ''}{key}: {message}")
-
-    plan = _Plan()
-    quaternion = schema.get("quaternion", "xyzw")
-    if quaternion not in ("xyzw", "wxyz"):
-        bad("quaternion", f"expected 'xyzw' or 'wxyz', found {quaternion!r}")
-    else:
-        plan.quaternion = quaternion
-    kind = schema.get("acceleration", "proper")
-    if kind not in ("proper", "kinematic"):
-        bad("acceleration", f"expected 'proper' or 'kinematic', found {kind!r}")
-    else:
-        plan.acceleration = kind
-    if "gravity" in schema:
-        g = schema["gravity"]
-        if isinstance(g, (list, tuple)) and len(g) == 3:
-            plan.schema_gravity = tuple(float(x) for x in g)  # type: ignore[assignment]
+def _plan(schema: Schema, links: Mapping[str, int],
+          joints: Mapping[str, tuple[int, int]]) -> tuple[_Plan, list[tuple[str, str]]]:
+    """Resolve the schema's names to indices; also return (key path, message) for each misfit."""
+    plan, problems = _Plan(), []
+    for role, segment in schema.segments.items():
+        if segment.body in links:
+            plan.bodies[segment.body] = links[segment.body]
         else:
-            bad("gravity", f"expected 3 numbers, found {g!r}")
-    units = schema.get("units") or {}
-    for quantity, unit in dict(units).items():
-        if _SI_UNITS.get(quantity, unit) != unit:
-            bad(f"units.{quantity}", f"the recorder writes SI ({_SI_UNITS[quantity]}), found {unit!r}")
-    channels = schema.get("channels") or {}
-    for name, template in dict(channels).items():
-        if name in plan.channels:
-            plan.channels[name] = str(template)
-
-    segments = schema.get("segments") or {}
-    body_of_role: dict[str, str] = {}
-    for role, entry in dict(segments).items():
-        key = f"segments.{role}"
-        if role not in SEGMENT_ROLES:
-            bad(key, f"unknown segment role (known: {', '.join(SEGMENT_ROLES)})")
-            continue
-        name = entry.get("body") if isinstance(entry, Mapping) else None
-        if not isinstance(name, str):
-            bad(f"{key}.body", "expected the name of a link")
-            continue
-        if name not in links:
-            bad(f"{key}.body", f"no link {name!r} in the body (links: {', '.join(links)})")
-            continue
-        body_of_role[role] = name
-        plan.bodies[name] = links[name]
-
+            problems.append((f"segments.{role}.body",
+                             f"no link {segment.body!r} in the body (links: {', '.join(links)})"))
     link_name = {index: name for name, index in links.items()}
-    for role, entry in dict(schema.get("joints") or {}).items():
-        key = f"joints.{role}"
-        if role not in JOINT_ROLES:
-            bad(key, f"unknown joint role (known: {', '.join(JOINT_ROLES)})")
+    for role, joint in schema.joints.items():
+        key = f"joints.{role}.joint"
+        if joint.joint not in joints:
+            problems.append((key, f"no joint {joint.joint!r} in the body (joints: {', '.join(joints)})"))
             continue
-        name = entry.get("joint") if isinstance(entry, Mapping) else None
-        if not isinstance(name, str):
-            bad(f"{key}.joint", "expected the name of a joint")
-            continue
-        if name not in joints:
-            bad(f"{key}.joint", f"no joint {name!r} in the body (joints: {', '.join(joints)})")
-            continue
-        child, parent = joints[name]
+        child, parent = joints[joint.joint]
         for side, index, seg_role in (("child", child, JOINT_ROLES[role][1]),
                                       ("parent", parent, JOINT_ROLES[role][0])):
-            mapped = body_of_role.get(seg_role)
-            if mapped is not None and mapped != link_name[index]:
-                bad(f"{key}.joint", f"joint {name!r} has {side} link {link_name[index]!r}, "
-                                    f"but segments.{seg_role} is {mapped!r}")
-        plan.joints[name] = child
-    if problems:
-        raise SchemaError(problems, file=file)
-    return plan
+            mapped = schema.segments[seg_role].body if seg_role in schema.segments else None
+            if mapped in links and mapped != link_name[index]:
+                problems.append((key, f"joint {joint.joint!r} has {side} link {link_name[index]!r}, "
+                                      f"but segments.{seg_role} is {mapped!r}"))
+        plan.joints[joint.joint] = child
+    return plan, problems
 
 
 def relax_joints(body: int, client: int = 0) -> None:
@@ -311,11 +219,16 @@ class PyBulletRecorder:
     ----------
     body : int
         The multibody's unique id (from ``loadURDF`` and the like).
-    schema : path, YAML text or mapping
-        The character schema (SPEC §6). Its ``segments`` name links (the base
-        link by its URDF name, as ``getBodyInfo`` reports it), its ``joints``
-        name joints. ``quaternion`` (default ``xyzw``) and ``acceleration``
-        (default ``proper``) say how to record; ``units`` must be SI.
+    schema : Schema, str, path or mapping
+        The character schema (SPEC §6): a bundled schema's name
+        (``"pybullet-humanoid"``), a path, YAML text, a mapping or a
+        :class:`~injurycli.schema.Schema`, validated by
+        :func:`injurycli.schema.load_schema`. Its ``segments`` name links (the
+        base link by its URDF name, as ``getBodyInfo`` reports it), its
+        ``joints`` name joints. ``quaternion`` (default ``wxyz``, as for every
+        schema; PyBullet's own order is ``xyzw``) and ``acceleration`` (default
+        ``proper``) say what :meth:`arrays` returns; :meth:`save` also applies
+        the schema's ``units`` and ``channels``.
     client : int
         The PyBullet physics client id.
     engine_parameters : mapping, optional
@@ -326,6 +239,14 @@ class PyBulletRecorder:
     start_time : float, s
         Simulation time at construction; the first sample is one step later.
 
+    Raises
+    ------
+    MissingDependencyError
+        If pybullet is not installed.
+    SchemaError
+        Listing every problem of the schema itself and every link or joint it
+        names that the multibody lacks, each with its key path.
+
     Notes
     -----
     Construct the recorder right before stepping: it takes the velocities at
@@ -334,15 +255,18 @@ class PyBulletRecorder:
     ``stepSimulation`` calls.
     """
 
-    def __init__(self, body: int, schema: str | os.PathLike[str] | Mapping[str, Any], *,
+    def __init__(self, body: int, schema: SchemaLike, *,
                  client: int = 0, engine_parameters: Mapping[str, Any] | None = None,
                  start_time: float = 0.0) -> None:
         self._pb = _import_pybullet()
         self.body = body
         self.client = client
-        self.schema, self.schema_text = load_schema(schema)
+        self.schema, schema_problems = load_recorder_schema(schema)
+        self.schema_text = self.schema.text
         links, joints = _names(self._pb, body, client)
-        self._plan = _plan(self.schema, links, joints, _schema_file(schema))
+        self._plan, problems = _plan(self.schema, links, joints)
+        raise_problems(self.schema, schema_problems, problems)
+        self._gravity_declared = _declares_gravity(self.schema)
         self.engine_parameters = dict(engine_parameters or {})
         if self.engine_parameters:
             self._pb.setPhysicsEngineParameter(**self.engine_parameters, physicsClientId=client)
@@ -391,19 +315,15 @@ class PyBulletRecorder:
         construction) divided by the engine's current ``fixedTimeStep``.
         """
         dt, g, _ = self._engine()
-        if self._plan.acceleration == "kinematic" and self._plan.schema_gravity is not None \
-                and not np.allclose(self._plan.schema_gravity, g, rtol=1e-6, atol=1e-9):
+        if self.schema.acceleration == "kinematic" and self._gravity_declared \
+                and not np.allclose(self.schema.gravity, g, rtol=1e-6, atol=1e-9):
             raise InjuryError(f"a kinematic log needs the schema's gravity to be the engine's, "
-                              f"{g.tolist()}; found {list(self._plan.schema_gravity)}", key="gravity")
+                              f"{g.tolist()}; found {list(self.schema.gravity)}", key="gravity")
         states = self._link_states()
         velocities = self._velocities(states)
         for name, index in self._plan.bodies.items():
-            acc = (velocities[name] - self._v_prev[name]) / dt
-            if self._plan.acceleration == "proper":
-                acc = acc - g
-            xyzw = np.asarray(states[index][1], dtype=float)
-            self._acc[name].append(acc)
-            self._orn[name].append(xyzw if self._plan.quaternion == "xyzw" else xyzw[[3, 0, 1, 2]])
+            self._acc[name].append((velocities[name] - self._v_prev[name]) / dt - g)  # proper
+            self._orn[name].append(np.asarray(states[index][1], dtype=float))        # xyzw
             self._omega[name].append(np.asarray(states[index][3], dtype=float))
         if self._plan.joints:
             children = list(self._plan.joints.values())
@@ -429,18 +349,28 @@ class PyBulletRecorder:
     # -- results ------------------------------------------------------------------
 
     def arrays(self) -> dict[str, Any]:
-        """Return what was recorded, as arrays.
+        """Return what was recorded, as arrays, in the schema's acceleration kind and quaternion order.
 
         Returns
         -------
         dict
             ``time`` : (N,) float, s.
-            ``bodies`` : {body: {``acceleration`` (N, 3) m/s², ``orientation``
-            (N, 4) unit quaternion body -> world in the schema's order,
+            ``bodies`` : {body: {``acceleration`` (N, 3) m/s², proper or
+            kinematic as the schema says, ``orientation`` (N, 4) unit
+            quaternion body -> world in the schema's order,
             ``angular_velocity`` (N, 3) rad/s, world frame}}.
             ``joints`` : {joint: {``force_on_child``, ``force_on_parent``
             (N, 3) N, world frame}}.
         """
+        data = self._recorded()
+        gravity = np.array(self._gravity, dtype=float).reshape(-1, 3)
+        for channels in data["bodies"].values():
+            channels["acceleration"], channels["orientation"] = to_schema_convention(
+                channels["acceleration"], channels["orientation"], self.schema, gravity)
+        return data
+
+    def _recorded(self) -> dict[str, Any]:
+        """What was recorded, as :meth:`arrays` but with proper acceleration and ``wxyz``."""
         n = len(self._times)
 
         def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
@@ -449,7 +379,7 @@ class PyBulletRecorder:
         return {
             "time": np.array(self._times, dtype=float),
             "bodies": {name: {"acceleration": stack(self._acc[name], 3),
-                              "orientation": stack(self._orn[name], 4),
+                              "orientation": stack(self._orn[name], 4)[:, XYZW_TO_WXYZ],
                               "angular_velocity": stack(self._omega[name], 3)}
                        for name in self._plan.bodies},
             "joints": {name: {"force_on_child": stack(self._force[name], 3),
@@ -483,8 +413,8 @@ class PyBulletRecorder:
             "engine": "pybullet",
             "engine_version": importlib.metadata.version("pybullet"),
             "engine_api_version": int(pb.getAPIVersion(physicsClientId=self.client)),
-            "acceleration": self._plan.acceleration,
-            "quaternion": self._plan.quaternion,
+            "acceleration": self.schema.acceleration,
+            "quaternion": self.schema.quaternion,
             "gravity": np.array(self._gravity[-1] if self._gravity else g),
             "numSolverIterations": int(params["numSolverIterations"]),
             "numSubSteps": int(params["numSubSteps"]),
@@ -513,7 +443,14 @@ class PyBulletRecorder:
 
     def save(self, path: str | os.PathLike[str], *, dtype: Literal["float32", "float64"] = "float64",
              compression: Literal["gzip"] | None = None, compression_level: int = 4) -> Path:
-        """Write the log in the canonical HDF5 layout (SPEC §7).
+        """Write the log in the layout its schema names (SPEC §7; canonical by default).
+
+        Values are in the schema's ``units``, ``acceleration`` kind and
+        ``quaternion`` order, at its ``channels`` names, so that the log matches
+        the schema embedded in its root attribute ``schema``. Each body group
+        gets a ``mass`` attribute (in ``units.mass``) and the contact settings
+        of its link where ``changeDynamics`` set them; the root gets
+        :meth:`attributes`.
 
         Parameters
         ----------
@@ -530,51 +467,27 @@ class PyBulletRecorder:
         -------
         pathlib.Path
             ``path``.
+
+        Raises
+        ------
+        InjuryError
+            If nothing was recorded, or ``dtype`` or ``compression`` is not one
+            of those above.
         """
-        if dtype not in ("float32", "float64"):
-            raise InjuryError(f"expected 'float32' or 'float64', found {dtype!r}", key="dtype")
-        if compression not in (None, "gzip"):
-            raise InjuryError(f"expected None or 'gzip', found {compression!r}", key="compression")
-        if not self._times:
-            raise InjuryError("nothing recorded yet: step the simulation first")
-        data = self.arrays()
-        contact = self._contact_settings()
-        masses = self.masses()
-        datasets: dict[str, np.ndarray] = {}
-        groups: dict[str, dict[str, Any]] = {}
-        for name, channels in data["bodies"].items():
-            for channel, values in channels.items():
-                datasets[self._plan.channels[channel].format(body=name)] = values
-            group = self._plan.channels["acceleration"].format(body=name).rpartition("/")[0]
-            groups.setdefault(group, {})["mass"] = masses[name]
-            for key, by_body in contact.items():
-                if name in by_body:
-                    groups[group][key] = by_body[name]
-        for name, channels in data["joints"].items():
-            for channel, values in channels.items():
-                datasets[self._plan.channels[channel].format(joint=name)] = values
-        _write_hdf5(Path(path), data["time"], datasets, groups, self.attributes(),
-                    dtype=dtype, compression=compression, compression_level=compression_level)
-        return Path(path)
+        data = self._recorded()
+        contact: dict[str, dict[str, float]] = {}
+        for key, by_body in self._contact_settings().items():
+            for name, value in by_body.items():
+                contact.setdefault(name, {})[key] = value
+        return write_log(path, time=data["time"], bodies=data["bodies"], joints=data["joints"],
+                         masses=self.masses(), schema=self.schema,
+                         gravity=np.array(self._gravity, dtype=float).reshape(-1, 3),
+                         root_attrs=self.attributes(), body_attrs=contact,
+                         dtype=dtype, compression=compression, compression_level=compression_level)
 
 
-def _write_hdf5(path: Path, time: np.ndarray, datasets: Mapping[str, np.ndarray],
-                group_attrs: Mapping[str, Mapping[str, Any]], root_attrs: Mapping[str, Any], *,
-                dtype: str, compression: str | None, compression_level: int) -> None:
-    """Write ``/time``, the channel datasets, and the group and root attributes."""
-    import h5py
+def _declares_gravity(schema: Schema) -> bool:
+    """Whether the schema's text gives ``gravity`` (else it is the schema default)."""
+    import yaml
 
-    options: dict[str, Any] = {}
-    if compression:
-        options = {"compression": compression, "compression_opts": compression_level}
-    with h5py.File(path, "w") as f:
-        f.create_dataset("time", data=np.asarray(time, dtype="float64"), **options)
-        for name, values in datasets.items():
-            f.create_dataset(name.strip("/"), data=np.asarray(values, dtype=dtype), **options)
-        for group, attrs in group_attrs.items():
-            target = f.require_group(group.strip("/")) if group else f
-            for key, value in attrs.items():
-                target.attrs[key] = value
-        for key, value in root_attrs.items():
-            f.attrs[key] = value
-
+    return "gravity" in (yaml.safe_load(schema.text) or {})
