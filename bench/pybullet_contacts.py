@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -61,8 +63,9 @@ def window_max_mean(t: np.ndarray, v: np.ndarray, w: float) -> float:
     return float(np.max((integral_to(starts + w) - integral_to(starts)) / w))
 
 
-def drop(timestep: float, contact: dict[str, float], duration: float = 0.6) -> dict[str, float]:
-    """Drop the box once; return its impact numbers (accelerations in g, times in ms, depth in mm)."""
+@contextmanager
+def ground(timestep: float) -> Iterator[int]:
+    """A PyBullet client with standard gravity, the given step and a plane; disconnected afterwards."""
     import pybullet as p
     import pybullet_data
 
@@ -72,6 +75,16 @@ def drop(timestep: float, contact: dict[str, float], duration: float = 0.6) -> d
         p.setGravity(0, 0, -STANDARD_GRAVITY, physicsClientId=cid)
         p.setTimeStep(timestep, physicsClientId=cid)
         p.loadURDF("plane.urdf", physicsClientId=cid)
+        yield cid
+    finally:
+        p.disconnect(cid)
+
+
+def drop(timestep: float, contact: dict[str, float], duration: float = 0.6) -> dict[str, float]:
+    """Drop the box once; return its impact numbers (accelerations in g, times in ms, depth in mm)."""
+    import pybullet as p
+
+    with ground(timestep) as cid:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "box.urdf"
             path.write_text(BOX_URDF)
@@ -84,8 +97,6 @@ def drop(timestep: float, contact: dict[str, float], duration: float = 0.6) -> d
             z = p.getBasePositionAndOrientation(body, physicsClientId=cid)[0][2]
             depth = max(depth, SIDE / 2 - z)
         data = rec.arrays()
-    finally:
-        p.disconnect(cid)
     t = data["time"]
     a = np.linalg.norm(data["bodies"]["box"]["acceleration"], axis=1) / STANDARD_GRAVITY
     return {
@@ -99,26 +110,18 @@ def drop(timestep: float, contact: dict[str, float], duration: float = 0.6) -> d
 def humanoid_drop(timestep: float, contact: dict[str, float], duration: float = 0.5) -> dict[str, float]:
     """Drop PyBullet's humanoid (ragdoll, lying on its side) 0.5 m; return head and pelvis numbers in g."""
     import pybullet as p
-    import pybullet_data
 
-    from injurycli.recorders.pybullet import humanoid_schema_path, relax_joints
+    from injurycli.recorders.pybullet import relax_joints
 
-    cid = p.connect(p.DIRECT)
-    try:
-        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
-        p.setGravity(0, 0, -STANDARD_GRAVITY, physicsClientId=cid)
-        p.setTimeStep(timestep, physicsClientId=cid)
-        p.loadURDF("plane.urdf", physicsClientId=cid)
+    with ground(timestep) as cid:
         body = p.loadURDF("humanoid/humanoid.urdf", [0, 0, 0.6], p.getQuaternionFromEuler([0, 0, -math.pi / 2]),
                           globalScaling=0.25, physicsClientId=cid)
         relax_joints(body, cid)
         for link in range(-1, p.getNumJoints(body, physicsClientId=cid)):
             p.changeDynamics(body, link, **contact, physicsClientId=cid)
-        rec = PyBulletRecorder(body, humanoid_schema_path(), client=cid)
+        rec = PyBulletRecorder(body, "pybullet-humanoid", client=cid)
         rec.step(int(round(duration / timestep)))
         data = rec.arrays()
-    finally:
-        p.disconnect(cid)
     t = data["time"]
     out = {}
     for role, name in (("head", "neck"), ("pelvis", "root")):

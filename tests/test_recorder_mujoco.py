@@ -83,13 +83,27 @@ HANGING_SCHEMA = {
     },
 }
 
+def sensed_leg(worldbody: str, shank: str, foot: str) -> str:
+    """A model of ``worldbody`` at 1 ms steps, with accelerometers at the sites
+    ``<shank>_com`` and ``<foot>_com`` (named ``acc_<body>``) and a force sensor
+    ``f_ankle`` at the site ``<foot>_joint``."""
+    return f"""
+<mujoco>
+  <option timestep="0.001"/>
+  <worldbody>{worldbody}  </worldbody>
+  <sensor>
+    <accelerometer name="acc_{shank}" site="{shank}_com"/>
+    <accelerometer name="acc_{foot}" site="{foot}_com"/>
+    <force name="f_ankle" site="{foot}_joint"/>
+  </sensor>
+</mujoco>
+"""
+
+
 # A double pendulum swinging through large angles, with an accelerometer at
 # each body's centre of mass and a force sensor on the child body; the sites
 # are rotated so that the sensors' frames differ from the bodies'.
-PENDULUM_XML = """
-<mujoco>
-  <option timestep="0.001"/>
-  <worldbody>
+PENDULUM_XML = sensed_leg("""
     <body name="upper" pos="0 0 2">
       <joint name="j1" type="ball"/>
       <inertial pos="0.02 0.01 -0.25" mass="1.5" diaginertia="0.03 0.02 0.01"/>
@@ -101,20 +115,10 @@ PENDULUM_XML = """
         <site name="lower_joint" pos="0.05 0 0.02" euler="0 90 30"/>
       </body>
     </body>
-  </worldbody>
-  <sensor>
-    <accelerometer name="acc_upper" site="upper_com"/>
-    <accelerometer name="acc_lower" site="lower_com"/>
-    <force name="f_lower" site="lower_joint"/>
-  </sensor>
-</mujoco>
-"""
+""", "upper", "lower")
 
 # A free two-body chain dropped onto the floor: contact forces during impact.
-CHAIN_XML = """
-<mujoco>
-  <option timestep="0.001"/>
-  <worldbody>
+CHAIN_XML = sensed_leg("""
     <geom type="plane" size="5 5 0.1"/>
     <body name="shin" pos="0 0 0.25" euler="0 40 0">
       <freejoint/>
@@ -124,17 +128,10 @@ CHAIN_XML = """
         <joint type="hinge" axis="0 1 0" damping="0.1"/>
         <geom type="box" pos="0.05 0 -0.02" size="0.08 0.04 0.02" density="1000"/>
         <site name="foot_com" pos="0.05 0 -0.02" euler="-30 0 70"/>
-        <site name="ankle" pos="0 0 0" euler="45 45 0"/>
+        <site name="foot_joint" pos="0 0 0" euler="45 45 0"/>
       </body>
     </body>
-  </worldbody>
-  <sensor>
-    <accelerometer name="acc_shin" site="shin_com"/>
-    <accelerometer name="acc_foot" site="foot_com"/>
-    <force name="f_ankle" site="ankle"/>
-  </sensor>
-</mujoco>
-"""
+""", "shin", "foot")
 
 SINGLE_PENDULUM_XML = """
 <mujoco>
@@ -211,8 +208,13 @@ def sensor_world(model, data, name: str) -> np.ndarray:
     return data.site_xmat[sensor.objid[0]].reshape(3, 3) @ value
 
 
-def compare_with_sensors(xml, schema, setup, bodies, joints, steps):
-    """Run the recorder and a plain mj_step twin side by side; return both."""
+def compare_with_sensors(xml, shank, foot, setup, steps):
+    """Record a :func:`sensed_leg` model and run a plain mj_step twin side by side; return both."""
+    schema = {
+        "segments": {"lower_leg_l": {"body": shank}, "foot_l": {"body": foot}},
+        "joints": {"ankle_l": {"joint": "ankle"}},
+    }
+    bodies, joints = {shank: f"acc_{shank}", foot: f"acc_{foot}"}, {"ankle": "f_ankle"}
     model, data = compile_(xml)
     twin = mujoco.MjData(model)
     setup(model, data)
@@ -246,30 +248,17 @@ def test_swinging_pendulum_matches_accelerometers_and_force_sensor():
         data.qpos[4] = 1.2
         data.qvel[:] = [1.0, -2.0, 3.0, -4.0]
 
-    schema = {
-        "segments": {"lower_leg_l": {"body": "upper"}, "foot_l": {"body": "lower"}},
-        "joints": {"ankle_l": {"joint": "ankle"}},
-    }
-    out, expected = compare_with_sensors(
-        PENDULUM_XML, schema, setup, {"upper": "acc_upper", "lower": "acc_lower"}, {"ankle": "f_lower"}, 300
-    )
+    out, expected = compare_with_sensors(PENDULUM_XML, "upper", "lower", setup, 300)
     # a real dynamic case: accelerations vary far from 1 g
     acc = np.linalg.norm(out.bodies["lower"]["acceleration"], axis=1)
     assert acc.max() - acc.min() > 3 * G
 
 
 def test_chain_hitting_the_ground_matches_sensors_through_impact():
-    schema = {
-        "segments": {"lower_leg_l": {"body": "shin"}, "foot_l": {"body": "foot"}},
-        "joints": {"ankle_l": {"joint": "ankle"}},
-    }
-
     def setup(model, data):
         data.qvel[:6] = [0.5, 0.0, -1.0, 0.0, 3.0, 0.0]
 
-    out, _ = compare_with_sensors(
-        CHAIN_XML, schema, setup, {"shin": "acc_shin", "foot": "acc_foot"}, {"ankle": "f_ankle"}, 250
-    )
+    out, _ = compare_with_sensors(CHAIN_XML, "shin", "foot", setup, 250)
     peak = np.linalg.norm(out.bodies["foot"]["acceleration"], axis=1).max()
     assert peak > 5 * G  # the impact happened within the run
 

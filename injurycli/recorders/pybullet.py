@@ -463,16 +463,9 @@ class PyBulletRecorder:
         compression_level : int
             gzip level, 0–9.
 
-        Returns
-        -------
-        pathlib.Path
-            ``path``.
-
-        Raises
-        ------
-        InjuryError
-            If nothing was recorded, or ``dtype`` or ``compression`` is not one
-            of those above.
+        Returns and raises as :func:`injurycli.recorders.writer.write_log`:
+        the path written, or InjuryError for an empty recording or an unknown
+        ``dtype`` or ``compression``.
         """
         data = self._recorded()
         contact: dict[str, dict[str, float]] = {}
