@@ -44,6 +44,19 @@ def test_load_by_path_and_by_text(tmp_path):
     assert load_schema("segments: {head: {body: skull}}").name == "unnamed"
 
 
+def test_schema_keeps_its_text_and_the_recorders_joint_bodies(tmp_path):
+    text = ("segments: {head: {body: head}, chest: {body: thorax}}\n"
+            "joints: {neck: {joint: neck, parent_body: thorax, child_body: upperneck}}\n")
+    path = tmp_path / "neck.yaml"
+    path.write_text(text)
+    neck = load_schema(path).joints["neck"]
+    assert (neck.parent_body, neck.child_body) == ("thorax", "upperneck")
+    assert load_schema(path).text == text
+    assert load_schema("canonical").text == bundled_schemas()["canonical"].read_text()
+    plain = load_schema("segments: {head: {body: h}, chest: {body: c}}\njoints: {neck: {joint: n}}")
+    assert (plain.joints["neck"].parent_body, plain.joints["neck"].child_body) == (None, None)
+
+
 def test_unknown_bundled_name_suggests():
     with pytest.raises(SchemaError, match=r"canonicl: no bundled schema or file .*did you mean 'canonical'"):
         load_schema("canonicl")
