@@ -14,7 +14,8 @@ import h5py  # noqa: E402
 import yaml  # noqa: E402
 
 from injurycli.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
-from injurycli.recorders.mujoco import MujocoRecorder, read_schema  # noqa: E402
+from injurycli.recorders.loading import load_recorder_schema  # noqa: E402
+from injurycli.recorders.mujoco import MujocoRecorder  # noqa: E402
 
 G = 9.81
 SCHEMAS = Path(__file__).resolve().parents[1] / "schemas"
@@ -82,13 +83,27 @@ HANGING_SCHEMA = {
     },
 }
 
+def sensed_leg(worldbody: str, shank: str, foot: str) -> str:
+    """A model of ``worldbody`` at 1 ms steps, with accelerometers at the sites
+    ``<shank>_com`` and ``<foot>_com`` (named ``acc_<body>``) and a force sensor
+    ``f_ankle`` at the site ``<foot>_joint``."""
+    return f"""
+<mujoco>
+  <option timestep="0.001"/>
+  <worldbody>{worldbody}  </worldbody>
+  <sensor>
+    <accelerometer name="acc_{shank}" site="{shank}_com"/>
+    <accelerometer name="acc_{foot}" site="{foot}_com"/>
+    <force name="f_ankle" site="{foot}_joint"/>
+  </sensor>
+</mujoco>
+"""
+
+
 # A double pendulum swinging through large angles, with an accelerometer at
 # each body's centre of mass and a force sensor on the child body; the sites
 # are rotated so that the sensors' frames differ from the bodies'.
-PENDULUM_XML = """
-<mujoco>
-  <option timestep="0.001"/>
-  <worldbody>
+PENDULUM_XML = sensed_leg("""
     <body name="upper" pos="0 0 2">
       <joint name="j1" type="ball"/>
       <inertial pos="0.02 0.01 -0.25" mass="1.5" diaginertia="0.03 0.02 0.01"/>
@@ -100,20 +115,10 @@ PENDULUM_XML = """
         <site name="lower_joint" pos="0.05 0 0.02" euler="0 90 30"/>
       </body>
     </body>
-  </worldbody>
-  <sensor>
-    <accelerometer name="acc_upper" site="upper_com"/>
-    <accelerometer name="acc_lower" site="lower_com"/>
-    <force name="f_lower" site="lower_joint"/>
-  </sensor>
-</mujoco>
-"""
+""", "upper", "lower")
 
 # A free two-body chain dropped onto the floor: contact forces during impact.
-CHAIN_XML = """
-<mujoco>
-  <option timestep="0.001"/>
-  <worldbody>
+CHAIN_XML = sensed_leg("""
     <geom type="plane" size="5 5 0.1"/>
     <body name="shin" pos="0 0 0.25" euler="0 40 0">
       <freejoint/>
@@ -123,17 +128,10 @@ CHAIN_XML = """
         <joint type="hinge" axis="0 1 0" damping="0.1"/>
         <geom type="box" pos="0.05 0 -0.02" size="0.08 0.04 0.02" density="1000"/>
         <site name="foot_com" pos="0.05 0 -0.02" euler="-30 0 70"/>
-        <site name="ankle" pos="0 0 0" euler="45 45 0"/>
+        <site name="foot_joint" pos="0 0 0" euler="45 45 0"/>
       </body>
     </body>
-  </worldbody>
-  <sensor>
-    <accelerometer name="acc_shin" site="shin_com"/>
-    <accelerometer name="acc_foot" site="foot_com"/>
-    <force name="f_ankle" site="ankle"/>
-  </sensor>
-</mujoco>
-"""
+""", "shin", "foot")
 
 SINGLE_PENDULUM_XML = """
 <mujoco>
@@ -210,8 +208,13 @@ def sensor_world(model, data, name: str) -> np.ndarray:
     return data.site_xmat[sensor.objid[0]].reshape(3, 3) @ value
 
 
-def compare_with_sensors(xml, schema, setup, bodies, joints, steps):
-    """Run the recorder and a plain mj_step twin side by side; return both."""
+def compare_with_sensors(xml, shank, foot, setup, steps):
+    """Record a :func:`sensed_leg` model and run a plain mj_step twin side by side; return both."""
+    schema = {
+        "segments": {"lower_leg_l": {"body": shank}, "foot_l": {"body": foot}},
+        "joints": {"ankle_l": {"joint": "ankle"}},
+    }
+    bodies, joints = {shank: f"acc_{shank}", foot: f"acc_{foot}"}, {"ankle": "f_ankle"}
     model, data = compile_(xml)
     twin = mujoco.MjData(model)
     setup(model, data)
@@ -245,30 +248,17 @@ def test_swinging_pendulum_matches_accelerometers_and_force_sensor():
         data.qpos[4] = 1.2
         data.qvel[:] = [1.0, -2.0, 3.0, -4.0]
 
-    schema = {
-        "segments": {"lower_leg_l": {"body": "upper"}, "foot_l": {"body": "lower"}},
-        "joints": {"ankle_l": {"joint": "ankle"}},
-    }
-    out, expected = compare_with_sensors(
-        PENDULUM_XML, schema, setup, {"upper": "acc_upper", "lower": "acc_lower"}, {"ankle": "f_lower"}, 300
-    )
+    out, expected = compare_with_sensors(PENDULUM_XML, "upper", "lower", setup, 300)
     # a real dynamic case: accelerations vary far from 1 g
     acc = np.linalg.norm(out.bodies["lower"]["acceleration"], axis=1)
     assert acc.max() - acc.min() > 3 * G
 
 
 def test_chain_hitting_the_ground_matches_sensors_through_impact():
-    schema = {
-        "segments": {"lower_leg_l": {"body": "shin"}, "foot_l": {"body": "foot"}},
-        "joints": {"ankle_l": {"joint": "ankle"}},
-    }
-
     def setup(model, data):
         data.qvel[:6] = [0.5, 0.0, -1.0, 0.0, 3.0, 0.0]
 
-    out, _ = compare_with_sensors(
-        CHAIN_XML, schema, setup, {"shin": "acc_shin", "foot": "acc_foot"}, {"ankle": "f_ankle"}, 250
-    )
+    out, _ = compare_with_sensors(CHAIN_XML, "shin", "foot", setup, 250)
     peak = np.linalg.norm(out.bodies["foot"]["acceleration"], axis=1).max()
     assert peak > 5 * G  # the impact happened within the run
 
@@ -394,11 +384,12 @@ def test_schema_from_path_and_text(tmp_path):
     text = "segments:\n  head: {body: box}\n"
     path = tmp_path / "s.yaml"
     path.write_text(text)
-    assert read_schema(path) == ({"segments": {"head": {"body": "box"}}}, text)
-    assert read_schema(str(path))[1] == text
-    assert read_schema(text)[0] == {"segments": {"head": {"body": "box"}}}
-    with pytest.raises(SchemaError, match="expected a mapping"):
-        read_schema("missing.yaml")
+    schema, problems = load_recorder_schema(path)
+    assert (schema.segments["head"].body, schema.text, problems) == ("box", text, [])
+    assert load_recorder_schema(str(path))[0].text == text
+    assert load_recorder_schema(text)[0].segments["head"].body == "box"
+    with pytest.raises(SchemaError, match="no bundled schema or file of that name"):
+        load_recorder_schema("missing.yaml")
 
 
 def test_missing_mujoco_gives_install_hint(monkeypatch):
@@ -606,3 +597,30 @@ def test_importing_the_recorder_loads_neither_mujoco_nor_h5py():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, f"pulled in {out.stdout.strip()} {out.stderr}"
+
+
+def test_recorder_takes_a_bundled_schema_by_name(cmu, tmp_path):
+    rec = MujocoRecorder(cmu, mujoco.MjData(cmu), "cmu-humanoid")
+    assert rec.schema.name == "cmu-humanoid"
+    assert rec.joint_chains["neck"].chain == ("thorax", "lowerneck", "upperneck", "head")
+    rec.step(3)
+    rec.save(tmp_path / "log.h5")
+    with h5py.File(tmp_path / "log.h5", "r") as f:
+        assert f.attrs["schema"] == (SCHEMAS / "cmu-humanoid.yaml").read_text()
+
+
+def test_schema_problems_name_the_file_and_key_path(tmp_path):
+    """The schema's own problems (validation) and the model's, in one error."""
+    model, data = compile_(BOX_XML.format(z=1.0))
+    path = tmp_path / "box.yaml"
+    path.write_text("segments:\n  head: {body: box, mass: -2}\n  chest: {body: lid}\nunits: {force: kn}\n")
+    with pytest.raises(SchemaError) as err:
+        MujocoRecorder(model, data, path)
+    assert err.value.problems == [
+        f"{path}: segments.head.mass: must be > 0, found -2",
+        f"{path}: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)",
+        f"{path}: segments.chest.body: no body 'lid' in the MuJoCo model",
+    ]
+    with pytest.raises(SchemaError, match=r"^<schema mapping>: joints\.neck\.axis_frame: must be one of"):
+        MujocoRecorder(model, data, {"segments": {"head": {"body": "box"}, "chest": {"body": "box"}},
+                                     "joints": {"neck": {"joint": "n", "axis_frame": "up"}}})
