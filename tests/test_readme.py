@@ -51,3 +51,16 @@ def test_ci_runs_exactly_the_readmes_test_command():
     main_command = next(c for c in commands if "injury-score samples/" in c)
     sample = main_command.rsplit(" ", 1)[1]
     assert (Path(__file__).resolve().parent.parent / sample).is_file()
+
+
+def test_mujoco_recording_example_runs_and_scores(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    from injurycli import score_file
+
+    monkeypatch.chdir(tmp_path)
+    exec(block("python", "MujocoRecorder"), {})
+    report = score_file(tmp_path / "fall.h5")
+    assert report.schema == "cmu-humanoid"
+    assert all(m.available for m in report.measures.values())
+    # Dropped upright from 3 m, it lands on its feet: the ankles carry the most.
+    assert report.regions["legs"] == max(report.measures[m].value for m in ("D_AL", "D_AR"))
