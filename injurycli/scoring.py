@@ -179,9 +179,7 @@ def character_arrays(
 
     segs: dict[str, SegmentArrays] = {}
     for role, value in segments.items():
-        if role not in SEGMENT_ROLES:
-            raise InputArrayError(f"unknown segment role (known: {', '.join(SEGMENT_ROLES)})",
-                                  key=f"segments.{role}")
+        _known_role(role, SEGMENT_ROLES, "segment")
         seg = as_segment(value)
         out = SegmentArrays()
         if seg.acceleration is not None:
@@ -200,9 +198,7 @@ def character_arrays(
 
     jnts: dict[str, JointArrays] = {}
     for role, value in joints.items():
-        if role not in JOINT_ROLES:
-            raise InputArrayError(f"unknown joint role (known: {', '.join(JOINT_ROLES)})",
-                                  key=f"joints.{role}")
+        _known_role(role, JOINT_ROLES, "joint")
         joint = as_joint(value)
         fp = fc = None
         if joint.force_on_parent is not None:
@@ -231,6 +227,12 @@ def character_arrays(
             out_j.axis_world = aw / norm
         jnts[role] = out_j
     return Character(t, segs, jnts)
+
+
+def _known_role(role: str, known: Iterable[str], kind: str) -> None:
+    if role not in known:
+        raise InputArrayError(f"unknown {kind} role (known: {', '.join(known)})",
+                              key=f"{kind}s.{role}")
 
 
 def _series(value: ArrayLike, width: int, t: np.ndarray, key: str) -> np.ndarray:
