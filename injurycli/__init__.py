@@ -26,13 +26,13 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 
 __all__ = [
     "InjuryError", "Joint", "MeasureResult", "Report", "Segment",
-    "score_arrays", "score_file", "__version__",
+    "check_file", "score_arrays", "score_file", "__version__",
 ]
 
 
 def __getattr__(name: str):
-    # score_file pulls in the readers and the schema: load them only when asked.
-    if name == "score_file":
-        from injurycli.api import score_file
-        return score_file
+    # score_file and check_file pull in the readers and the schema: load them only when asked.
+    if name in ("score_file", "check_file"):
+        from injurycli import api
+        return getattr(api, name)
     raise AttributeError(f"module 'injurycli' has no attribute {name!r}")
