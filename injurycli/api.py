@@ -13,7 +13,9 @@ from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from injurycli.assemble import Assembled, assemble
-from injurycli.errors import InjuryError, SchemaError
+from injurycli.criteria import apply_overrides
+from injurycli.errors import InjuryError, LogError, SchemaError
+from injurycli.logcheck import check_sampling
 from injurycli.inputs import JOINT_ROLES
 from injurycli.readers import LogData, display_name, read_log
 from injurycli.report import Report
@@ -71,7 +73,7 @@ def resolve_schema(log: LogData, schema: Schema | Source | None) -> tuple[Schema
                        f" (bundled: {', '.join(bundled) or 'none'})"])
 
 
-def load_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,
+def load_file(path: Source, *, schema: Schema | Source | None = None,
               stdin: BinaryIO | None = None) -> tuple[Schema, Assembled, list[str]]:
     """Read, resolve the schema of and validate one log.
 
@@ -82,12 +84,14 @@ def load_file(path: Source, *, schema: Schema | Source | None = None, allow_coar
     """
     log = read_log(path, stdin=stdin)
     chosen, warnings = resolve_schema(log, schema)
-    return chosen, assemble(log, chosen, allow_coarse=allow_coarse), warnings
+    return chosen, assemble(log, chosen), warnings
 
 
 def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,
                stdin: BinaryIO | None = None) -> CheckResult:
-    """Validate a log against its schema without scoring it.
+    """Validate a log against its schema without reporting scores.
+
+    The checks are those of :func:`score_file`, the sampling check included.
 
     Raises
     ------
@@ -95,11 +99,11 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
         A :class:`~injurycli.errors.LogError` or
         :class:`~injurycli.errors.SchemaError` naming the file and the channel or key.
     """
-    chosen, data, warnings = load_file(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
+    chosen, data, report = _load_and_score(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
     steps = data.time[1:] - data.time[:-1]
     return CheckResult(file=display_name(path), schema=chosen.name, samples=int(data.time.shape[0]),
                        duration=float(data.time[-1] - data.time[0]), max_step=float(steps.max()),
-                       warnings=warnings + data.warnings)
+                       warnings=report.warnings)
 
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
@@ -121,8 +125,8 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     require_all : bool
         Fail if a measure is not available.
     allow_coarse : bool
-        Score a log sampled coarser than half the shortest enabled window,
-        with a warning and a note on each affected measure.
+        Score a log sampled coarser than half the shortest window of the
+        measures it can supply, with a warning and a note on each affected one.
 
     Returns
     -------
@@ -131,10 +135,25 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     Raises
     ------
     InjuryError
-        For any problem with the log, the schema or the options, naming the file.
+        For any problem with the log, the schema or the options, naming the
+        file; also when the log supplies no measure at all.
     """
+    _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
+                                   allow_coarse=allow_coarse, stdin=stdin)
+    missing = [m for m in report.measures.values() if not m.available and m.reason != DISABLED]
+    if require_all and missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}{more}",
+                          file=report.file)
+    return report
+
+
+def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
+                    hic: str | None = None, allow_coarse: bool, stdin: BinaryIO | None
+                    ) -> tuple[Schema, Assembled, Report]:
+    """Read, validate and score a log; check its sampling against the measures it supplies."""
     name = display_name(path)
-    chosen, data, warnings = load_file(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
+    chosen, data, warnings = load_file(path, schema=schema, stdin=stdin)
     try:
         report = score_arrays(
             data.time, data.segments, data.joints,
@@ -144,22 +163,25 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
             criteria=chosen.criteria,
             hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
             aggregate=aggregate,
-            require_all=False,  # applied below, once reasons name the log where it lacks a role
             file=name,
             schema=chosen.name,
             warnings=warnings + data.warnings,
         )
     except InjuryError as exc:
         raise exc.with_file(name)
-    for mid, notes in data.notes.items():
-        if mid in report.measures:
-            report.measures[mid].notes.extend(notes)
     _blame_log(report, data.absent)
-    missing = [m for m in report.measures.values() if not m.available and m.reason != DISABLED]
-    if require_all and missing:
-        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
-        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}{more}", file=name)
-    return report
+    if not report.available():
+        first = next(m for m in report.measures.values() if m.reason != DISABLED)
+        raise LogError(f"no measure can be computed from this log ({first.id}: {first.reason}, "
+                       "and likewise the others)", file=name)
+    # Only the measures the log supplies decide whether its sampling is fine enough.
+    supplied = [c for c in apply_overrides(chosen.criteria) if report.measures[c.id].available]
+    sampling = check_sampling(data.time, supplied, file=name, key=data.time_channel,
+                              allow_coarse=allow_coarse)
+    report.warnings.extend(sampling.warnings)
+    for mid, note in sampling.notes.items():
+        report.measures[mid].notes.append(note)
+    return chosen, data, report
 
 
 def _blame_log(report: Report, absent: list[str]) -> None:

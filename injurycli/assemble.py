@@ -7,8 +7,8 @@ converts them to SI and builds :class:`~injurycli.inputs.Segment` and
 
 Which channels a mapped role needs: a segment its ``acceleration`` always;
 its ``orientation`` when it is an upper or lower leg (femur and tibia measures)
-or the segment that carries the neck axis (unless the schema names an
-``axis_channel``), and otherwise only if the log has it. A joint needs
+or, when the log has the neck, the segment that carries the neck axis (unless
+the schema names an ``axis_channel``), and otherwise only if the log has it. A joint needs
 ``force_on_parent`` or ``force_on_child``, or both. A mapped role that the log
 lacks entirely is an error, or, with ``missing_roles: unavailable`` (the
 ``canonical`` schema), leaves its measures not available with a warning.
@@ -26,10 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from injurycli.criteria import Criterion, apply_overrides
 from injurycli.errors import LogError
 from injurycli.inputs import JOINT_ROLES, Joint, Segment
-from injurycli.logcheck import check_quaternions, check_sampling, check_series, check_time
+from injurycli.logcheck import check_quaternions, check_series, check_time
 from injurycli.readers import LogData
 from injurycli.schema import Channel, Schema
 
@@ -52,19 +51,17 @@ class Assembled:
     joints : dict of role -> Joint
         Forces (N, 3) N.
     gravity : (3,) float, m/s²
-    criteria : tuple of Criterion
-        The table with the schema's overrides.
+    time_channel : str
+        Where the log keeps the time, for messages.
     warnings : list of str
-    notes : dict of measure id -> list of str
     """
 
     time: np.ndarray
     segments: dict[str, Segment]
     joints: dict[str, Joint]
     gravity: np.ndarray
-    criteria: tuple[Criterion, ...]
+    time_channel: str = "time"
     warnings: list[str] = field(default_factory=list)
-    notes: dict[str, list[str]] = field(default_factory=dict)
     absent: list[str] = field(default_factory=list)
     """Roles the schema maps that the log lacks (``missing_roles: unavailable``)."""
 
@@ -133,7 +130,7 @@ def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[n
     return np.stack(parts, axis=1), _label(channel)
 
 
-def assemble(log: LogData, schema: Schema, *, allow_coarse: bool = False) -> Assembled:
+def assemble(log: LogData, schema: Schema) -> Assembled:
     """Find, check and convert every channel the schema maps.
 
     Raises
@@ -172,7 +169,7 @@ def assemble(log: LogData, schema: Schema, *, allow_coarse: bool = False) -> Ass
                 absent.append(role)
                 continue
             raise missing(log, acc_channel)
-        if ori is None and (role in ORIENTED_ROLES or role == neck_frame):
+        if ori is None and role in ORIENTED_ROLES:
             raise missing(log, ori_channel)
         if ori is not None:
             check_quaternions(ori, time, file=file, key=ori_key)
@@ -216,20 +213,22 @@ def assemble(log: LogData, schema: Schema, *, allow_coarse: bool = False) -> Ass
             axis_world=axis_world,
         )
 
-    criteria = apply_overrides(schema.criteria)
-    sampling = check_sampling(time, criteria, file=file, key=time_channel, allow_coarse=allow_coarse)
+    if neck_frame is not None and "neck" in joints and segments.get(neck_frame) is not None \
+            and segments[neck_frame].orientation is None:
+        raise missing(log, schema.segment_channel(neck_frame, "orientation"))
+    if not segments and not joints:
+        raise LogError(f"none of the roles of schema '{schema.name}' is in the log "
+                       f"(the log has: {_listing(log)})", file=file)
     warnings: list[str] = []
     if absent:
         warnings.append(f"not in the log, so their measures are not available: {', '.join(absent)}")
-    warnings.extend(sampling.warnings)
     return Assembled(
         time=time,
         segments=segments,
         joints=joints,
         gravity=np.asarray(schema.gravity, dtype=float) * a_si,
-        criteria=criteria,
+        time_channel=time_channel,
         warnings=warnings,
-        notes={mid: [note] for mid, note in sampling.notes.items()},
         absent=absent,
     )
 

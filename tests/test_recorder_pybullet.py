@@ -480,7 +480,7 @@ def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
         np.testing.assert_allclose(f["bodies/baseLink/orientation"][-1], xyzw, atol=1e-12)   # xyzw
         assert f["bodies/baseLink"].attrs["mass"] == pytest.approx(1e3 * mass)              # g
         assert f.attrs["schema"] == schema
-    _, log, _ = load_file(path, allow_coarse=True)   # 2 ms steps: too coarse to score, fine to read
+    _, log, _ = load_file(path)   # 2 ms steps: too coarse to score, fine to read
     recorded = rec.arrays()
     np.testing.assert_allclose(log.time, recorded["time"], rtol=1e-12)
     np.testing.assert_allclose(log.segments["pelvis"].acceleration,
