@@ -32,6 +32,7 @@ from injurycli.criteria import MEASURE_IDS, apply_overrides
 from injurycli.errors import InjuryError, SchemaError
 from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.units import UNITS
+from injurycli.yamlio import load_yaml
 
 Channel = str | tuple[str, ...]
 """A log channel: one path (an (N, k) dataset, or CSV columns ``<path>.x`` ...),
@@ -312,7 +313,7 @@ def parse_schema(text: str, *, source: str = "<schema text>", default_name: str 
     x.yaml: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)
     """
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""

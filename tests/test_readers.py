@@ -157,3 +157,12 @@ def test_csv_and_hdf5_hold_the_same_numbers(tmp_path_factory, values):
     a, _ = find(from_csv, "bodies/head/acceleration", VECTOR)
     b, _ = find(from_h5, "bodies/head/acceleration", VECTOR)
     assert np.array_equal(a, values) and np.array_equal(b, values)
+
+
+def test_csv_attribute_lines_read_exponent_numbers():
+    from injurycli.readers.csv import read_csv_bytes
+
+    log = read_csv_bytes(b"# bodies/upper_leg_l/mass: 7e0\n# bodies/upper_leg_l/long_axis: [0, 1e0, 0]\n"
+                         b"time,a.x\n0,1\n0.1,2\n", "x.csv")
+    assert log.attr("bodies/upper_leg_l", "mass") == 7.0
+    assert log.attr("bodies/upper_leg_l", "long_axis") == [0, 1.0, 0]

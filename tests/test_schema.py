@@ -201,3 +201,13 @@ def test_kinematic_accelerations_use_the_schema_gravity(run, tmp_path):
                       "segments: {chest: {body: chest}}\n")
     _, rec = run.json("--schema", schema, write_h5(tmp_path / "k.h5", log))
     assert rec["measures"]["D_C"]["peak"] == pytest.approx(2.0)
+
+
+def test_numbers_in_exponent_form_are_numbers():
+    # YAML 1.1 would read 1e-3 and -9.81e0 as strings; schema authors mean numbers.
+    schema = parse_schema("gravity: [0, 0, -9.81e0]\n"
+                          "segments: {upper_leg_l: {body: f, mass: 7e0, long_axis: [0, 1E0, 0]}}\n"
+                          "criteria: {D_C: {window: 3e-3, iarv: 6e1}}\n", source="x.yaml")
+    assert schema.gravity[2] == -9.81
+    assert schema.segments["upper_leg_l"].mass == 7.0
+    assert schema.criteria["D_C"] == {"window": 0.003, "iarv": 60.0}

@@ -15,6 +15,7 @@ import numpy as np
 
 from injurycli.errors import LogError
 from injurycli.readers import LogData
+from injurycli.yamlio import load_yaml
 
 
 def read_csv_bytes(data: bytes, name: str) -> LogData:
@@ -83,7 +84,7 @@ def _floats(cells: np.ndarray, column: str, name: str) -> np.ndarray:
 
 
 def _comment_attr(line: str, attrs: dict[str, dict]) -> None:
-    import yaml
+    import yaml  # for its error type
 
     content = line.lstrip("#").strip()
     key, sep, raw = content.partition(":")
@@ -91,7 +92,7 @@ def _comment_attr(line: str, attrs: dict[str, dict]) -> None:
     if not sep or not key or " " in key:
         return  # a plain comment
     try:
-        value = yaml.safe_load(raw.strip()) if raw.strip() else ""
+        value = load_yaml(raw.strip()) if raw.strip() else ""
     except yaml.YAMLError:
         value = raw.strip()
     group, _, attr = key.strip("/").rpartition("/")

@@ -16,6 +16,7 @@ from typing import Any, Iterable, Mapping
 from injurycli.errors import SchemaError
 from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.schema import JointSpec, Schema, SegmentSpec, parse_schema, read_schema_text
+from injurycli.yamlio import load_yaml
 
 SchemaLike = Schema | str | os.PathLike[str] | Mapping[str, Any]
 """A schema as a recorder takes it: a :class:`~injurycli.schema.Schema`, a bundled
@@ -74,7 +75,7 @@ def load_recorder_schema(spec: SchemaLike) -> tuple[Schema, list[str]]:
         import yaml
 
         try:
-            data = yaml.safe_load(text)
+            data = load_yaml(text)
         except yaml.YAMLError:
             raise exc from None
         if not isinstance(data, dict):

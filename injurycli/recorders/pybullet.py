@@ -98,6 +98,7 @@ from injurycli.inputs import JOINT_ROLES
 from injurycli.recorders.loading import SchemaLike, load_recorder_schema, raise_problems
 from injurycli.recorders.writer import to_schema_convention, write_log
 from injurycli.schema import Schema, bundled_schemas
+from injurycli.yamlio import load_yaml
 
 if TYPE_CHECKING:  # pragma: no cover
     from types import ModuleType
@@ -481,6 +482,4 @@ class PyBulletRecorder:
 
 def _declares_gravity(schema: Schema) -> bool:
     """Whether the schema's text gives ``gravity`` (else it is the schema default)."""
-    import yaml
-
-    return "gravity" in (yaml.safe_load(schema.text) or {})
+    return "gravity" in (load_yaml(schema.text) or {})
