@@ -226,7 +226,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         time=time,
         segments=segments,
         joints=joints,
-        gravity=np.asarray(schema.gravity, dtype=float) * a_si,
+        gravity=np.asarray(schema.gravity_si(), dtype=float),
         time_channel=time_channel,
         warnings=warnings,
         absent=absent,

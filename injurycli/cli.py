@@ -8,6 +8,7 @@ schema that could not be scored. Every log is attempted; the worst status wins.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -65,7 +66,10 @@ def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequenc
         try:
             limit = float(number)
         except ValueError:
-            raise click.BadParameter(f"{text!r}: expected a number X or NAME=X", ctx=ctx, param=param) from None
+            limit = math.nan
+        if not math.isfinite(limit):
+            raise click.BadParameter(f"{text!r}: expected a finite number X or NAME=X", ctx=ctx,
+                                     param=param) from None
         if target is not None and target not in known:
             from injurycli.schema import did_you_mean
             raise click.BadParameter(

@@ -142,6 +142,11 @@ class Schema:
         """The factor that converts this schema's unit of ``quantity`` to SI."""
         return UNITS[quantity][self.units[quantity]]
 
+    def gravity_si(self) -> tuple[float, float, float]:
+        """The gravity vector in m/s² (``gravity`` itself is in ``units.acceleration``)."""
+        f = self.factor("acceleration")
+        return (self.gravity[0] * f, self.gravity[1] * f, self.gravity[2] * f)
+
     def segment_channel(self, role: str, kind: str) -> Channel:
         """The log name of a segment role's channel (``acceleration``, ...)."""
         spec = self.segments[role]

@@ -466,7 +466,7 @@ def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
     p.resetBaseVelocity(body, [0, 0, 0], [0.3, 0.2, -0.1], physicsClientId=client)
     schema = ("segments: {pelvis: {body: baseLink}}\n"
               "units: {time: ms, acceleration: g, force: kN, mass: g}\n"
-              "acceleration: kinematic\ngravity: [0, 0, -9.81]\nquaternion: xyzw\n"
+              f"acceleration: kinematic\ngravity: [0, 0, {-G / 9.80665!r}]\nquaternion: xyzw\n"  # in g
               "channels: {acceleration: 'bodies/{body}/linacc'}\n")
     rec = PyBulletRecorder(body, schema, client=client)
     rec.step(10)

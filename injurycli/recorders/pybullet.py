@@ -317,9 +317,10 @@ class PyBulletRecorder:
         """
         dt, g, _ = self._engine()
         if self.schema.acceleration == "kinematic" and self._gravity_declared \
-                and not np.allclose(self.schema.gravity, g, rtol=1e-6, atol=1e-9):
+                and not np.allclose(self.schema.gravity_si(), g, rtol=1e-6, atol=1e-9):
             raise InjuryError(f"a kinematic log needs the schema's gravity to be the engine's, "
-                              f"{g.tolist()}; found {list(self.schema.gravity)}", key="gravity")
+                              f"{g.tolist()} m/s^2; found {list(self.schema.gravity_si())} m/s^2",
+                              key="gravity")
         states = self._link_states()
         velocities = self._velocities(states)
         for name, index in self._plan.bodies.items():

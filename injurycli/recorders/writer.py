@@ -131,10 +131,10 @@ def write_log(
     if len(time) == 0:
         raise InjuryError("nothing recorded yet", file=os.fspath(path))
     gravity = np.asarray(gravity, dtype=float)
-    if schema.acceleration == "kinematic" and not np.allclose(schema.gravity, gravity, rtol=0, atol=1e-9):
-        engine = gravity.tolist() if gravity.ndim == 1 else "the engine's"
+    if schema.acceleration == "kinematic" and not np.allclose(schema.gravity_si(), gravity, rtol=0, atol=1e-9):
+        engine = f"{gravity.tolist()} m/s^2" if gravity.ndim == 1 else "the engine's"
         warnings.warn(
-            f"schema gravity {list(schema.gravity)} differs from {engine};"
+            f"schema gravity {list(schema.gravity_si())} m/s^2 differs from {engine};"
             " a reader converting this kinematic log to proper acceleration will use the schema's",
             stacklevel=3,
         )
