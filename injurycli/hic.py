@@ -130,10 +130,6 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
     if not np.any(jmax > np.arange(n)):
         return HicResult(0.0, float(t[0]), float(t[1]))
     step = float(np.min(np.diff(t)))
-    peak = float(np.max(a))
-    if peak == 0.0:
-        return HicResult(0.0, float(t[0]), float(t[1]))
-    scale = 1.0 / (peak * window)  # integrals * scale <= 1
 
     best, best_i, best_j = -np.inf, 0, 1
 
@@ -165,18 +161,14 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
     while i0.size:
         # Every window of a tile has an integral <= c[j1'] - c[i0] (|a| >= 0) and a
         # length >= t[j0] - t[i1]; HIC = L**-1.5 * I**2.5 gives the bound.
-        # Compared as bound**2 = I**5 / L**3, in units of the largest integral
-        # a window can have, which needs no fractional powers.
         top = np.minimum(j1, jmax[i1])
-        integral = (c[top] - c[i0]) * scale
         shortest = np.maximum(t[j0] - t[i1], step)
-        i2 = integral * integral
-        bound2 = i2 * i2 * integral / (shortest * shortest * shortest)
-        few = min(64, bound2.size)
-        pick = np.argpartition(bound2, bound2.size - few)[bound2.size - few:]
+        bound = (c[top] - c[i0]) ** 2.5 / shortest ** 1.5
+        few = min(64, bound.size)
+        pick = np.argpartition(bound, bound.size - few)[bound.size - few:]
         pick = pick[np.minimum(j1[pick], jmax[i0[pick]]) > i0[pick]]
         consider(i0[pick], np.minimum(j1[pick], jmax[i0[pick]]))
-        keep = bound2 >= (best * scale ** 2.5) ** 2 * (1.0 - _PRUNE_RTOL)
+        keep = bound >= best * (1.0 - _PRUNE_RTOL)
         i0, i1, j0, j1 = i0[keep], i1[keep], j0[keep], j1[keep]
         single = (i0 == i1) & (j0 == j1)
         ok = single & (j0 > i0) & (j0 <= jmax[i0])
