@@ -7,6 +7,7 @@ A schema (or a caller) may override ``window`` and ``iarv`` per measure, or set
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, replace
 from functools import lru_cache
@@ -112,8 +113,9 @@ def apply_overrides(
         for key, value in change.items():
             path = f"criteria.{mid}.{key}"
             if key in ("window", "iarv"):
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-                    problems.append(f"{path}: must be a number > 0, found {value!r}")
+                if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                        or not (value > 0 and math.isfinite(value)):
+                    problems.append(f"{path}: must be a finite number > 0, found {value!r}")
                 else:
                     fields[key] = float(value)
             elif key == "enabled":

@@ -416,6 +416,9 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[tuple[str, str]]:
     joints = _mapping(data.get("joints"))
     for role, seg in segments.items():
         seg = _mapping(seg)
+        mass = seg.get("mass")
+        if _is_number(mass) and mass > 0 and not math.isfinite(mass):
+            problems.append((f"segments.{role}.mass", f"must be finite, found {mass!r}"))
         if _is_vec3(seg.get("long_axis")):
             problems.extend(_axis_problems(f"segments.{role}.long_axis", seg["long_axis"]))
         for kind, channel in _mapping(seg.get("columns")).items():

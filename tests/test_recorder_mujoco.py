@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -446,14 +447,16 @@ def test_saved_log_follows_the_schema_units_order_and_kind(tmp_path):
         "segments: {head: {body: box}}\n"
         "units: {time: ms, acceleration: g, force: kN, mass: g}\n"
         "acceleration: kinematic\n"
-        "gravity: [0, 0, -9.81]\n"
+        f"gravity: [0, 0, {-G / 9.80665!r}]\n"  # in the schema's unit, g
         "quaternion: xyzw\n"
         "channels: {acceleration: 'bodies/{body}/linacc'}\n"
     )
     rec = MujocoRecorder(model, data, schema)
     rec.step(10)
     path = tmp_path / "log.h5"
-    rec.save(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the schema's gravity is the model's: no warning
+        rec.save(path)
     with h5py.File(path, "r") as f:
         np.testing.assert_allclose(f["time"][:], np.arange(10) * 2.0)  # ms
         np.testing.assert_allclose(f["bodies/box/linacc"][:], np.tile([0, 0, -G / 9.80665], (10, 1)), atol=1e-9)

@@ -211,3 +211,14 @@ def test_numbers_in_exponent_form_are_numbers():
     assert schema.gravity[2] == -9.81
     assert schema.segments["upper_leg_l"].mass == 7.0
     assert schema.criteria["D_C"] == {"window": 0.003, "iarv": 60.0}
+
+
+@pytest.mark.parametrize("text,line", [
+    ("segments: {head: {body: h, mass: .inf}}", "x.yaml: segments.head.mass: must be finite, found inf"),
+    ("segments: {head: {body: h}}\ncriteria: {D_C: {window: .inf}}",
+     "x.yaml: criteria.D_C.window: must be a finite number > 0, found inf"),
+])
+def test_infinite_numbers_are_schema_errors(text, line):
+    with pytest.raises(SchemaError) as exc:
+        parse_schema(text, source="x.yaml")
+    assert line in exc.value.problems
