@@ -74,8 +74,10 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
     mode : {"standard", "fixed"}
         ``"standard"``: all sample-pair windows up to W (FMVSS 208).
         ``"fixed"``: windows of exactly W anywhere in the log (paper eq. 2),
-        edges interpolated as in :func:`injurycli.window.window_max`; never
-        larger than the standard value.
+        edges interpolated as in :func:`injurycli.window.window_max`. Never
+        larger than the standard value when W is a whole number of steps;
+        otherwise its interpolated edges reach further than any pair of
+        samples within W can, and it may be (by less than a step's share).
 
     Returns
     -------

@@ -129,6 +129,15 @@ def test_fixed_window_of_a_constant_pulse_longer_than_w():
     assert hic(t, a, HIC15, mode="fixed").value == pytest.approx(50.0 ** 2.5 * HIC15, rel=1e-12)
 
 
+def test_off_grid_the_fixed_window_spans_exactly_w_and_sample_pairs_do_not():
+    # 100 g held, 0.7 ms steps: the longest sample pair within 15 ms spans
+    # 21 steps = 14.7 ms, while the fixed window spans 15 ms exactly.
+    t = np.arange(60) * 0.0007
+    a = np.full(60, 100.0)
+    assert hic(t, a, HIC15).value == pytest.approx(100.0 ** 2.5 * 0.0147, rel=1e-12)
+    assert hic(t, a, HIC15, mode="fixed").value == pytest.approx(100.0 ** 2.5 * 0.015, rel=1e-12)
+
+
 def test_rejects_negative_or_misshaped_input():
     t = np.arange(10) / 1e4
     with pytest.raises(InputArrayError):
