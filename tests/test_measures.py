@@ -8,6 +8,7 @@ import pytest
 from injurycli import InjuryError, score_arrays
 from injurycli.criteria import MEASURE_IDS
 from injurycli.errors import InputArrayError
+from injurycli.window import window_max
 
 G = 9.80665
 DT = 1e-4
@@ -126,7 +127,13 @@ def test_same_situation_in_a_rotated_segment_frame_and_either_quaternion_order(t
     for r in (base, turned, xyzw, negated):
         for mid in ("D_FAL", "D_FPL"):
             assert r.measures[mid].value == pytest.approx(base.measures[mid].value, rel=1e-9)
-    from injurycli.window import window_max
+    # The tibia, the same way.
+    tibia = [score_arrays(time, {"lower_leg_r": dict(femur_inputs(qq, uu, a), mass=3.0)},
+                          quaternion=order).measures["D_TR"]
+             for qq, uu, order in ((q, u, "wxyz"), (q2, u2, "wxyz"), (q[[1, 2, 3, 0]], u, "xyzw"))]
+    expected = window_max(time, 3.0 * np.abs(a @ u_world / np.linalg.norm(u_world)) / 1e3, 0.010)
+    for m in tibia:
+        assert m.peak == pytest.approx(expected.average, rel=1e-9)
     assert base.measures["D_FAL"].peak == pytest.approx(
         window_max(time, axial, 0.010).average, rel=1e-9)
 
@@ -169,6 +176,30 @@ def test_neck_axis_follows_the_head_orientation_and_frames_agree(time):
                       quaternion="xyzw")
     assert r2.measures["D_NC"].value == pytest.approx(r.measures["D_NC"].value, rel=1e-12)
     assert r3.measures["D_NC"].value == pytest.approx(r.measures["D_NC"].value, rel=1e-12)
+
+
+def test_neck_in_a_turned_head_frame_with_the_axis_turned_back(time):
+    # Head upright (neck axis world +z), forces with a sideways part. Describing the
+    # head in a frame turned by p (orientation q p, axis p^-1 y) changes nothing.
+    rng = np.random.default_rng(4)
+    q = axis_angle([1, 0, 0], np.pi / 2)               # local y -> world z
+    on_head = np.outer(pulse(1.0, length=400), [300.0, -200.0, 2500.0])
+    on_chest = -1.3 * on_head + rng.normal(0, 50, (N, 3))
+    y_world = matrix(q) @ [0, 1, 0]
+    proj_h, proj_c = on_head @ y_world / 1e3, on_chest @ y_world / 1e3
+    compression = np.maximum(proj_h, 0) - np.minimum(proj_c, 0)
+    tension = np.maximum(proj_c, 0) - np.minimum(proj_h, 0)
+    p = axis_angle(rng.normal(size=3), 0.9)
+    q_turned = qmul(q, p)[0]
+    axis_turned = matrix(p * [1, -1, -1, -1]) @ [0, 1, 0]
+    for quat, axis, order in ((q, [0, 1, 0], "wxyz"), (q_turned, axis_turned, "wxyz"),
+                              (q_turned[[1, 2, 3, 0]], axis_turned, "xyzw")):
+        segs = {"head": {"acceleration": np.zeros((N, 3)), "orientation": np.tile(quat, (N, 1))},
+                "chest": {"acceleration": np.zeros((N, 3))}}
+        r = score_arrays(time, segs, {"neck": {"force_on_child": on_head, "force_on_parent": on_chest,
+                                               "axis": axis}}, quaternion=order)
+        assert r.measures["D_NC"].peak == pytest.approx(window_max(time, compression, 0.030).average, rel=1e-9)
+        assert r.measures["D_NT"].peak == pytest.approx(window_max(time, tension, 0.035).average, rel=1e-9)
 
 
 def test_neck_axis_in_the_parent_frame(time):
@@ -216,6 +247,18 @@ def test_unavailable_measures_say_why(time):
     assert r.measures["D_H"].available and r.measures["D_C"].available
     with pytest.raises(InjuryError, match="not available"):
         score_arrays(time, segs, require_all=True)
+
+
+@pytest.mark.parametrize("iarv", [0.5, 3.0, 60.0, 250.0])
+def test_a_measure_is_inversely_proportional_to_its_iarv(time, iarv):
+    rng = np.random.default_rng(int(iarv * 10))
+    a = rng.normal(0, 40 * G, (N, 3))
+    segs = {"chest": {"acceleration": a}, "head": {"acceleration": a}}
+    base = score_arrays(time, segs)
+    r = score_arrays(time, segs, criteria={"D_C": {"iarv": iarv}, "D_H": {"iarv": iarv}})
+    for mid, default in (("D_C", 60.0), ("D_H", 700.0)):
+        assert r.measures[mid].value == pytest.approx(base.measures[mid].value * default / iarv, rel=1e-12)
+        assert r.measures[mid].peak == base.measures[mid].peak
 
 
 def test_overrides_and_disabling(time):

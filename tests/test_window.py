@@ -104,17 +104,15 @@ signal = st.lists(st.floats(0.0, 1e3, allow_nan=False), min_size=2, max_size=80)
 
 
 @settings(max_examples=50, deadline=None)
-@given(signal, st.floats(0.01, 100.0), st.floats(0.1, 50.0), st.floats(-10.0, 10.0),
-       st.integers(1, 40), st.integers(2, 4))
-def test_properties(values, k, c, shift, steps, multiple):
+@given(signal, st.floats(0.01, 100.0), st.floats(-10.0, 10.0), st.integers(1, 40), st.integers(2, 4))
+def test_properties(values, k, shift, steps, multiple):
     v = np.array(values)
     dt = 5e-4
     t = np.arange(v.size) * dt
     w = steps * dt
     base = window_max(t, v, w)
-    # linear in the signal, inversely proportional to c
+    # linear in the signal (inverse proportion to c: test_measures, through score_arrays)
     assert window_max(t, k * v, w).average == pytest.approx(k * base.average, rel=1e-9, abs=1e-12)
-    assert base.measure(c) == pytest.approx(base.average / c)
     # a time shift changes nothing but the window's place
     shifted = window_max(t + shift, v, w)
     assert shifted.average == pytest.approx(base.average, rel=1e-9, abs=1e-12)
