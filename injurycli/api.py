@@ -20,7 +20,7 @@ from injurycli.inputs import JOINT_ROLES
 from injurycli.readers import LogData, display_name, read_log
 from injurycli.report import Report
 from injurycli.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
-from injurycli.scoring import DISABLED, score_arrays
+from injurycli.scoring import DISABLED, require_all_available, score_arrays
 
 DEFAULT_SCHEMA = "canonical"
 
@@ -140,11 +140,8 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     """
     _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
                                    allow_coarse=allow_coarse, stdin=stdin)
-    missing = [m for m in report.measures.values() if not m.available and m.reason != DISABLED]
-    if require_all and missing:
-        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
-        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}{more}",
-                          file=report.file)
+    if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
+        require_all_available(report)
     return report
 
 

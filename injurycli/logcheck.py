@@ -15,7 +15,8 @@ from typing import Iterable
 import numpy as np
 
 from injurycli.criteria import Criterion
-from injurycli.errors import LogError
+from injurycli.errors import InputArrayError, LogError
+from injurycli.window import check_time as core_check_time
 
 QUATERNION_TOLERANCE = 0.01
 """How far from 1 a quaternion's length may be before the log is rejected
@@ -63,23 +64,10 @@ def check_time(time: np.ndarray, *, file: str, key: str = "time") -> np.ndarray:
     """
     time = np.asarray(time)
     check_numeric(time, file=file, key=key)
-    if time.ndim != 1:
-        raise LogError(f"wrong shape: expected (N,), found {time.shape}", file=file, key=key)
-    if time.shape[0] < 2:
-        raise LogError(f"needs at least 2 samples, found {time.shape[0]} (empty or truncated log)",
-                       file=file, key=key)
-    time = time.astype(float)
-    bad = np.flatnonzero(~np.isfinite(time))
-    if bad.size:
-        i = int(bad[0])
-        raise LogError(f"not finite ({time[i]}) at sample {i}", file=file, key=key)
-    steps = np.diff(time)
-    bad = np.flatnonzero(steps <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise LogError(f"not strictly increasing at sample {i} (t = {time[i]:.6g} s, after {time[i - 1]:.6g} s)",
-                       file=file, key=key)
-    return time
+    try:
+        return core_check_time(time, key)
+    except InputArrayError as exc:
+        raise LogError(exc.message, file=file, key=key) from None
 
 
 def check_series(arr: np.ndarray, width: int, time: np.ndarray, *, file: str, key: str) -> np.ndarray:

@@ -102,15 +102,22 @@ def score_arrays(
     notes = list(warnings)
     results = {c.id: score_measure(character, c, hic, notes) for c in table}
     notes.extend(assumed_note(role, j) for role, j in character.joints.items() if j.assumed)
-    missing = [m for m in results.values() if not m.available and m.reason != DISABLED]
-    if require_all and missing:
-        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}"
-                          + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""),
-                          file=file)
     values = {k: m.value for k, m in results.items() if m.available}
     region_of = {c.id: c.region for c in table}
-    return Report(results, regions(values, region_of, REGIONS), aggregates(values.values()),
-                  aggregate, notes, file, schema)
+    report = Report(results, regions(values, region_of, REGIONS), aggregates(values.values()),
+                    aggregate, notes, file, schema)
+    if require_all:
+        require_all_available(report)
+    return report
+
+
+def require_all_available(report: Report) -> None:
+    """Raise :class:`InjuryError` if a measure that is not disabled is unavailable."""
+    missing = [m for m in report.measures.values() if not m.available and m.reason != DISABLED]
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}{more}",
+                          file=report.file)
 
 
 DISABLED = "disabled in criteria"

@@ -55,20 +55,29 @@ def check_time(time: ArrayLike, name: str = "time") -> np.ndarray:
     Raises
     ------
     InputArrayError
-        Naming the first bad sample.
+        Keyed ``name``, naming the first bad sample.
+
+    Examples
+    --------
+    >>> check_time([0.0, 0.1, 0.1])
+    Traceback (most recent call last):
+    ...
+    injurycli.errors.InputArrayError: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
     """
     t = np.asarray(time, dtype=float)
-    if t.ndim != 1 or t.size < 2:
-        raise InputArrayError(f"expected shape (N,) with N >= 2, found {t.shape}", key=name)
+    if t.ndim != 1:
+        raise InputArrayError(f"wrong shape: expected (N,), found {t.shape}", key=name)
+    if t.size < 2:
+        raise InputArrayError(f"needs at least 2 samples, found {t.size}", key=name)
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise InputArrayError(f"sample {bad[0]} is not finite ({t[bad[0]]})", key=name)
+        i = int(bad[0])
+        raise InputArrayError(f"not finite ({t[i]}) at sample {i}", key=name)
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
-        i = bad[0] + 1
+        i = int(bad[0]) + 1
         raise InputArrayError(
-            f"not strictly increasing at sample {i} (t = {t[i]:.9g} s after {t[i - 1]:.9g} s)",
-            key=name)
+            f"not strictly increasing at sample {i} (t = {t[i]:.6g} s, after {t[i - 1]:.6g} s)", key=name)
     return t
 
 
