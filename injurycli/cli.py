@@ -233,15 +233,8 @@ def _list_schemas(fmt: str) -> int:
     except InjuryError as exc:
         _say_error(exc)
         return 2
-    if fmt in ("json", "ndjson"):
-        records = [{"name": n, "description": d} for n, d in items]
-        text = (render.to_json(records, several=True) if fmt == "json"
-                else "\n".join(render.to_ndjson_line(r) for r in records))
-    elif fmt == "csv":
-        text = render.to_csv_lines([["name", "description"], *items])
-    else:
-        text = render.schemas_table(items)
-    click.echo(text)
+    records = [{"name": n, "description": d} for n, d in items]
+    click.echo(render.listing(records, fmt, render.schemas_table(items)))
     return 0
 
 
@@ -254,15 +247,6 @@ def _show_criteria(fmt: str, schema: str | None) -> int:
         except InjuryError as exc:
             _say_error(exc)
             return 2
-    records = render.criteria_records(table)
-    if fmt == "json":
-        text = render.to_json(records, several=True)
-    elif fmt == "ndjson":
-        text = "\n".join(render.to_ndjson_line(r) for r in records)
-    elif fmt == "csv":
-        keys = list(records[0])
-        text = render.to_csv_lines([keys, *([render._cell(r[k]) for k in keys] for r in records)])
-    else:
-        text = render.criteria_table(table) + "\n* window estimated by the paper's authors"
-    click.echo(text)
+    click.echo(render.listing(render.criteria_records(table), fmt, render.criteria_table(table)
+                              + "\n* window estimated by the paper's authors"))
     return 0

@@ -217,6 +217,18 @@ def check_table(record: Record) -> str:
             f"{record['duration']:.6g} s, longest step {record['max_step']:.6g} s)")
 
 
+def listing(records: Sequence[Record], fmt: str, table_text: str) -> str:
+    """A list of flat records (schemas, criteria) in ``fmt``; ``table_text`` is the table form."""
+    if fmt == "json":
+        return to_json(records, several=True)
+    if fmt == "ndjson":
+        return "\n".join(to_ndjson_line(r) for r in records)
+    if fmt == "csv":
+        keys = list(records[0]) if records else []
+        return to_csv_lines([keys, *([_cell(r[k]) for k in keys] for r in records)])
+    return table_text
+
+
 def criteria_records(table_: Iterable[Criterion]) -> list[dict[str, Any]]:
     """The criteria table as JSON-ready records."""
     return [{"id": c.id, "region": c.region, "unit": c.unit, "window": c.window, "iarv": c.iarv,
