@@ -490,10 +490,14 @@ def _channel_problems(path: str, channel: Channel, kind: str, *, allowed: tuple[
     problems = []
     for name in names:
         try:
-            fields = {f for _, f, _, _ in string.Formatter().parse(name) if f is not None}
+            parts = [(f, spec, conv) for _, f, spec, conv in string.Formatter().parse(name) if f is not None]
         except ValueError as exc:
             problems.append((path, f"bad template {name!r}: {exc}"))
             continue
+        if any(spec or conv for _, spec, conv in parts):
+            problems.append((path, f"a placeholder takes no format or conversion, found {name!r}"))
+            continue
+        fields = {f for f, _, _ in parts}
         unknown = sorted(fields - set(allowed))
         if unknown:
             hint = f" (only {{{allowed[0]}}} is filled in)" if allowed else " (no placeholders are filled in)"

@@ -222,3 +222,10 @@ def test_infinite_numbers_are_schema_errors(text, line):
     with pytest.raises(SchemaError) as exc:
         parse_schema(text, source="x.yaml")
     assert line in exc.value.problems
+
+
+def test_channel_placeholders_take_no_format_spec():
+    with pytest.raises(SchemaError) as exc:
+        parse_schema("segments: {head: {body: h}}\nchannels: {acceleration: 'b/{body!r}/a'}", source="x.yaml")
+    assert exc.value.problems == [
+        "x.yaml: channels.acceleration: a placeholder takes no format or conversion, found 'b/{body!r}/a'"]
