@@ -8,11 +8,12 @@ with |a| the resultant head acceleration in g, time in s, t1 and t2 sample
 times, the integral by the trapezoid rule, and the window limit inclusive (a
 window of exactly W counts, to a relative tolerance of 1e-9).
 
-The search is exact, not approximate. A window is a pair of samples (i, j);
-writing ``I`` for its integral and ``L`` for its length, HIC = L**-1.5 * I**2.5
-falls with L and rises with I. A tile of pairs, starts in [i0, i1] and ends in
-[j0, j1], holds no window with an integral above c[j1] - c[i0] (|a| >= 0) nor
-one shorter than t[j0] - t[i1]: together they bound every HIC in the tile.
+The search is exact, not approximate. A window is a start sample i and a lag
+k (its end is j = i + k); writing ``I`` for its integral and ``L`` for its
+length, HIC = L**-1.5 * I**2.5 = L * mean**2.5. A tile of windows, starts in
+[i0, i1] and lags in [k0, k1], holds no window with an integral above
+c[i1 + k1] - c[i0] (|a| >= 0) nor one shorter than k0 steps, nor one whose
+mean is above the largest sample: together they bound every HIC in the tile.
 Tiles covering all windows up to W are bounded at once, those that cannot beat
 the best window found so far are dropped, and the rest are halved, level by
 level, down to single windows evaluated exactly. The result is the maximum a
@@ -151,37 +152,42 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
     s = s[np.argpartition(c[jmax[s]] - c[s], s.size - few)[s.size - few:]]
     consider(s, jmax[s])
 
-    # Tiles [i0, i1] x [j0, j1] of (start, end) sample pairs, halved each level.
-    size = 1 << max(0, int(np.ceil(np.log2(max(2, int(np.max(jmax - np.arange(n))))))) - 2)
-    i0 = np.arange(0, n, size)
-    i1 = np.minimum(i0 + size - 1, n - 1)
-    first, last = i0 // size, jmax[i1] // size
-    count = last - first + 1
-    i0, i1 = np.repeat(i0, count), np.repeat(i1, count)
-    j0 = (np.repeat(first, count) + np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)) * size
-    j1 = np.minimum(j0 + size - 1, n - 1)
+    # Tiles of windows: starts i in [i0, i1], lags k = j - i in [k0, k1], halved
+    # each level. Lags rather than ends keep a tile's windows of nearly one length.
+    peak = float(np.max(a)) ** 2.5  # a window's mean is at most the largest sample
+    lags = jmax - np.arange(n)
+    kmax = int(np.max(lags))
+    size = 1 << max(0, int(np.ceil(np.log2(max(2, kmax)))) - 2)
+    starts = np.arange(0, n, size)
+    ends = np.minimum(starts + size - 1, n - 1)
+    reach = np.maximum.reduceat(lags, starts)  # longest lag of any start in the block
+    count = (reach + size - 1) // size  # lag blocks [1, size], [size + 1, 2 size], ...
+    i0, i1 = np.repeat(starts, count), np.repeat(ends, count)
+    k0 = (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)) * size + 1
+    k1 = k0 + size - 1
     while i0.size:
-        # Every window of a tile has an integral <= c[j1'] - c[i0] (|a| >= 0) and a
-        # length >= t[j0] - t[i1]; HIC = L**-1.5 * I**2.5 gives the bound.
-        top = np.minimum(j1, jmax[i1])
-        shortest = np.maximum(t[j0] - t[i1], step)
-        bound = (c[top] - c[i0]) ** 2.5 / shortest ** 1.5
+        # A tile's windows have integrals <= c[i1 + k1] - c[i0] (|a| >= 0, ends
+        # within reach), lengths >= t[i0 + k0] - t[i1] and >= k0 shortest steps,
+        # and lengths <= t[i1 + k1] - t[i0] with means <= the largest sample.
+        top = np.minimum(i1 + k1, jmax[i1])
+        shortest = np.maximum(np.maximum(t[np.minimum(i0 + k0, n - 1)] - t[i1], 0.0), k0 * step)
+        bound = np.minimum((c[top] - c[i0]) ** 2.5 / shortest ** 1.5, (t[top] - t[i0]) * peak)
         few = min(64, bound.size)
         pick = np.argpartition(bound, bound.size - few)[bound.size - few:]
-        pick = pick[np.minimum(j1[pick], jmax[i0[pick]]) > i0[pick]]
-        consider(i0[pick], np.minimum(j1[pick], jmax[i0[pick]]))
+        pick = pick[i0[pick] + k0[pick] <= jmax[i0[pick]]]
+        consider(i0[pick], np.minimum(i0[pick] + k1[pick], jmax[i0[pick]]))
         keep = bound >= best * (1.0 - _PRUNE_RTOL)
-        i0, i1, j0, j1 = i0[keep], i1[keep], j0[keep], j1[keep]
-        single = (i0 == i1) & (j0 == j1)
-        ok = single & (j0 > i0) & (j0 <= jmax[i0])
-        consider(i0[ok], j0[ok])
-        i0, i1, j0, j1 = i0[~single], i1[~single], j0[~single], j1[~single]
-        # Halve both sides (a side of one sample stays whole).
-        im, jm = (i0 + i1) // 2, (j0 + j1) // 2
+        i0, i1, k0, k1 = i0[keep], i1[keep], k0[keep], k1[keep]
+        single = (i0 == i1) & (k0 == k1)
+        ok = single & (i0 + k0 <= jmax[i0])
+        consider(i0[ok], i0[ok] + k0[ok])
+        i0, i1, k0, k1 = i0[~single], i1[~single], k0[~single], k1[~single]
+        # Halve both sides (a side of one sample or lag stays whole).
+        im, km = (i0 + i1) // 2, (k0 + k1) // 2
         ia = np.concatenate([i0, i0, im + 1, im + 1])
         ib = np.concatenate([im, im, i1, i1])
-        ja = np.concatenate([j0, jm + 1, j0, jm + 1])
-        jb = np.concatenate([jm, j1, jm, j1])
-        live = (ia <= ib) & (ja <= jb) & (jb > ia) & (ja <= jmax[ib])
-        i0, i1, j0, j1 = ia[live], ib[live], ja[live], jb[live]
+        ka = np.concatenate([k0, km + 1, k0, km + 1])
+        kb = np.concatenate([km, k1, km, k1])
+        live = (ia <= ib) & (ka <= kb) & (ia + ka <= jmax[ib])
+        i0, i1, k0, k1 = ia[live], ib[live], ka[live], kb[live]
     return HicResult(best, float(t[best_i]), float(t[best_j]))
