@@ -64,3 +64,16 @@ def test_mujoco_recording_example_runs_and_scores(tmp_path, monkeypatch):
     assert all(m.available for m in report.measures.values())
     # Dropped upright from 3 m, it lands on its feet: the ankles carry the most.
     assert report.regions["legs"] == max(report.measures[m].value for m in ("D_AL", "D_AR"))
+
+
+def test_json_example_is_what_the_sample_gives():
+    import json
+
+    from injurycli import score_file
+
+    example = json.loads(block("json", '"file"'))
+    sample = Path(__file__).resolve().parent.parent / example["file"]
+    record = score_file(sample).to_dict()
+    record["file"] = example["file"]
+    record["measures"] = {k: record["measures"][k] for k in example["measures"]}
+    assert json.loads(json.dumps(record)) == example  # the README shows real output
