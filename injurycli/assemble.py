@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -30,7 +29,7 @@ from injurycli.errors import LogError
 from injurycli.inputs import JOINT_ROLES, Joint, Segment
 from injurycli.logcheck import check_quaternions, check_series, check_time
 from injurycli.readers import LogData
-from injurycli.schema import Channel, Schema
+from injurycli.schema import Channel, Schema, is_number
 
 VECTOR = ("x", "y", "z")
 ORIENTED_ROLES = ("upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r")
@@ -245,7 +244,7 @@ def _attr_mass(log: LogData, group: str) -> float | None:
     value = log.attr(group, "mass")
     if value is None:
         return None
-    if not _is_number(value) or not value > 0 or not math.isfinite(value):
+    if not is_number(value) or not value > 0 or not math.isfinite(value):
         raise LogError(f"attribute mass must be a number > 0, found {value!r}", file=log.file, key=group)
     return float(value)
 
@@ -254,13 +253,9 @@ def _attr_axis(log: LogData, group: str) -> list[float] | None:
     value = log.attr(group, "long_axis")
     if value is None:
         return None
-    ok = (isinstance(value, (list, tuple)) and len(value) == 3 and all(_is_number(v) for v in value)
+    ok = (isinstance(value, (list, tuple)) and len(value) == 3 and all(is_number(v) for v in value)
           and all(math.isfinite(v) for v in value) and any(v != 0 for v in value))
     if not ok:
         raise LogError(f"attribute long_axis must be 3 finite numbers, not all zero, found {value!r}",
                        file=log.file, key=group)
     return [float(v) for v in value]
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)

@@ -417,7 +417,7 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[tuple[str, str]]:
     for role, seg in segments.items():
         seg = _mapping(seg)
         mass = seg.get("mass")
-        if _is_number(mass) and mass > 0 and not math.isfinite(mass):
+        if is_number(mass) and mass > 0 and not math.isfinite(mass):
             problems.append((f"segments.{role}.mass", f"must be finite, found {mass!r}"))
         if _is_vec3(seg.get("long_axis")):
             problems.extend(_axis_problems(f"segments.{role}.long_axis", seg["long_axis"]))
@@ -459,12 +459,13 @@ def _mapping(value: Any) -> Mapping[str, Any]:
     return value if isinstance(value, dict) else {}
 
 
-def _is_number(x: Any) -> bool:
+def is_number(x: Any) -> bool:
+    """A real number (int or float), not a bool."""
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def _is_vec3(value: Any) -> bool:
-    return isinstance(value, list) and len(value) == 3 and all(_is_number(v) for v in value)
+    return isinstance(value, list) and len(value) == 3 and all(is_number(v) for v in value)
 
 
 def _is_channel(value: Any) -> bool:

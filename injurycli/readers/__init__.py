@@ -130,25 +130,26 @@ def _looks_hdf5_name(path: Path) -> bool:
     return path.suffix.lower() in (".h5", ".hdf5", ".hdf")
 
 
-def _has_hdf5_signature(path: Path, size: int) -> bool:
+def _signature_offsets(size: int) -> list[int]:
     # An HDF5 file with a user block has its signature at 512, 1024, 2048, ...
+    offsets, offset = [], 512
+    while offset + 8 <= size:
+        offsets.append(offset)
+        offset *= 2
+    return offsets
+
+
+def _has_hdf5_signature(path: Path, size: int) -> bool:
     with path.open("rb") as fh:
-        offset = 512
-        while offset + 8 <= size:
+        for offset in _signature_offsets(size):
             fh.seek(offset)
             if fh.read(8) == HDF5_SIGNATURE:
                 return True
-            offset *= 2
     return False
 
 
 def _signature_in(data: bytes) -> bool:
-    offset = 512
-    while offset + 8 <= len(data):
-        if data[offset:offset + 8] == HDF5_SIGNATURE:
-            return True
-        offset *= 2
-    return False
+    return any(data[o:o + 8] == HDF5_SIGNATURE for o in _signature_offsets(len(data)))
 
 
 __all__ = ["LogData", "display_name", "read_bytes", "read_log"]
