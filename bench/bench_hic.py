@@ -2,7 +2,7 @@
 
 Run: ``python bench/bench_hic.py``. Prints, for an impact-like and a random
 signal, the time of a straightforward numpy brute force over every window
-length, the time of :func:`injurycli.hic.hic`, their ratio, and checks that the
+length, the time of :func:`injurycli.core.hic.hic`, their ratio, and checks that the
 two agree to 1e-12 relative.
 """
 
@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from injurycli.hic import HIC15, hic
+from injurycli.core.hic import HIC15, hic
 
 RATE = 10_000.0
 N = 100_000

@@ -19,8 +19,8 @@ from typing import Iterator
 
 import numpy as np
 
-from injurycli.recorders.pybullet import PyBulletRecorder
-from injurycli.units import STANDARD_GRAVITY
+from injurycli.engines.pybullet import PyBulletRecorder
+from injurycli.core.units import STANDARD_GRAVITY
 
 MASS, SIDE, DROP = 5.0, 0.2, 1.0
 TIMESTEPS = (1 / 240, 1 / 1000, 1 / 4000)
@@ -111,7 +111,7 @@ def humanoid_drop(timestep: float, contact: dict[str, float], duration: float = 
     """Drop PyBullet's humanoid (ragdoll, lying on its side) 0.5 m; return head and pelvis numbers in g."""
     import pybullet as p
 
-    from injurycli.recorders.pybullet import relax_joints
+    from injurycli.engines.pybullet import relax_joints
 
     with ground(timestep) as cid:
         body = p.loadURDF("humanoid/humanoid.urdf", [0, 0, 0.6], p.getQuaternionFromEuler([0, 0, -math.pi / 2]),

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from injurycli.errors import InjuryError
-from injurycli.inputs import Joint, Segment
-from injurycli.report import MeasureResult, Report
-from injurycli.scoring import score_arrays
+from injurycli.core.errors import InjuryError
+from injurycli.core.inputs import Joint, Segment
+from injurycli.core.report import MeasureResult, Report
+from injurycli.core.scoring import score_arrays
 
 try:
     __version__ = version("injurycli")

@@ -12,15 +12,15 @@ import os
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
-from injurycli.assemble import Assembled, assemble
-from injurycli.criteria import apply_overrides
-from injurycli.errors import InjuryError, LogError, SchemaError
-from injurycli.logcheck import check_sampling
-from injurycli.inputs import JOINT_ROLES
-from injurycli.readers import LogData, display_name, read_log
-from injurycli.report import Report
-from injurycli.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
-from injurycli.scoring import DISABLED, require_all_available, score_arrays
+from injurycli.files.assemble import Assembled, assemble
+from injurycli.core.criteria import apply_overrides
+from injurycli.core.errors import InjuryError, LogError, SchemaError
+from injurycli.files.logcheck import check_sampling
+from injurycli.core.inputs import JOINT_ROLES
+from injurycli.files.readers import LogData, display_name, read_log
+from injurycli.core.report import Report
+from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
+from injurycli.core.scoring import DISABLED, require_all_available, score_arrays
 
 DEFAULT_SCHEMA = "canonical"
 
@@ -96,8 +96,8 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
     Raises
     ------
     InjuryError
-        A :class:`~injurycli.errors.LogError` or
-        :class:`~injurycli.errors.SchemaError` naming the file and the channel or key.
+        A :class:`~injurycli.core.errors.LogError` or
+        :class:`~injurycli.core.errors.SchemaError` naming the file and the channel or key.
     """
     chosen, data, report = _load_and_score(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
     steps = data.time[1:] - data.time[:-1]

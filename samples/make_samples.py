@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from injurycli.study import SCHEMA, Fall, FallSimulator
+from injurycli.apps.study import SCHEMA, Fall, FallSimulator
 
 HERE = Path(__file__).resolve().parent
 DURATION = 0.8

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from injurycli import score_arrays
-from injurycli.aggregate import aggregates, regions
+from injurycli.core.aggregate import aggregates, regions
 
 G = 9.80665
 

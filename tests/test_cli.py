@@ -13,7 +13,7 @@ import pytest
 
 from conftest import errors, stderr_lines
 from injurycli import __version__
-from injurycli.criteria import MEASURE_IDS
+from injurycli.core.criteria import MEASURE_IDS
 from logmaker import G, IDENTITY, const, small_log, write_h5
 
 MEAN = 0.5589720678  # tests/test_end_to_end.py derives it by hand

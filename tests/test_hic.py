@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from injurycli.errors import InputArrayError
-from injurycli.hic import HIC15, HIC36, hic
+from injurycli.core.errors import InputArrayError
+from injurycli.core.hic import HIC15, HIC36, hic
 
 
 def brute_force_hic(t, a, window):

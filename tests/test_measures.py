@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from injurycli import InjuryError, score_arrays
-from injurycli.criteria import MEASURE_IDS
-from injurycli.errors import InputArrayError
-from injurycli.window import window_max
+from injurycli.core.criteria import MEASURE_IDS
+from injurycli.core.errors import InputArrayError
+from injurycli.core.window import window_max
 
 G = 9.80665
 DT = 1e-4

@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
-from injurycli.readers import read_log
+from injurycli.files.readers import read_log
 from logmaker import csv_text, small_log, write_h5
 
 
@@ -110,7 +110,7 @@ def test_schema_mass_wins_over_the_log_attribute(run, tmp_path):
     from logmaker import hand_checked_log
     path = write_h5(tmp_path / "fall.h5", hand_checked_log())
     schema = tmp_path / "heavy.yaml"
-    text = open(__import__("injurycli.schema", fromlist=["x"]).bundled_schemas()["canonical"]).read()
+    text = open(__import__("injurycli.files.schema", fromlist=["x"]).bundled_schemas()["canonical"]).read()
     schema.write_text(text.replace("upper_leg_l: {body: upper_leg_l}",
                                    "upper_leg_l: {body: upper_leg_l, mass: 20}"))
     _, rec = run.json("--schema", schema, path)
@@ -148,8 +148,8 @@ from hypothesis.extra.numpy import arrays
 @settings(max_examples=25, deadline=None)
 @given(arrays(np.float64, (7, 3), elements=st.floats(-1e6, 1e6, allow_nan=False, width=64)))
 def test_csv_and_hdf5_hold_the_same_numbers(tmp_path_factory, values):
-    from injurycli.readers import read_bytes
-    from injurycli.assemble import find, VECTOR
+    from injurycli.files.readers import read_bytes
+    from injurycli.files.assemble import find, VECTOR
     log = {"time": np.arange(7) * 0.001, "bodies": {"head": {"acceleration": values}}, "joints": {}}
     d = tmp_path_factory.mktemp("prop")
     from_csv = read_bytes(csv_text(log).encode(), "x.csv")
@@ -160,7 +160,7 @@ def test_csv_and_hdf5_hold_the_same_numbers(tmp_path_factory, values):
 
 
 def test_csv_attribute_lines_read_exponent_numbers():
-    from injurycli.readers.csv import read_csv_bytes
+    from injurycli.files.readers.csv import read_csv_bytes
 
     log = read_csv_bytes(b"# bodies/upper_leg_l/mass: 7e0\n# bodies/upper_leg_l/long_axis: [0, 1e0, 0]\n"
                          b"time,a.x\n0,1\n0.1,2\n", "x.csv")

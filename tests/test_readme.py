@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from injurycli.schema import parse_schema
+from injurycli.files.schema import parse_schema
 from logmaker import hand_checked_log, write_h5
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()

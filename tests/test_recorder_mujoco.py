@@ -1,4 +1,4 @@
-"""Tests of injurycli.recorders.mujoco against physics and MuJoCo's own sensors."""
+"""Tests of injurycli.engines.mujoco against physics and MuJoCo's own sensors."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ mujoco = pytest.importorskip("mujoco")
 import h5py  # noqa: E402
 import yaml  # noqa: E402
 
-from injurycli.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
-from injurycli.recorders.loading import load_recorder_schema  # noqa: E402
-from injurycli.recorders.mujoco import MujocoRecorder  # noqa: E402
+from injurycli.core.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
+from injurycli.engines.loading import load_recorder_schema  # noqa: E402
+from injurycli.engines.mujoco import MujocoRecorder  # noqa: E402
 
 G = 9.81
 SCHEMAS = Path(__file__).resolve().parents[1] / "schemas"
@@ -482,7 +482,7 @@ def test_save_refuses_empty_recording_and_bad_options(tmp_path):
 
 @pytest.fixture(scope="module")
 def cmu():
-    from injurycli.models import load_cmu_humanoid
+    from injurycli.engines.models import load_cmu_humanoid
 
     return load_cmu_humanoid()
 
@@ -499,7 +499,7 @@ def body_id(model, name):
 
 
 def test_cmu_schema_maps_every_role(cmu_schema):
-    from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
+    from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
 
     assert set(cmu_schema["segments"]) == set(SEGMENT_ROLES)
     assert set(cmu_schema["joints"]) == set(JOINT_ROLES)
@@ -528,7 +528,7 @@ def test_cmu_schema_masses_and_axes_are_the_models(cmu, cmu_schema):
 
 
 def test_cmu_schema_file_is_what_the_generator_writes(cmu):
-    from injurycli.recorders.cmu_schema import build, to_yaml
+    from injurycli.engines.cmu_schema import build, to_yaml
 
     assert (SCHEMAS / "cmu-humanoid.yaml").read_text() == to_yaml(build(cmu))
 
@@ -594,7 +594,7 @@ def test_importing_the_recorder_loads_neither_mujoco_nor_h5py():
     import subprocess
 
     code = (
-        "import sys, injurycli.recorders.mujoco, injurycli.recorders.cmu_schema, injurycli.models; "
+        "import sys, injurycli.engines.mujoco, injurycli.engines.cmu_schema, injurycli.engines.models; "
         "bad = [m for m in ('mujoco', 'h5py') if m in sys.modules]; "
         "print(','.join(bad)); sys.exit(1 if bad else 0)"
     )

@@ -13,9 +13,9 @@ pybullet_data = pytest.importorskip("pybullet_data")
 h5py = pytest.importorskip("h5py")
 yaml = pytest.importorskip("yaml")
 
-from injurycli.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
-from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES  # noqa: E402
-from injurycli.recorders.pybullet import (  # noqa: E402
+from injurycli.core.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
+from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES  # noqa: E402
+from injurycli.engines.pybullet import (  # noqa: E402
     PyBulletRecorder, humanoid_schema_path, relax_joints,
 )
 

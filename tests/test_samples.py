@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from injurycli import score_file
-from injurycli.criteria import MEASURE_IDS
+from injurycli.core.criteria import MEASURE_IDS
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from conftest import errors
-from injurycli.errors import SchemaError
-from injurycli.schema import bundled_schemas, json_schema, load_schema, parse_schema
+from injurycli.core.errors import SchemaError
+from injurycli.files.schema import bundled_schemas, json_schema, load_schema, parse_schema
 from logmaker import G, small_log, write_csv, write_h5
 
 

@@ -10,8 +10,8 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from injurycli.criteria import MEASURE_IDS  # noqa: E402
-from injurycli.study import Fall, FallSimulator, draw_falls, run_study, write_plots, write_tables  # noqa: E402
+from injurycli.core.criteria import MEASURE_IDS  # noqa: E402
+from injurycli.apps.study import Fall, FallSimulator, draw_falls, run_study, write_plots, write_tables  # noqa: E402
 
 # In the T-pose the CMU humanoid faces world -y with its left hand towards +x, so
 # about X: 0 is feet first, pi head first and -pi/2 on its back.

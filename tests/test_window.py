@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from injurycli.window import window_max
+from injurycli.core.window import window_max
 
 
 def exact_window_integral(knots_t, knots_v, t0, w, points=20001):

@@ -1,7 +1,5 @@
-"""Recorders that log a running simulation in the layout of SPEC §7.
+"""Former home of the recorders, kept so that earlier import paths still work.
 
-Each engine's recorder lives in its own module (``injurycli.recorders.mujoco``,
-``injurycli.recorders.pybullet``)
-and imports its engine only when used, so importing this package needs no
-engine.
+The recorders live in :mod:`injurycli.engines`; ``injurycli.recorders.mujoco`` and
+``injurycli.recorders.pybullet`` re-export them.
 """

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from injurycli.aggregate import AGGREGATES
+from injurycli.core.aggregate import AGGREGATES
 
 
 @dataclass

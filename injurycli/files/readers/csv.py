@@ -13,9 +13,9 @@ import csv
 
 import numpy as np
 
-from injurycli.errors import LogError
-from injurycli.readers import LogData
-from injurycli.yamlio import load_yaml
+from injurycli.core.errors import LogError
+from injurycli.files.readers import LogData
+from injurycli.files.yamlio import load_yaml
 
 
 def read_csv_bytes(data: bytes, name: str) -> LogData:

@@ -4,7 +4,7 @@ A schema is YAML, loaded with a safe loader and validated against the JSON Schem
 shipped as ``injurycli/data/character.schema.json`` (point an editor at it to
 check and complete schema files), then against the rules a JSON Schema cannot
 express. Every problem is collected and raised at once in one
-:class:`~injurycli.errors.SchemaError`, one line per problem, each naming the
+:class:`~injurycli.core.errors.SchemaError`, one line per problem, each naming the
 file and the key path::
 
     cmu.yaml: segments.upper_leg_l.mass: must be > 0, found -7
@@ -28,11 +28,11 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from injurycli.criteria import MEASURE_IDS, apply_overrides
-from injurycli.errors import InjuryError, SchemaError
-from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
-from injurycli.units import UNITS
-from injurycli.yamlio import load_yaml
+from injurycli.core.criteria import MEASURE_IDS, apply_overrides
+from injurycli.core.errors import InjuryError, SchemaError
+from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
+from injurycli.core.units import UNITS
+from injurycli.files.yamlio import load_yaml
 
 Channel = str | tuple[str, ...]
 """A log channel: one path (an (N, k) dataset, or CSV columns ``<path>.x`` ...),
@@ -189,7 +189,7 @@ def _schemas_dir() -> Path:
     packaged = resources.files("injurycli") / "schemas"
     if packaged.is_dir():
         return Path(str(packaged))
-    return Path(__file__).resolve().parent.parent / "schemas"  # editable install / source tree
+    return Path(__file__).resolve().parents[2] / "schemas"  # editable install / source tree
 
 
 def bundled_schemas() -> dict[str, Path]:
@@ -251,7 +251,7 @@ def load_schema(spec: "Schema | str | os.PathLike[str]", *, source: str | None =
     >>> load_schema("segments: {hed: {body: skull}}", source="tiny.yaml")
     Traceback (most recent call last):
     ...
-    injurycli.errors.SchemaError: tiny.yaml: segments.hed: unknown segment role (did you mean 'head'?)
+    injurycli.core.errors.SchemaError: tiny.yaml: segments.hed: unknown segment role (did you mean 'head'?)
     """
     if isinstance(spec, Schema):
         return spec
@@ -314,7 +314,7 @@ def parse_schema(text: str, *, source: str = "<schema text>", default_name: str 
     >>> parse_schema("segments: {head: {body: h, mass: 0}}\\nunits: {force: kn}", source="x.yaml")
     Traceback (most recent call last):
     ...
-    injurycli.errors.SchemaError: x.yaml: segments.head.mass: must be > 0, found 0
+    injurycli.core.errors.SchemaError: x.yaml: segments.head.mass: must be > 0, found 0
     x.yaml: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)
     """
     try:

@@ -5,7 +5,7 @@ signature (``.csv.gz``, ``.h5.gz``; decompressed in memory), else CSV text.
 ``"-"`` reads standard input. h5py is imported only when an HDF5 log is read.
 
 Readers only parse: values stay in the log's units and keep their dtype, so that
-:mod:`injurycli.logcheck` can report a wrong dtype or shape with the channel's
+:mod:`injurycli.files.logcheck` can report a wrong dtype or shape with the channel's
 name. The schema decides which arrays are which and converts them to SI.
 """
 
@@ -21,7 +21,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from injurycli.errors import LogError
+from injurycli.core.errors import LogError
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 GZIP_SIGNATURE = b"\x1f\x8b"
@@ -100,7 +100,7 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
     if size == 0:
         raise LogError("empty file", file=name)
     if head == HDF5_SIGNATURE or (_looks_hdf5_name(path) and _has_hdf5_signature(path, size)):
-        from injurycli.readers.hdf5 import read_hdf5
+        from injurycli.files.readers.hdf5 import read_hdf5
         return read_hdf5(path, name)
     return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
 
@@ -118,11 +118,11 @@ def read_bytes(data: bytes, name: str, *, suffix: str = "") -> LogData:
             raise LogError("empty file (after gzip decompression)", file=name)
         suffix = ""
     if data[:8] == HDF5_SIGNATURE or _signature_in(data):
-        from injurycli.readers.hdf5 import read_hdf5_bytes
+        from injurycli.files.readers.hdf5 import read_hdf5_bytes
         return read_hdf5_bytes(data, name)
     if suffix in (".h5", ".hdf5", ".hdf"):
         raise LogError("not an HDF5 file (no HDF5 signature: truncated, or another format)", file=name)
-    from injurycli.readers.csv import read_csv_bytes
+    from injurycli.files.readers.csv import read_csv_bytes
     return read_csv_bytes(data, name)
 
 

@@ -1,9 +1,9 @@
 """Turn a log read from disk into the scoring core's inputs, through a schema.
 
 The schema says where each role's channels are; this module finds them in the
-:class:`~injurycli.readers.LogData`, checks them (:mod:`injurycli.logcheck`),
-converts them to SI and builds :class:`~injurycli.inputs.Segment` and
-:class:`~injurycli.inputs.Joint` objects.
+:class:`~injurycli.files.readers.LogData`, checks them (:mod:`injurycli.files.logcheck`),
+converts them to SI and builds :class:`~injurycli.core.inputs.Segment` and
+:class:`~injurycli.core.inputs.Joint` objects.
 
 Which channels a mapped role needs: a segment its ``acceleration`` always;
 its ``orientation`` when it is an upper or lower leg (femur and tibia measures)
@@ -25,11 +25,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from injurycli.errors import LogError
-from injurycli.inputs import JOINT_ROLES, Joint, Segment
-from injurycli.logcheck import check_quaternions, check_series, check_time
-from injurycli.readers import LogData
-from injurycli.schema import Channel, Schema, is_number
+from injurycli.core.errors import LogError
+from injurycli.core.inputs import JOINT_ROLES, Joint, Segment
+from injurycli.files.logcheck import check_quaternions, check_series, check_time
+from injurycli.files.readers import LogData
+from injurycli.files.schema import Channel, Schema, is_number
 
 VECTOR = ("x", "y", "z")
 ORIENTED_ROLES = ("upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r")

@@ -1,6 +1,6 @@
 """Validate a log's arrays before scoring (pure numpy; no files).
 
-Each check raises a :class:`~injurycli.errors.LogError` whose key is the
+Each check raises a :class:`~injurycli.core.errors.LogError` whose key is the
 channel and whose message names, where it applies, the first bad sample and
 its time, so that the CLI prints one line such as::
 
@@ -14,9 +14,9 @@ from typing import Iterable
 
 import numpy as np
 
-from injurycli.criteria import Criterion
-from injurycli.errors import InputArrayError, LogError
-from injurycli.window import check_time as core_check_time
+from injurycli.core.criteria import Criterion
+from injurycli.core.errors import InputArrayError, LogError
+from injurycli.core.window import check_time as core_check_time
 
 QUATERNION_TOLERANCE = 0.01
 """How far from 1 a quaternion's length may be before the log is rejected
@@ -37,7 +37,7 @@ def check_numeric(arr: np.ndarray, *, file: str, key: str) -> None:
     >>> check_numeric(np.array(["a"]), file="x.h5", key="time")
     Traceback (most recent call last):
     ...
-    injurycli.errors.LogError: x.h5: time: wrong dtype: expected numbers, found <U1
+    injurycli.core.errors.LogError: x.h5: time: wrong dtype: expected numbers, found <U1
     """
     if arr.dtype.kind not in "fiu":
         raise LogError(f"wrong dtype: expected numbers, found {arr.dtype}", file=file, key=key)
@@ -60,7 +60,7 @@ def check_time(time: np.ndarray, *, file: str, key: str = "time") -> np.ndarray:
     >>> check_time(np.array([0.0, 0.1, 0.1, 0.3]), file="x.csv")
     Traceback (most recent call last):
     ...
-    injurycli.errors.LogError: x.csv: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
+    injurycli.core.errors.LogError: x.csv: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
     """
     time = np.asarray(time)
     check_numeric(time, file=file, key=key)
@@ -93,11 +93,11 @@ def check_series(arr: np.ndarray, width: int, time: np.ndarray, *, file: str, ke
     ...              file="x.h5", key="bodies/head/acceleration")
     Traceback (most recent call last):
     ...
-    injurycli.errors.LogError: x.h5: bodies/head/acceleration: not finite (inf) at sample 1 (t = 0.5 s)
+    injurycli.core.errors.LogError: x.h5: bodies/head/acceleration: not finite (inf) at sample 1 (t = 0.5 s)
     >>> check_series(np.zeros((2, 3)), 3, t, file="x.h5", key="joints/neck/force_on_child")
     Traceback (most recent call last):
     ...
-    injurycli.errors.LogError: x.h5: joints/neck/force_on_child: has 2 samples, time has 3
+    injurycli.core.errors.LogError: x.h5: joints/neck/force_on_child: has 2 samples, time has 3
     """
     arr = np.asarray(arr)
     check_numeric(arr, file=file, key=key)
@@ -127,7 +127,7 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, *, file: str, key: str,
     ...                   key="bodies/head/orientation")
     Traceback (most recent call last):
     ...
-    injurycli.errors.LogError: x.h5: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
+    injurycli.core.errors.LogError: x.h5: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
     """
     norm = np.linalg.norm(q, axis=1)
     bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
@@ -171,12 +171,12 @@ def check_sampling(time: np.ndarray, criteria: Iterable[Criterion], *, file: str
 
     Examples
     --------
-    >>> from injurycli.criteria import default_criteria
+    >>> from injurycli.core.criteria import default_criteria
     >>> t = np.arange(0, 0.1, 0.002)
     >>> check_sampling(t, default_criteria(), file="x.h5")
     Traceback (most recent call last):
     ...
-    injurycli.errors.LogError: x.h5: time: sampling too coarse: a step of 0.002 s at sample 1 (t = 0.002 s) is longer than half the shortest enabled window (D_C, 0.003 s); record at a finer step, disable the measure in the schema's criteria, or allow coarse sampling (--allow-coarse)
+    injurycli.core.errors.LogError: x.h5: time: sampling too coarse: a step of 0.002 s at sample 1 (t = 0.002 s) is longer than half the shortest enabled window (D_C, 0.003 s); record at a finer step, disable the measure in the schema's criteria, or allow coarse sampling (--allow-coarse)
     >>> s = check_sampling(t, default_criteria(), file="x.h5", allow_coarse=True)
     >>> sorted(s.notes)
     ['D_C', 'D_FPL', 'D_FPR', 'D_PE']

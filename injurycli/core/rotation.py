@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from injurycli.errors import InputArrayError
+from injurycli.core.errors import InputArrayError
 
 
 def to_wxyz(q: np.ndarray, order: str) -> np.ndarray:

@@ -16,8 +16,8 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
-from injurycli.errors import InjuryError
-from injurycli.schema import JOINT_CHANNELS, SEGMENT_CHANNELS, Channel, Schema
+from injurycli.core.errors import InjuryError
+from injurycli.files.schema import JOINT_CHANNELS, SEGMENT_CHANNELS, Channel, Schema
 
 WXYZ_TO_XYZW = [1, 2, 3, 0]
 
@@ -45,7 +45,7 @@ def to_schema_convention(acceleration: np.ndarray, orientation: np.ndarray, sche
 
     Examples
     --------
-    >>> from injurycli.schema import load_schema
+    >>> from injurycli.files.schema import load_schema
     >>> schema = load_schema("segments: {head: {body: h}}\\nacceleration: kinematic\\nquaternion: xyzw")
     >>> acc, quat = to_schema_convention(np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]), schema,
     ...                                  np.array([0, 0, -9.81]))

@@ -98,7 +98,7 @@ def as_joint(value: Joint | Mapping[str, Any]) -> Joint:
 
 def as_series(value: ArrayLike, width: int, n: int, name: str) -> np.ndarray:
     """Return ``value`` as a float (n, width) array or raise InputArrayError."""
-    from injurycli.errors import InputArrayError
+    from injurycli.core.errors import InputArrayError
 
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n, width):

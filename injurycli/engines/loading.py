@@ -1,6 +1,6 @@
 """How a recorder takes its character schema (SPEC §6).
 
-Both recorders load their schema through :func:`injurycli.schema.load_schema`,
+Both recorders load their schema through :func:`injurycli.files.schema.load_schema`,
 so they get its full validation and accept a bundled schema's name. They then
 check the schema against the engine's model (are these bodies and joints in
 it?) and report those problems together with the schema's own, all at once:
@@ -13,13 +13,13 @@ from __future__ import annotations
 import os
 from typing import Any, Iterable, Mapping
 
-from injurycli.errors import SchemaError
-from injurycli.inputs import JOINT_ROLES, SEGMENT_ROLES
-from injurycli.schema import JointSpec, Schema, SegmentSpec, parse_schema, read_schema_text
-from injurycli.yamlio import load_yaml
+from injurycli.core.errors import SchemaError
+from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
+from injurycli.files.schema import JointSpec, Schema, SegmentSpec, parse_schema, read_schema_text
+from injurycli.files.yamlio import load_yaml
 
 SchemaLike = Schema | str | os.PathLike[str] | Mapping[str, Any]
-"""A schema as a recorder takes it: a :class:`~injurycli.schema.Schema`, a bundled
+"""A schema as a recorder takes it: a :class:`~injurycli.files.schema.Schema`, a bundled
 schema's name, a path to a YAML file, YAML text, or an already parsed mapping."""
 
 MAPPING_SOURCE = "<schema mapping>"

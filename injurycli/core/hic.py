@@ -28,8 +28,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from injurycli.errors import InputArrayError
-from injurycli.window import WINDOW_RTOL, check_time, cumulative_integral, window_max
+from injurycli.core.errors import InputArrayError
+from injurycli.core.window import WINDOW_RTOL, check_time, cumulative_integral, window_max
 
 HIC15 = 0.015
 """Longest window of HIC15, s (FMVSS 208; IARV 700)."""
@@ -75,7 +75,7 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
     mode : {"standard", "fixed"}
         ``"standard"``: all sample-pair windows up to W (FMVSS 208).
         ``"fixed"``: windows of exactly W anywhere in the log (paper eq. 2),
-        edges interpolated as in :func:`injurycli.window.window_max`. Never
+        edges interpolated as in :func:`injurycli.core.window.window_max`. Never
         larger than the standard value when W is a whole number of steps;
         otherwise its interpolated edges reach further than any pair of
         samples within W can, and it may be (by less than a step's share).

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from injurycli.errors import InputArrayError
+from injurycli.core.errors import InputArrayError
 
 WINDOW_RTOL = 1e-9
 """Relative tolerance on a window's length when comparing it with the log."""
@@ -62,7 +62,7 @@ def check_time(time: ArrayLike, name: str = "time") -> np.ndarray:
     >>> check_time([0.0, 0.1, 0.1])
     Traceback (most recent call last):
     ...
-    injurycli.errors.InputArrayError: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
+    injurycli.core.errors.InputArrayError: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
     """
     t = np.asarray(time, dtype=float)
     if t.ndim != 1:

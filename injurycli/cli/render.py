@@ -12,8 +12,8 @@ import io
 import json
 from typing import Any, Iterable, Mapping, Sequence
 
-from injurycli.aggregate import AGGREGATES
-from injurycli.criteria import MEASURE_IDS, REGIONS, Criterion
+from injurycli.core.aggregate import AGGREGATES
+from injurycli.core.criteria import MEASURE_IDS, REGIONS, Criterion
 
 Record = Mapping[str, Any]
 
@@ -241,7 +241,7 @@ def criteria_table(table_: Iterable[Criterion]) -> str:
 
     Examples
     --------
-    >>> from injurycli.criteria import default_criteria
+    >>> from injurycli.core.criteria import default_criteria
     >>> print(criteria_table(default_criteria()[:1]))
     id   region  unit  window (s)  iarv   source
     D_H  head    HIC   0.015       700.0  Mertz, Prasad, Irwin 1997 (SAE 973318); FMVSS 208 S6.2 for the HIC15 definition

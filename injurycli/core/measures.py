@@ -13,9 +13,9 @@ from typing import Callable
 
 import numpy as np
 
-from injurycli.inputs import JOINT_ROLES
-from injurycli.rotation import rotate
-from injurycli.units import STANDARD_GRAVITY
+from injurycli.core.inputs import JOINT_ROLES
+from injurycli.core.rotation import rotate
+from injurycli.core.units import STANDARD_GRAVITY
 
 
 class Unavailable(Exception):

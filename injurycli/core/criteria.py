@@ -14,7 +14,7 @@ from functools import lru_cache
 from importlib import resources
 from typing import Any, Mapping
 
-from injurycli.errors import CriteriaError
+from injurycli.core.errors import CriteriaError
 
 REGIONS: tuple[str, ...] = ("head", "neck", "chest", "pelvis", "arms", "legs", "feet")
 """The body regions of paper Table 1, in report order."""
@@ -31,7 +31,7 @@ class Criterion:
     region : str
         One of :data:`REGIONS`.
     quantity : str
-        Name of the function in :mod:`injurycli.measures` giving v(t).
+        Name of the function in :mod:`injurycli.core.measures` giving v(t).
     side : str or None
         ``"l"`` or ``"r"`` for paired measures.
     unit : str

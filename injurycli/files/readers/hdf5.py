@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from injurycli.errors import LogError, MissingDependencyError
-from injurycli.readers import LogData
+from injurycli.core.errors import LogError, MissingDependencyError
+from injurycli.files.readers import LogData
 
 
 def _h5py() -> Any:

@@ -17,11 +17,11 @@ from typing import Any, Sequence
 import click
 
 from injurycli import __version__
-from injurycli.aggregate import AGGREGATES
-from injurycli.criteria import MEASURE_IDS, REGIONS, apply_overrides, default_criteria
-from injurycli.errors import InjuryError
-from injurycli.readers import display_name
-from injurycli import render
+from injurycli.core.aggregate import AGGREGATES
+from injurycli.core.criteria import MEASURE_IDS, REGIONS, apply_overrides, default_criteria
+from injurycli.core.errors import InjuryError
+from injurycli.files.readers import display_name
+from injurycli.cli import render
 
 PROG = "injury-score"
 FORMATS = ("table", "json", "ndjson", "csv")
@@ -71,7 +71,7 @@ def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequenc
             raise click.BadParameter(f"{text!r}: expected a finite number X or NAME=X", ctx=ctx,
                                      param=param) from None
         if target is not None and target not in known:
-            from injurycli.schema import did_you_mean
+            from injurycli.files.schema import did_you_mean
             raise click.BadParameter(
                 f"{text!r}: unknown {target!r}{did_you_mean(target, known)}; use a measure id, a region, "
                 f"an aggregate or 'any'", ctx=ctx, param=param)
@@ -224,7 +224,7 @@ def _emit(record: dict[str, Any], *, fmt: str, check: bool, color: bool, first: 
 
 
 def _list_schemas(fmt: str) -> int:
-    from injurycli.schema import bundled_schemas, load_schema
+    from injurycli.files.schema import bundled_schemas, load_schema
 
     items = []
     try:
@@ -241,7 +241,7 @@ def _list_schemas(fmt: str) -> int:
 def _show_criteria(fmt: str, schema: str | None) -> int:
     table = default_criteria()
     if schema is not None:
-        from injurycli.schema import load_schema
+        from injurycli.files.schema import load_schema
         try:
             table = apply_overrides(load_schema(schema).criteria)
         except InjuryError as exc:

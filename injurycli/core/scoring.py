@@ -10,17 +10,17 @@ from typing import Any, Iterable, Literal, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from injurycli.aggregate import AGGREGATES, aggregates, regions
-from injurycli.criteria import REGIONS, Criterion, apply_overrides
-from injurycli.errors import InjuryError, InputArrayError
-from injurycli.hic import hic as hic_of
-from injurycli.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
+from injurycli.core.aggregate import AGGREGATES, aggregates, regions
+from injurycli.core.criteria import REGIONS, Criterion, apply_overrides
+from injurycli.core.errors import InjuryError, InputArrayError
+from injurycli.core.hic import hic as hic_of
+from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
                               QuaternionOrder, Segment, as_joint, as_segment, as_series)
-from injurycli.measures import (QUANTITIES, Character, JointArrays, SegmentArrays,
+from injurycli.core.measures import (QUANTITIES, Character, JointArrays, SegmentArrays,
                                 Unavailable, assumed_note, joint_notes)
-from injurycli.report import MeasureResult, Report
-from injurycli.rotation import to_wxyz
-from injurycli.window import check_time, window_max
+from injurycli.core.report import MeasureResult, Report
+from injurycli.core.rotation import to_wxyz
+from injurycli.core.window import check_time, window_max
 
 HicMode = Literal["standard", "fixed"]
 
@@ -48,10 +48,10 @@ def score_arrays(
     time : (N,) float, s
         Strictly increasing sample times (steps may be uneven).
     segments : mapping of role -> Segment or dict
-        Segment roles of :data:`injurycli.inputs.SEGMENT_ROLES`; accelerations
+        Segment roles of :data:`injurycli.core.inputs.SEGMENT_ROLES`; accelerations
         (N, 3) m/s² world frame, orientations (N, 4), masses kg, long axes (3,).
     joints : mapping of role -> Joint or dict, optional
-        Joint roles of :data:`injurycli.inputs.JOINT_ROLES`; forces (N, 3) N.
+        Joint roles of :data:`injurycli.core.inputs.JOINT_ROLES`; forces (N, 3) N.
     acceleration : {"proper", "kinematic"}
         What the accelerations are; kinematic ones are converted with
         ``a_proper = a_kinematic - gravity``.
@@ -67,7 +67,7 @@ def score_arrays(
     aggregate : {"mean", "top3", "quadratic", "max"}
         The aggregate reported as ``Report.value``.
     require_all : bool
-        Raise :class:`~injurycli.errors.InjuryError` if a measure is unavailable.
+        Raise :class:`~injurycli.core.errors.InjuryError` if a measure is unavailable.
     file, schema : str, optional
         Copied into the report.
     warnings : iterable of str

@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from injurycli.errors import MissingDependencyError
+from injurycli.core.errors import MissingDependencyError
 
 MODELS_DIR = Path(__file__).resolve().parent
 """The directory holding the bundled models."""

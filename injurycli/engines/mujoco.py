@@ -1,0 +1,477 @@
+"""Record a running MuJoCo simulation as an injurycli log (SPEC §7).
+
+Attach a :class:`MujocoRecorder` to your own ``mujoco.MjModel`` / ``MjData``
+and a character schema (SPEC §6); call :meth:`MujocoRecorder.step` instead of
+``mujoco.mj_step`` (or :meth:`MujocoRecorder.record` in your own loop), then
+:meth:`MujocoRecorder.save` writes the canonical HDF5 layout::
+
+    rec = MujocoRecorder(model, data, "cmu-humanoid")   # a bundled schema, or a path
+    for _ in range(2000):
+        data.ctrl[:] = policy(data)
+        rec.step()
+    rec.save("fall.h5")
+
+What is logged, for each segment body and each sample (all world frame, SI):
+
+- ``acceleration`` (3,) m/s²: **proper** acceleration of the body's centre of
+  mass (what an accelerometer there reads: +1 g upward at rest, 0 in free fall);
+- ``orientation`` (4,): unit quaternion body -> world, ``wxyz`` as in MuJoCo;
+- ``angular_velocity`` (3,) rad/s;
+
+and for each joint role the constraint force (3,) N that the joint applies to
+its parent segment (``force_on_parent``) and to its child segment
+(``force_on_child``).
+
+Schema keys used here, beyond SPEC §6
+-------------------------------------
+``segments.<role>.body`` names the MuJoCo body (and the log's body group).
+A joint role may span several engine bodies (dm_control's CMU neck is
+thorax -> lowerneck -> upperneck -> head, its wrist radius -> wrist -> hand):
+
+``joints.<role>.parent_body`` : str, optional
+    The engine body on the parent side of the joint. Default: the ``body`` of
+    the role's parent segment (``chest`` for the neck).
+``joints.<role>.child_body`` : str, optional
+    The engine body on the child side, a descendant of ``parent_body`` in the
+    model's body tree. Default: the ``body`` of the role's child segment.
+
+The chain between them is taken from the model: the force on the child
+segment is the force its parent body exerts on ``child_body``; the force on
+the parent segment is minus the force ``parent_body`` exerts on the first body
+of the chain below it. ``joints.<role>.joint`` names the log's joint group.
+Both keys are validated with the rest of the schema and kept in
+:class:`injurycli.files.schema.JointSpec`.
+
+The log honours the schema it embeds: ``channels`` templates, ``units``,
+``acceleration: kinematic`` and ``quaternion: xyzw`` are applied when saving,
+by :func:`injurycli.engines.writer.write_log`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from injurycli.core.errors import InjuryError, MissingDependencyError
+from injurycli.core.inputs import JOINT_ROLES, Joint, Segment
+from injurycli.engines.loading import SchemaLike, load_recorder_schema, raise_problems
+from injurycli.engines.writer import write_log
+from injurycli.files.schema import JointSpec
+
+_INITIAL_CAPACITY = 1024
+
+
+def _import_mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:
+        raise MissingDependencyError("mujoco", "mujoco", "Recording a MuJoCo simulation") from None
+    return mujoco
+
+
+@dataclass(frozen=True)
+class JointChain:
+    """Where a joint role's forces are read in the engine's body tree.
+
+    Attributes
+    ----------
+    role : str
+        The joint role (``neck``).
+    name : str
+        The log's joint group name.
+    parent_body, child_body : int
+        Engine body ids on either side of the joint.
+    first_body : int
+        The body just below ``parent_body`` on the path to ``child_body``
+        (``child_body`` itself when they are parent and child).
+    chain : tuple of str
+        Body names from ``parent_body`` down to ``child_body``.
+    """
+
+    role: str
+    name: str
+    parent_body: int
+    child_body: int
+    first_body: int
+    chain: tuple[str, ...]
+
+
+@dataclass
+class Recording:
+    """Arrays recorded by :class:`MujocoRecorder`, SI, proper acceleration, ``wxyz``.
+
+    Attributes
+    ----------
+    time : (N,) float, s
+    bodies : dict of body name -> dict of channel -> array
+        ``acceleration`` (N, 3) m/s², ``orientation`` (N, 4),
+        ``angular_velocity`` (N, 3) rad/s; world frame.
+    joints : dict of joint name -> dict of channel -> array
+        ``force_on_parent``, ``force_on_child`` (N, 3) N, world frame.
+    masses : dict of body name -> float, kg
+    """
+
+    time: np.ndarray
+    bodies: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    joints: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    masses: dict[str, float] = field(default_factory=dict)
+
+
+class MujocoRecorder:
+    """Log segment kinematics and joint forces of a MuJoCo simulation.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    data : mujoco.MjData
+        The simulation to record; the recorder reads it and, in :meth:`step`,
+        advances it with ``mujoco.mj_step``.
+    schema : Schema, str, path or mapping
+        The character schema (SPEC §6): a bundled schema's name
+        (``"cmu-humanoid"``), a YAML path, YAML text, a mapping or a
+        :class:`~injurycli.files.schema.Schema`, validated by
+        :func:`injurycli.files.schema.load_schema`. See the module docstring for the
+        keys ``parent_body``/``child_body``.
+    capacity : int
+        Samples to preallocate; the buffers double when full.
+
+    Attributes
+    ----------
+    schema : Schema
+    schema_text : str
+        The YAML text embedded in the log.
+
+    Raises
+    ------
+    MissingDependencyError
+        If mujoco is not installed.
+    SchemaError
+        Listing every problem of the schema itself, every role whose body is
+        unknown to the model, and every joint chain that is not a path down
+        the body tree, each with its key path.
+
+    Notes
+    -----
+    Each sample is one consistent state: :meth:`record` runs ``mj_forward``
+    and ``mj_rnePostConstraint`` on the state ``data`` holds now and reads
+    everything from that. See :meth:`record`.
+    """
+
+    def __init__(self, model: Any, data: Any, schema: SchemaLike, *, capacity: int = _INITIAL_CAPACITY):
+        self._mj = _import_mujoco()
+        self.model = model
+        self.data = data
+        self.schema, problems = load_recorder_schema(schema)
+        self.schema_text = self.schema.text
+        self._resolve(problems)
+        self._n = 0
+        self._allocate(max(int(capacity), 1))
+
+    # -- set-up -------------------------------------------------------------------
+
+    def _body_id(self, name: str | None) -> int:
+        if name is None:
+            return -1
+        return self._mj.mj_name2id(self.model, self._mj.mjtObj.mjOBJ_BODY, name)
+
+    def _resolve(self, schema_problems: list[str]) -> None:
+        """Map schema roles to engine body ids; raise with every problem, the schema's included."""
+        problems: list[tuple[str, str]] = []
+        self.segment_bodies: dict[str, str] = {}
+        for role, spec in self.schema.segments.items():
+            if self._body_id(spec.body) < 0:
+                problems.append((f"segments.{role}.body", f"no body {spec.body!r} in the MuJoCo model"))
+            else:
+                self.segment_bodies[role] = spec.body
+        self.joint_chains: dict[str, JointChain] = {}
+        for role, spec in self.schema.joints.items():
+            chain = self._chain(role, spec, problems)
+            if chain is not None:
+                self.joint_chains[role] = chain
+        self.joint_names: list[str] = [c.name for c in self.joint_chains.values()]
+        if len(set(self.joint_names)) != len(self.joint_names):
+            problems.append(("joints", "two joint roles share one log joint name"))
+        raise_problems(self.schema, schema_problems, problems)
+
+        self.body_names: list[str] = list(dict.fromkeys(self.segment_bodies.values()))
+        self._body_ids = np.array([self._body_id(b) for b in self.body_names], dtype=int)
+        self._root_ids = np.asarray(self.model.body_rootid)[self._body_ids]
+        self._child_ids = np.array([c.child_body for c in self.joint_chains.values()], dtype=int)
+        self._first_ids = np.array([c.first_body for c in self.joint_chains.values()], dtype=int)
+
+    def _chain(self, role: str, spec: JointSpec, problems: list[tuple[str, str]]) -> JointChain | None:
+        """The body chain of one joint role, or None after adding its problems."""
+        key = f"joints.{role}"
+        ends = {}
+        for side, seg_role in zip(("parent_body", "child_body"), JOINT_ROLES[role]):
+            name = getattr(spec, side) or self.segment_bodies.get(seg_role)
+            if name is None:
+                problems.append((f"{key}.{side}", f"not given and segment {seg_role} is not mapped"))
+            elif self._body_id(name) < 0:
+                problems.append((f"{key}.{side}", f"no body {name!r} in the MuJoCo model"))
+            else:
+                ends[side] = self._body_id(name)
+        if len(ends) < 2:
+            return None
+        path = [ends["child_body"]]
+        while path[-1] not in (ends["parent_body"], 0):
+            path.append(int(self.model.body_parentid[path[-1]]))
+        if path[-1] != ends["parent_body"] or len(path) < 2:
+            problems.append((key, f"body {self._name(ends['child_body'])!r} is not below "
+                                  f"{self._name(ends['parent_body'])!r} in the model's body tree"))
+            return None
+        return JointChain(role=role, name=spec.joint, parent_body=ends["parent_body"],
+                          child_body=ends["child_body"], first_body=path[-2],
+                          chain=tuple(self._name(b) for b in reversed(path)))
+
+    def _name(self, body_id: int) -> str:
+        return self._mj.mj_id2name(self.model, self._mj.mjtObj.mjOBJ_BODY, body_id)
+
+    def _allocate(self, capacity: int) -> None:
+        nb, nj = len(self.body_names), len(self.joint_names)
+        self._time = np.empty(capacity)
+        self._acc = np.empty((capacity, nb, 3))
+        self._quat = np.empty((capacity, nb, 4))
+        self._angvel = np.empty((capacity, nb, 3))
+        self._f_parent = np.empty((capacity, nj, 3))
+        self._f_child = np.empty((capacity, nj, 3))
+
+    def _grow(self) -> None:
+        n = self._n
+        old = (self._time, self._acc, self._quat, self._angvel, self._f_parent, self._f_child)
+        self._allocate(2 * len(self._time))
+        for new, prev in zip(
+            (self._time, self._acc, self._quat, self._angvel, self._f_parent, self._f_child), old
+        ):
+            new[:n] = prev[:n]
+
+    # -- recording ----------------------------------------------------------------
+
+    def __len__(self) -> int:
+        """The number of samples recorded."""
+        return self._n
+
+    def clear(self) -> None:
+        """Drop all samples (e.g. after ``mj_resetData``)."""
+        self._n = 0
+
+    def record(self) -> None:
+        """Record one sample of the state ``data`` holds now, at ``data.time``.
+
+        Call it before or after ``mj_step`` in your own loop, the same way
+        every time. ``data``'s positions and velocities are not changed.
+
+        Raises
+        ------
+        InjuryError
+            If ``data.time`` is not later than the previous sample's.
+
+        Notes
+        -----
+        After ``mj_step``, ``qpos``/``qvel``/``time`` already belong to the
+        next step while ``xquat``, ``cvel``, ``qacc`` and the constraint forces
+        still describe the previous one (with RK4, an intermediate stage), and
+        ``cacc``/``cfrc_int`` are filled only if the model has acceleration
+        or force sensors. So every sample first recomputes everything from
+        ``qpos``/``qvel`` (``mj_forward``, which does not touch the warm start
+        ``mj_step`` uses, so the trajectory is unchanged) and then runs
+        ``mj_rnePostConstraint`` for ``cacc`` and ``cfrc_int``. This costs
+        about one extra forward pass per sample and holds for every
+        integrator; the alternative of splitting ``mj_step1``/``mj_step2``
+        leaves no point where a consistent state can be read before
+        ``mj_step2`` integrates.
+        """
+        mj, m, d = self._mj, self.model, self.data
+        t = float(d.time)
+        if self._n and t <= self._time[self._n - 1]:
+            raise InjuryError(
+                f"time must increase between samples: {t!r} after {self._time[self._n - 1]!r}"
+                " (call clear() after resetting the simulation)"
+            )
+        mj.mj_forward(m, d)
+        mj.mj_rnePostConstraint(m, d)
+        if self._n == len(self._time):
+            self._grow()
+        k = self._n
+        ids = self._body_ids
+        cvel = d.cvel[ids]
+        cacc = d.cacc[ids]
+        # cvel and cacc are spatial vectors [rotational; linear] at the subtree
+        # com of each body's tree root; shift them to the body's com (xipos) and
+        # add the velocity-product term w x v, as mj_objectAcceleration does.
+        # cacc already includes -gravity, so this is the proper acceleration.
+        offset = d.xipos[ids] - d.subtree_com[self._root_ids]
+        w = cvel[:, :3]
+        v = cvel[:, 3:] + np.cross(w, offset)
+        self._acc[k] = cacc[:, 3:] + np.cross(cacc[:, :3], offset) + np.cross(w, v)
+        self._quat[k] = d.xquat[ids]
+        self._angvel[k] = w
+        # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force
+        # part does not depend on the reference point.
+        self._f_child[k] = d.cfrc_int[self._child_ids, 3:]
+        self._f_parent[k] = -d.cfrc_int[self._first_ids, 3:]
+        self._time[k] = t
+        self._n = k + 1
+
+    def step(self, n: int = 1) -> None:
+        """Record the current state, then ``mj_step``; ``n`` times.
+
+        The sample at ``t_k`` holds the accelerations and forces that carry the
+        simulation from ``t_k`` to ``t_k + timestep``, so set ``ctrl`` or
+        ``xfrc_applied`` before calling. The final state is recorded by the
+        next call (or an explicit :meth:`record`).
+
+        Parameters
+        ----------
+        n : int
+            Number of steps.
+        """
+        mj, m, d = self._mj, self.model, self.data
+        for _ in range(n):
+            self.record()
+            mj.mj_step(m, d)
+
+    # -- results ------------------------------------------------------------------
+
+    def arrays(self) -> Recording:
+        """Return copies of the recorded arrays (SI, proper acceleration, ``wxyz``)."""
+        n = self._n
+        rec = Recording(time=self._time[:n].copy())
+        for i, body in enumerate(self.body_names):
+            rec.bodies[body] = {
+                "acceleration": self._acc[:n, i].copy(),
+                "orientation": self._quat[:n, i].copy(),
+                "angular_velocity": self._angvel[:n, i].copy(),
+            }
+            rec.masses[body] = float(self.model.body_mass[self._body_ids[i]])
+        for j, name in enumerate(self.joint_names):
+            rec.joints[name] = {
+                "force_on_parent": self._f_parent[:n, j].copy(),
+                "force_on_child": self._f_child[:n, j].copy(),
+            }
+        return rec
+
+    def inputs(self) -> tuple[np.ndarray, dict[str, Segment], dict[str, Joint]]:
+        """Return ``(time, segments, joints)`` for :func:`injurycli.score_arrays`.
+
+        Masses (converted from the schema's ``units.mass`` to kg) and long axes
+        come from the schema where it gives them, else the mass from the model;
+        the neck ``axis``/``axis_frame`` from the schema. Pass
+        ``acceleration="proper"``, ``quaternion="wxyz"`` (the defaults).
+        """
+        rec = self.arrays()
+        kg = self.schema.factor("mass")
+        segments: dict[str, Segment] = {}
+        for role, body in self.segment_bodies.items():
+            spec = self.schema.segments[role]
+            segments[role] = Segment(
+                acceleration=rec.bodies[body]["acceleration"],
+                orientation=rec.bodies[body]["orientation"],
+                mass=rec.masses[body] if spec.mass is None else spec.mass * kg,
+                long_axis=spec.long_axis,
+            )
+        joints: dict[str, Joint] = {}
+        for role, chain in self.joint_chains.items():
+            spec = self.schema.joints[role]
+            joints[role] = Joint(
+                force_on_parent=rec.joints[chain.name]["force_on_parent"],
+                force_on_child=rec.joints[chain.name]["force_on_child"],
+                axis=spec.axis,
+                axis_frame=spec.axis_frame,  # type: ignore[arg-type]
+            )
+        return rec.time, segments, joints
+
+    def provenance(self) -> dict[str, Any]:
+        """Engine settings stored as root attributes of the log.
+
+        Returns
+        -------
+        dict
+            ``engine``, ``engine_version``, ``model_name``, ``timestep`` (s),
+            ``gravity`` (3,) m/s², ``integrator``, ``cone``, ``solver``,
+            ``iterations``, ``tolerance``, ``impratio``, ``noslip_iterations``,
+            ``disableflags``, ``enableflags``, ``o_solref``, ``o_solimp``
+            (the override contact parameters, used when the override flag is
+            set), and ``geom_solref`` (k, 2), ``geom_solimp`` (k, 5),
+            ``geom_friction`` (k, 3): the distinct per-geom contact parameters.
+        """
+        mj, m = self._mj, self.model
+        opt = m.opt
+
+        def enum_name(enum: Any, value: int, prefix: str) -> str:
+            try:
+                return enum(int(value)).name.removeprefix(prefix).lower()
+            except ValueError:
+                return str(int(value))
+
+        names = bytes(m.names)
+        return {
+            "engine": "mujoco",
+            "engine_version": str(mj.__version__),
+            "model_name": names[: names.index(b"\0")].decode() if b"\0" in names else names.decode(),
+            "timestep": float(opt.timestep),
+            "gravity": np.array(opt.gravity, dtype=float),
+            "integrator": enum_name(mj.mjtIntegrator, opt.integrator, "mjINT_"),
+            "cone": enum_name(mj.mjtCone, opt.cone, "mjCONE_"),
+            "solver": enum_name(mj.mjtSolver, opt.solver, "mjSOL_"),
+            "iterations": int(opt.iterations),
+            "tolerance": float(opt.tolerance),
+            "impratio": float(opt.impratio),
+            "noslip_iterations": int(opt.noslip_iterations),
+            "disableflags": int(opt.disableflags),
+            "enableflags": int(opt.enableflags),
+            "o_solref": np.array(opt.o_solref, dtype=float),
+            "o_solimp": np.array(opt.o_solimp, dtype=float),
+            "geom_solref": np.unique(np.asarray(m.geom_solref, dtype=float).reshape(-1, 2), axis=0),
+            "geom_solimp": np.unique(np.asarray(m.geom_solimp, dtype=float).reshape(-1, 5), axis=0),
+            "geom_friction": np.unique(np.asarray(m.geom_friction, dtype=float).reshape(-1, 3), axis=0),
+        }
+
+    def save(
+        self,
+        path: str | os.PathLike,
+        *,
+        dtype: Literal["float32", "float64"] | type = "float64",
+        compression: Literal["gzip"] | None = "gzip",
+        compression_level: int = 4,
+    ) -> None:
+        """Write the recording as an HDF5 log (SPEC §7).
+
+        Datasets follow the schema's ``channels`` templates (canonical by
+        default), values in the schema's ``units``, ``acceleration`` kind and
+        ``quaternion`` order, so that the log matches the schema embedded in
+        its root attribute ``schema``. Each body group gets a ``mass``
+        attribute (in ``units.mass``); the root gets :meth:`provenance`.
+
+        Parameters
+        ----------
+        path : str or path
+            The file to write (overwritten).
+        dtype : {"float32", "float64"}
+            Dtype of the channel datasets. ``/time`` is always float64, so that
+            it stays strictly increasing over long runs.
+        compression : {"gzip", None}
+            HDF5 filter for every dataset.
+        compression_level : int
+            gzip level, 0-9.
+
+        Raises
+        ------
+        InjuryError
+            If nothing was recorded, or the dtype is not float32/float64.
+
+        Warns
+        -----
+        UserWarning
+            For ``acceleration: kinematic`` with a schema gravity that is not
+            the model's.
+        """
+        prov = self.provenance()
+        rec = self.arrays()
+        write_log(path, time=rec.time, bodies=rec.bodies, joints=rec.joints, masses=rec.masses,
+                  schema=self.schema, gravity=prov["gravity"],
+                  root_attrs={"recorder": "injurycli.engines.mujoco", **prov},
+                  dtype=dtype, compression=compression, compression_level=compression_level)
