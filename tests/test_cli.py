@@ -208,3 +208,28 @@ def test_python_dash_m(logs):
                          capture_output=True, text=True)
     assert out.returncode == 0
     assert json.loads(out.stdout)["schema"] == "canonical"
+
+
+def test_a_registered_subcommand_runs_in_place_of_scoring_and_is_listed_in_help(run, monkeypatch):
+    import sys
+    import types
+
+    import click
+
+    from injurycli.cli import commands
+
+    @click.command(help="Say which file it was given.")
+    @click.argument("path")
+    def echo_path(path):
+        click.echo(f"got {path}")
+
+    module = types.ModuleType("fake_subcommand")
+    module.echo_path = echo_path
+    monkeypatch.setitem(sys.modules, "fake_subcommand", module)
+    monkeypatch.setitem(commands.SUBCOMMANDS, "echo-path", "fake_subcommand:echo_path")
+    result = run("echo-path", "samples/head_first.h5")
+    assert result.exit_code == 0 and result.stdout == "got samples/head_first.h5\n"
+    helped = run("--help")
+    assert "echo-path" in helped.stdout and "Say which file it was given." in helped.stdout
+    # anything else is still a log to score
+    assert run("./echo-path").exit_code == 2

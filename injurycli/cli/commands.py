@@ -118,7 +118,40 @@ def _say_error(exc: InjuryError) -> None:
         click.echo(f"{PROG}: {line}", err=True)
 
 
-@click.command(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
+SUBCOMMANDS: dict[str, str] = {
+}
+"""Subcommands of ``injury-score``: name -> ``module:attribute`` of a click command, imported only
+when that subcommand runs or help is shown. A new subcommand is one module and one line here."""
+
+
+def _load(target: str) -> click.Command:
+    from importlib import import_module
+
+    module, _, attr = target.partition(":")
+    return getattr(import_module(module), attr)
+
+
+class ScoreCommand(click.Command):
+    """Scoring is the default: ``injury-score LOG...``. A first argument naming one of
+    :data:`SUBCOMMANDS` runs that subcommand instead (``injury-score NAME ...``); to score a
+    log whose file is named like a subcommand, write ``./NAME``."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None, **extra: Any) -> Any:
+        args = list(sys.argv[1:] if args is None else args)
+        if args and args[0] in SUBCOMMANDS:
+            return _load(SUBCOMMANDS[args[0]]).main(args[1:], prog_name=f"{prog_name or PROG} {args[0]}",
+                                                    **extra)
+        return super().main(args, prog_name=prog_name, **extra)
+
+    def format_epilog(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        if SUBCOMMANDS:
+            rows = [(name, _load(target).get_short_help_str(limit=70)) for name, target in SUBCOMMANDS.items()]
+            with formatter.section("Commands (injury-score COMMAND --help for each)"):
+                formatter.write_dl(rows)
+        super().format_epilog(ctx, formatter)
+
+
+@click.command(cls=ScoreCommand, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
                epilog=EXAMPLES)
 @click.argument("logs", nargs=-1, metavar="LOG...", type=click.Path(allow_dash=True, dir_okay=True))
 @click.option("--schema", "-s", metavar="NAME|PATH",
