@@ -166,3 +166,64 @@ def test_csv_attribute_lines_read_exponent_numbers():
                          b"time,a.x\n0,1\n0.1,2\n", "x.csv")
     assert log.attr("bodies/upper_leg_l", "mass") == 7.0
     assert log.attr("bodies/upper_leg_l", "long_axis") == [0, 1.0, 0]
+
+
+NPZ_READER_MODULE = '''
+import io, zipfile
+import numpy as np
+from injurycli.files.readers import LogData, Reader
+
+def sniff(fh, size):
+    return fh.read(4) == b"PK\\x03\\x04"
+
+def read_npz(data, name):
+    with np.load(io.BytesIO(data)) as npz:
+        arrays = {key.replace("__", "/"): npz[key] for key in npz.files}
+    return LogData(file=name, format="npz", arrays=arrays, attrs={"": {"schema": "canonical"}})
+
+READER = Reader(name="npz", read_bytes=read_npz, sniff=sniff, suffixes=(".npz",))
+'''
+
+
+def test_a_reader_added_from_outside_is_one_module_and_one_line(tmp_path, monkeypatch, logs):
+    """A new format (numpy's .npz) registered with one line scores like the same log as HDF5."""
+    import injurycli.files.readers as readers
+    from injurycli.api import score_file
+
+    (tmp_path / "npz_reader.py").write_text(NPZ_READER_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(readers, "READERS", ["npz_reader:READER", *readers.READERS])
+    readers.readers.cache_clear()
+    try:
+        with h5py.File(logs["small"], "r") as f:
+            arrays = {}
+            f.visititems(lambda path, obj: arrays.__setitem__(path.replace("/", "__"), obj[()])
+                         if isinstance(obj, h5py.Dataset) else None)
+        np.savez(tmp_path / "small.npz", **arrays)
+        (tmp_path / "not.npz").write_text("time,a.x\n0,1\n")
+        log = read_log(tmp_path / "small.npz")
+        assert log.format == "npz"
+        assert score_file(tmp_path / "small.npz").to_dict()["measures"] == \
+            score_file(logs["small"]).to_dict()["measures"]
+        with pytest.raises(Exception, match="not.npz: not an NPZ file"):
+            read_log(tmp_path / "not.npz")
+    finally:
+        monkeypatch.undo()
+        readers.readers.cache_clear()
+    assert read_log(logs["small"]).format == "hdf5"
+
+
+def test_hdf5_signature_after_a_user_block_is_found_in_memory_and_on_disk(tmp_path, logs):
+    from injurycli.files.readers import read_bytes
+
+    with h5py.File(tmp_path / "ub.h5", "w", userblock_size=1024) as f:
+        with h5py.File(logs["small"], "r") as src:
+            for key in src:
+                src.copy(key, f)
+            f.attrs.update(src.attrs)
+    plain = tmp_path / "ub.log"   # no HDF5 suffix: found by content alone
+    plain.write_bytes((tmp_path / "ub.h5").read_bytes())
+    for log in (read_log(plain), read_bytes(plain.read_bytes(), "ub"),
+                read_bytes(gzip.compress(plain.read_bytes()), "ub.gz")):
+        assert log.format == "hdf5"
+        assert np.array_equal(log.arrays["time"], read_log(logs["small"]).arrays["time"])

@@ -1,8 +1,13 @@
 """Read a motion log from any engine into a plain :class:`LogData`.
 
-The format is found by content, not by extension: the HDF5 signature, the gzip
-signature (``.csv.gz``, ``.h5.gz``; decompressed in memory), else CSV text.
-``"-"`` reads standard input. h5py is imported only when an HDF5 log is read.
+The format is found by content, not by extension: each entry of :data:`READERS` (in order)
+looks at the start of the content, the first that recognises it reads it; the last entry
+(CSV text) takes what no other claims. A gzip signature (``.csv.gz``, ``.h5.gz``) is
+decompressed in memory first. ``"-"`` reads standard input. h5py is imported only when an
+HDF5 log is read.
+
+A new log format is one module in this package defining a :class:`Reader` named ``READER``,
+and one line in :data:`READERS`.
 
 Readers only parse: values stay in the log's units and keep their dtype, so that
 :mod:`injurycli.files.logcheck` can report a wrong dtype or shape with the channel's
@@ -12,19 +17,28 @@ name. The schema decides which arrays are which and converts them to SI.
 from __future__ import annotations
 
 import gzip
+import io
 import os
 import sys
 import zlib
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Callable
 
 import numpy as np
 
 from injurycli.core.errors import LogError
 
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 GZIP_SIGNATURE = b"\x1f\x8b"
+
+READERS: list[str] = [
+    "injurycli.files.readers.hdf5:READER",
+    "injurycli.files.readers.csv:READER",
+]
+"""The log formats, as ``module:attribute`` of a :class:`Reader`, tried in this order. The
+first whose ``sniff`` recognises the content reads it; a reader without ``sniff`` takes any
+content (CSV, last). Modules are imported on the first read."""
 
 
 @dataclass
@@ -35,7 +49,8 @@ class LogData:
     ----------
     file : str
         The name used in messages (``"-"`` shown as ``"<stdin>"``).
-    format : {"hdf5", "csv"}
+    format : str
+        The :class:`Reader`'s name (``"hdf5"``, ``"csv"``).
     arrays : dict of str -> ndarray
         HDF5 dataset paths (no leading ``/``) or CSV column names, as stored;
         axis 0 is time.
@@ -62,13 +77,53 @@ class LogData:
         return list(out)
 
 
+@dataclass(frozen=True)
+class Reader:
+    """One log format.
+
+    Attributes
+    ----------
+    name : str
+        What :attr:`LogData.format` says (``"hdf5"``).
+    read_bytes : callable ``(data: bytes, name: str) -> LogData``
+        Parse a whole log held in memory; ``name`` is for messages.
+    sniff : callable ``(fh: BinaryIO, size: int) -> bool``, optional
+        Whether the content (a seekable binary file of ``size`` bytes, positioned at 0) is in
+        this format; it may read and seek. None: any content (the fallback, last in
+        :data:`READERS`).
+    read_path : callable ``(path: Path, name: str) -> LogData``, optional
+        Read a file without loading it whole first (default: ``read_bytes`` of its content).
+    suffixes : tuple of str
+        File name suffixes (lower case, with the dot) that claim this format: such a file
+        the format does not recognise is an error, not read as another format.
+    """
+
+    name: str
+    read_bytes: Callable[[bytes, str], LogData]
+    sniff: Callable[[BinaryIO, int], bool] | None = None
+    read_path: Callable[[Path, str], LogData] | None = None
+    suffixes: tuple[str, ...] = ()
+
+
+@cache
+def readers() -> tuple[Reader, ...]:
+    """The :class:`Reader` of every entry of :data:`READERS`, in order (imported once)."""
+    from importlib import import_module
+
+    out = []
+    for target in READERS:
+        module, _, attr = target.partition(":")
+        out.append(getattr(import_module(module), attr))
+    return tuple(out)
+
+
 def display_name(source: str | os.PathLike[str]) -> str:
     """How a log source is named in messages and reports."""
     return "<stdin>" if str(source) == "-" else str(source)
 
 
 def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -> LogData:
-    """Read a log file (HDF5 or CSV, optionally gzipped); ``"-"`` reads standard input.
+    """Read a log file in any format of :data:`READERS`, optionally gzipped; ``"-"`` reads standard input.
 
     Parameters
     ----------
@@ -80,7 +135,7 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
     Raises
     ------
     LogError
-        The file is missing, empty, truncated, or neither HDF5 nor CSV.
+        The file is missing, empty, truncated, or in no known format.
     """
     name = display_name(source)
     if str(source) == "-":
@@ -88,9 +143,9 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
         return read_bytes(stream.read(), name)
     path = Path(source)
     try:
-        with path.open("rb") as fh:
-            head = fh.read(8)
         size = path.stat().st_size
+        with path.open("rb") as fh:
+            reader = _sniff(fh, size)
     except FileNotFoundError:
         raise LogError("no such file", file=name) from None
     except IsADirectoryError:
@@ -99,14 +154,17 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
         raise LogError(f"cannot read: {exc.strerror or exc}", file=name) from None
     if size == 0:
         raise LogError("empty file", file=name)
-    if head == HDF5_SIGNATURE or (_looks_hdf5_name(path) and _has_hdf5_signature(path, size)):
-        from injurycli.files.readers.hdf5 import read_hdf5
-        return read_hdf5(path, name)
+    if reader is not None and reader.read_path is not None:
+        return reader.read_path(path, name)
     return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
 
 
 def read_bytes(data: bytes, name: str, *, suffix: str = "") -> LogData:
-    """Read a log held in memory (from stdin, or a gzipped file)."""
+    """Read a log held in memory (from stdin, or a gzipped file).
+
+    ``suffix`` is the file name's (``".h5"``), if any: a format's own suffix on content the
+    format does not recognise is an error.
+    """
     if not data:
         raise LogError("empty file", file=name)
     if data[:2] == GZIP_SIGNATURE:
@@ -117,39 +175,32 @@ def read_bytes(data: bytes, name: str, *, suffix: str = "") -> LogData:
         if not data:
             raise LogError("empty file (after gzip decompression)", file=name)
         suffix = ""
-    if data[:8] == HDF5_SIGNATURE or _signature_in(data):
-        from injurycli.files.readers.hdf5 import read_hdf5_bytes
-        return read_hdf5_bytes(data, name)
-    if suffix in (".h5", ".hdf5", ".hdf"):
-        raise LogError("not an HDF5 file (no HDF5 signature: truncated, or another format)", file=name)
-    from injurycli.files.readers.csv import read_csv_bytes
-    return read_csv_bytes(data, name)
+    reader = _sniff(io.BytesIO(data), len(data))
+    if reader is None:
+        reader = _fallback(suffix, name)
+    return reader.read_bytes(data, name)
 
 
-def _looks_hdf5_name(path: Path) -> bool:
-    return path.suffix.lower() in (".h5", ".hdf5", ".hdf")
+def _sniff(fh: BinaryIO, size: int) -> Reader | None:
+    """The first reader with a ``sniff`` that recognises the content, else None."""
+    for reader in readers():
+        if reader.sniff is not None:
+            fh.seek(0)
+            if reader.sniff(fh, size):
+                return reader
+    return None
 
 
-def _signature_offsets(size: int) -> list[int]:
-    # An HDF5 file with a user block has its signature at 512, 1024, 2048, ...
-    offsets, offset = [], 512
-    while offset + 8 <= size:
-        offsets.append(offset)
-        offset *= 2
-    return offsets
+def _fallback(suffix: str, name: str) -> Reader:
+    """The reader for content no ``sniff`` recognised: an error if the suffix claims a format."""
+    for reader in readers():
+        if suffix and suffix in reader.suffixes:
+            raise LogError(f"not an {reader.name.upper()} file (no {reader.name.upper()} signature: "
+                           "truncated, or another format)", file=name)
+    for reader in readers():
+        if reader.sniff is None:
+            return reader
+    raise LogError("not a log in any known format", file=name)  # pragma: no cover - CSV takes all
 
 
-def _has_hdf5_signature(path: Path, size: int) -> bool:
-    with path.open("rb") as fh:
-        for offset in _signature_offsets(size):
-            fh.seek(offset)
-            if fh.read(8) == HDF5_SIGNATURE:
-                return True
-    return False
-
-
-def _signature_in(data: bytes) -> bool:
-    return any(data[o:o + 8] == HDF5_SIGNATURE for o in _signature_offsets(len(data)))
-
-
-__all__ = ["LogData", "display_name", "read_bytes", "read_log"]
+__all__ = ["READERS", "LogData", "Reader", "display_name", "read_bytes", "read_log", "readers"]

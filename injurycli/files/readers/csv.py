@@ -14,7 +14,7 @@ import csv
 import numpy as np
 
 from injurycli.core.errors import LogError
-from injurycli.files.readers import LogData
+from injurycli.files.readers import LogData, Reader
 from injurycli.files.yamlio import load_yaml
 
 
@@ -97,3 +97,6 @@ def _comment_attr(line: str, attrs: dict[str, dict]) -> None:
         value = raw.strip()
     group, _, attr = key.strip("/").rpartition("/")
     attrs.setdefault(group, {})[attr] = value
+
+
+READER = Reader(name="csv", read_bytes=read_csv_bytes)

@@ -4,12 +4,28 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
 from injurycli.core.errors import LogError, MissingDependencyError
-from injurycli.files.readers import LogData
+from injurycli.files.readers import LogData, Reader
+
+SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def sniff(fh: BinaryIO, size: int) -> bool:
+    """Whether the content starts with the HDF5 signature, at 0 or after a user block.
+
+    A file with a user block has its signature at 512, 1024, 2048, ... bytes.
+    """
+    offset = 0
+    while offset + 8 <= size:
+        fh.seek(offset)
+        if fh.read(8) == SIGNATURE:
+            return True
+        offset = max(512, 2 * offset)
+    return False
 
 
 def _h5py() -> Any:
@@ -68,3 +84,7 @@ def _attr_value(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+READER = Reader(name="hdf5", read_bytes=read_hdf5_bytes, sniff=sniff, read_path=read_hdf5,
+                suffixes=(".h5", ".hdf5", ".hdf"))
