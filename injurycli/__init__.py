@@ -26,13 +26,13 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 
 __all__ = [
     "InjuryError", "Joint", "MeasureResult", "Report", "Segment",
-    "check_file", "score_arrays", "score_file", "__version__",
+    "check_file", "score_arrays", "score_file", "trace_file", "__version__",
 ]
 
 
 def __getattr__(name: str):
     # score_file and check_file pull in the readers and the schema: load them only when asked.
-    if name in ("score_file", "check_file"):
+    if name in ("score_file", "check_file", "trace_file"):
         from injurycli import api
         return getattr(api, name)
     raise AttributeError(f"module 'injurycli' has no attribute {name!r}")

@@ -82,9 +82,15 @@ def load_file(path: Source, *, schema: Schema | Source | None = None,
     Schema, Assembled, list of str
         The schema used, the checked SI arrays, and warnings about the schema.
     """
+    _, chosen, data, warnings = _read(path, schema, stdin)
+    return chosen, data, warnings
+
+
+def _read(path: Source, schema: Schema | Source | None, stdin: BinaryIO | None
+          ) -> tuple[LogData, Schema, Assembled, list[str]]:
     log = read_log(path, stdin=stdin)
     chosen, warnings = resolve_schema(log, schema)
-    return chosen, assemble(log, chosen), warnings
+    return log, chosen, assemble(log, chosen), warnings
 
 
 def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,
@@ -99,7 +105,7 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
         A :class:`~injurycli.core.errors.LogError` or
         :class:`~injurycli.core.errors.SchemaError` naming the file and the channel or key.
     """
-    chosen, data, report = _load_and_score(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
+    _, chosen, data, report = _load_and_score(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
     steps = data.time[1:] - data.time[:-1]
     return CheckResult(file=display_name(path), schema=chosen.name, samples=int(data.time.shape[0]),
                        duration=float(data.time[-1] - data.time[0]), max_step=float(steps.max()),
@@ -145,12 +151,52 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     return report
 
 
+@dataclass
+class Trace:
+    """A scored log with what it takes to draw it (see :func:`trace_file`).
+
+    Attributes
+    ----------
+    report : Report
+        The scores, with ``report.time`` (N,) s and each available measure's
+        ``signal`` (N,) in its unit.
+    attributes : dict of str -> object
+        The log's root attributes (engine, timestep, contact settings...), the
+        ``schema`` attribute left out (it is ``report.schema``).
+    """
+
+    report: Report
+    attributes: dict[str, object]
+
+
+def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
+               hic: str | None = None, allow_coarse: bool = False,
+               stdin: BinaryIO | None = None) -> Trace:
+    """Score one log as :func:`score_file` does, keeping each measure's signal v(t).
+
+    Parameters are those of :func:`score_file`.
+
+    Returns
+    -------
+    Trace
+
+    Raises
+    ------
+    InjuryError
+        As :func:`score_file`.
+    """
+    log, _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
+                                        allow_coarse=allow_coarse, stdin=stdin, keep_signals=True)
+    attributes = {k: v for k, v in log.attrs.get("", {}).items() if k != "schema"}
+    return Trace(report, attributes)
+
+
 def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
-                    hic: str | None = None, allow_coarse: bool, stdin: BinaryIO | None
-                    ) -> tuple[Schema, Assembled, Report]:
+                    hic: str | None = None, allow_coarse: bool, stdin: BinaryIO | None,
+                    keep_signals: bool = False) -> tuple[LogData, Schema, Assembled, Report]:
     """Read, validate and score a log; check its sampling against the measures it supplies."""
     name = display_name(path)
-    chosen, data, warnings = load_file(path, schema=schema, stdin=stdin)
+    log, chosen, data, warnings = _read(path, schema, stdin)
     try:
         report = score_arrays(
             data.time, data.segments, data.joints,
@@ -163,6 +209,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
             file=name,
             schema=chosen.name,
             warnings=warnings + data.warnings,
+            keep_signals=keep_signals,
         )
     except InjuryError as exc:
         raise exc.with_file(name)
@@ -178,7 +225,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
     report.warnings.extend(sampling.warnings)
     for mid, note in sampling.notes.items():
         report.measures[mid].notes.append(note)
-    return chosen, data, report
+    return log, chosen, data, report
 
 
 def _blame_log(report: Report, absent: list[str]) -> None:
@@ -190,4 +237,4 @@ def _blame_log(report: Report, absent: list[str]) -> None:
                 m.reason = f"no {kind} {role} in the log"
 
 
-__all__ = ["CheckResult", "check_file", "load_file", "resolve_schema", "score_file"]
+__all__ = ["CheckResult", "Trace", "check_file", "load_file", "resolve_schema", "score_file", "trace_file"]

@@ -109,6 +109,31 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
     return _hic_standard(t, a, window)
 
 
+def hic_mean(value: float, duration: float) -> float:
+    """The mean resultant acceleration over a window whose HIC is ``value``.
+
+    Inverts ``HIC = L * mean**2.5`` for a window of length ``L``: the level that
+    a plot of |a| can show against the window's own average.
+
+    Parameters
+    ----------
+    value : float, g**2.5 s
+        A HIC value (or a HIC IARV such as 700).
+    duration : float, s
+        The window length L (> 0).
+
+    Returns
+    -------
+    float, g
+
+    Examples
+    --------
+    >>> round(hic_mean(1500.0, 0.015), 9)  # 100 g held for 15 ms
+    100.0
+    """
+    return float((value / duration) ** (1 / 2.5))
+
+
 def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
     """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
     n = t.size

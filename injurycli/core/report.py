@@ -5,7 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from injurycli.core.aggregate import AGGREGATES
+from injurycli.core.hic import hic_mean
 
 
 @dataclass
@@ -32,6 +35,10 @@ class MeasureResult:
         The IARV c and the window length w (s) used.
     notes : list of str
         Remarks on this measure (assumed forces, coarse sampling).
+    signal : (N,) float or None
+        The measure's quantity v(t) in ``unit`` (|a_head| in g for ``D_H``), at the
+        report's ``time``; kept only when scoring was asked to keep signals. Not
+        part of the JSON form.
     """
 
     id: str
@@ -45,6 +52,31 @@ class MeasureResult:
     window: tuple[float, float] | None = None
     reason: str | None = None
     notes: list[str] = field(default_factory=list)
+    signal: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def window_average(self) -> float | None:
+        """The average of the signal over the peak window, in ``unit`` (g for ``D_H``).
+
+        For the windowed measures this is ``peak``; for ``D_H`` it is the mean
+        |a| of the HIC window, ``(HIC / (t2 - t1)) ** (1 / 2.5)``.
+        """
+        return self._level(self.peak)
+
+    def iarv_level(self) -> float | None:
+        """The level of the signal that, averaged over the peak window, scores 1.
+
+        The IARV c for the windowed measures; for ``D_H`` the mean |a| (g) over a
+        window as long as the HIC window that gives a HIC of c.
+        """
+        return self._level(self.iarv)
+
+    def _level(self, value: float | None) -> float | None:
+        if not self.available or value is None:
+            return None
+        if self.unit != "HIC":
+            return value
+        assert self.window is not None
+        return hic_mean(value, self.window[1] - self.window[0])
 
     def to_dict(self) -> dict[str, Any]:
         """Return the JSON form of SPEC §8."""
@@ -83,6 +115,8 @@ class Report:
         Things the user should know (short log, assumed forces, coarse sampling).
     file, schema : str or None
         Where the log came from and the schema's name, when known.
+    time : (N,) float or None, s
+        The sample times of the measures' signals, when scoring kept them.
     """
 
     measures: dict[str, MeasureResult]
@@ -92,6 +126,7 @@ class Report:
     warnings: list[str] = field(default_factory=list)
     file: str | None = None
     schema: str | None = None
+    time: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def value(self) -> float | None:
@@ -107,7 +142,7 @@ class Report:
         if method not in AGGREGATES:
             raise ValueError(f"unknown aggregate {method!r} (known: {', '.join(AGGREGATES)})")
         return Report(self.measures, self.regions, self.aggregates, method,
-                      list(self.warnings), self.file, self.schema)
+                      list(self.warnings), self.file, self.schema, self.time)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the JSON form of SPEC §8 (field names other programs rely on)."""

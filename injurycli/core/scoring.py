@@ -40,6 +40,7 @@ def score_arrays(
     file: str | None = None,
     schema: str | None = None,
     warnings: Iterable[str] = (),
+    keep_signals: bool = False,
 ) -> Report:
     """Score one character's motion.
 
@@ -72,6 +73,10 @@ def score_arrays(
         Copied into the report.
     warnings : iterable of str
         Warnings from earlier stages (readers), put first in the report.
+    keep_signals : bool
+        Keep each available measure's quantity v(t) (``MeasureResult.signal``,
+        (N,) in the measure's unit) and the sample times (``Report.time``), for
+        plotting where and when a measure peaked.
 
     Returns
     -------
@@ -100,12 +105,12 @@ def score_arrays(
                                  gravity=gravity, quaternion=quaternion)
     table = apply_overrides(criteria)
     notes = list(warnings)
-    results = {c.id: score_measure(character, c, hic, notes) for c in table}
+    results = {c.id: score_measure(character, c, hic, notes, keep_signal=keep_signals) for c in table}
     notes.extend(assumed_note(role, j) for role, j in character.joints.items() if j.assumed)
     values = {k: m.value for k, m in results.items() if m.available}
     region_of = {c.id: c.region for c in table}
     report = Report(results, regions(values, region_of, REGIONS), aggregates(values.values()),
-                    aggregate, notes, file, schema)
+                    aggregate, notes, file, schema, character.time if keep_signals else None)
     if require_all:
         require_all_available(report)
     return report
@@ -124,10 +129,11 @@ DISABLED = "disabled in criteria"
 
 
 def score_measure(character: Character, criterion: Criterion, hic: HicMode,
-                  warnings: list[str]) -> MeasureResult:
+                  warnings: list[str], *, keep_signal: bool = False) -> MeasureResult:
     """Compute one measure of the table for a checked character.
 
-    Short-log warnings are appended to ``warnings``.
+    Short-log warnings are appended to ``warnings``; with ``keep_signal`` the
+    quantity v(t) is kept as ``MeasureResult.signal``.
     """
     result = MeasureResult(criterion.id, criterion.region, False, criterion.unit,
                            criterion.iarv, criterion.window)
@@ -154,6 +160,8 @@ def score_measure(character: Character, criterion: Criterion, hic: HicMode,
     result.peak = float(peak)
     result.window = (float(window[0]), float(window[1]))
     result.notes = joint_notes(character, criterion.quantity, criterion.side)
+    if keep_signal:
+        result.signal = v
     return result
 
 
