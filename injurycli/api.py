@@ -144,8 +144,8 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         For any problem with the log, the schema or the options, naming the
         file; also when the log supplies no measure at all.
     """
-    _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
-                                   allow_coarse=allow_coarse, stdin=stdin)
+    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
+                                 allow_coarse=allow_coarse, stdin=stdin)
     if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
         require_all_available(report)
     return report
