@@ -88,9 +88,9 @@ def load_file(path: Source, *, schema: Schema | Source | None = None,
 
 def _read(path: Source, schema: Schema | Source | None, stdin: BinaryIO | None
           ) -> tuple[LogData, Schema, Assembled, list[str]]:
-    log = read_log(path, stdin=stdin)
-    chosen, warnings = resolve_schema(log, schema)
-    return log, chosen, assemble(log, chosen), warnings
+    with read_log(path, stdin=stdin) as log:  # an HDF5 log reads only the datasets the schema maps
+        chosen, warnings = resolve_schema(log, schema)
+        return log, chosen, assemble(log, chosen), warnings
 
 
 def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,

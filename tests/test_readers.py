@@ -227,3 +227,38 @@ def test_hdf5_signature_after_a_user_block_is_found_in_memory_and_on_disk(tmp_pa
                 read_bytes(gzip.compress(plain.read_bytes()), "ub.gz")):
         assert log.format == "hdf5"
         assert np.array_equal(log.arrays["time"], read_log(logs["small"]).arrays["time"])
+
+
+def test_an_hdf5_log_reads_only_the_datasets_its_schema_maps(tmp_path, monkeypatch):
+    import h5py
+    from logmaker import hand_checked_log
+    from injurycli.api import score_file
+    from injurycli.files.readers import hdf5
+    from injurycli.files.schema import load_schema
+
+    path = write_h5(tmp_path / "fall.h5", hand_checked_log())
+    with h5py.File(path, "a") as fh:
+        fh["bodies/head/angular_velocity"] = np.zeros((len(fh["time"]), 3))
+        fh["camera/frames"] = np.zeros((len(fh["time"]), 8))
+    read: list[str] = []
+    original = hdf5.Datasets.__getitem__
+    monkeypatch.setattr(hdf5.Datasets, "__getitem__", lambda self, p: read.append(p) or original(self, p))
+    score_file(path)
+    schema = load_schema("canonical")
+    mapped = {"time"} | {schema.segment_channel(r, k) for r in schema.segments
+                         for k in ("acceleration", "orientation")}
+    mapped |= {schema.joint_channel(r, k) for r in schema.joints for k in ("force_on_parent", "force_on_child")}
+    assert read and set(read) <= mapped
+    assert len(read) == len(set(read))  # each dataset read once
+    assert "bodies/head/angular_velocity" not in read and "camera/frames" not in read
+
+
+def test_a_lazily_read_hdf5_log_closes_its_file(tmp_path):
+    from logmaker import small_log
+
+    path = write_h5(tmp_path / "x.h5", small_log())
+    with read_log(path) as log:
+        assert log.arrays["time"].shape == (401,)
+        assert "time" in log.arrays and "nothing/here" not in log.arrays
+    with pytest.raises(Exception):
+        log.arrays["time"]

@@ -176,7 +176,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         mass = spec.mass if spec.mass is not None else _attr_mass(log, group)
         long_axis = spec.long_axis if spec.long_axis is not None else _attr_axis(log, group)
         segments[role] = Segment(
-            acceleration=acc * a_si,
+            acceleration=_in_si(acc, a_si),
             orientation=ori,
             mass=None if mass is None else mass * m_si,
             long_axis=None if long_axis is None else np.asarray(long_axis, dtype=float),
@@ -205,8 +205,8 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
                 raise LogError(f"zero-length axis at sample {int(zero[0])} (t = {time[zero[0]]:.6g} s)",
                                file=file, key=axis_key)
         joints[role] = Joint(
-            force_on_parent=None if parent is None else parent * f_si,
-            force_on_child=None if child is None else child * f_si,
+            force_on_parent=None if parent is None else _in_si(parent, f_si),
+            force_on_child=None if child is None else _in_si(child, f_si),
             axis=None if spec.axis is None else np.asarray(spec.axis, dtype=float),
             axis_frame=spec.axis_frame,  # type: ignore[arg-type]
             axis_world=axis_world,
@@ -230,6 +230,13 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         warnings=warnings,
         absent=absent,
     )
+
+
+def _in_si(checked: np.ndarray, factor: float) -> np.ndarray:
+    """Scale a checked array (a float64 copy of the log's, ours to change) in place."""
+    if factor != 1.0:
+        checked *= factor
+    return checked
 
 
 def _neck_frame_segment(schema: Schema) -> str | None:

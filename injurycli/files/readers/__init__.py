@@ -24,7 +24,7 @@ import zlib
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any, BinaryIO, Callable
+from typing import Any, BinaryIO, Callable, Mapping
 
 import numpy as np
 
@@ -51,9 +51,11 @@ class LogData:
         The name used in messages (``"-"`` shown as ``"<stdin>"``).
     format : str
         The :class:`Reader`'s name (``"hdf5"``, ``"csv"``).
-    arrays : dict of str -> ndarray
+    arrays : mapping of str -> ndarray
         HDF5 dataset paths (no leading ``/``) or CSV column names, as stored;
-        axis 0 is time.
+        axis 0 is time. An HDF5 log reads a dataset only when it is looked up
+        (so only the channels a schema maps are ever read), while the file is open:
+        use the log as a context manager, or :meth:`close` it.
     attrs : dict of str -> dict
         Attributes by group or dataset path; ``""`` is the root (``schema``,
         ``engine``, ...). In CSV they come from leading ``# path: value`` lines.
@@ -61,8 +63,21 @@ class LogData:
 
     file: str
     format: str
-    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
     attrs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    closer: Callable[[], None] | None = field(default=None, repr=False, compare=False)
+
+    def close(self) -> None:
+        """Release the file behind a lazily read log (a no-op for CSV)."""
+        if self.closer is not None:
+            self.closer()
+            self.closer = None
+
+    def __enter__(self) -> "LogData":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def attr(self, path: str, name: str) -> Any:
         """An attribute of a group or dataset, or None."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Iterator, Mapping
 
 import numpy as np
 
@@ -37,13 +37,50 @@ def _h5py() -> Any:
 
 
 def read_hdf5(path: Path, name: str) -> LogData:
-    """Read every dataset and attribute of an HDF5 log file."""
+    """Open an HDF5 log file: its attributes and dataset names now, each dataset when looked up."""
     return _read(path, name)
 
 
 def read_hdf5_bytes(data: bytes, name: str) -> LogData:
-    """Read an HDF5 log held in memory."""
+    """Open an HDF5 log held in memory."""
     return _read(io.BytesIO(data), name)
+
+
+def _corrupt(exc: BaseException, name: str) -> LogError:
+    reason = str(exc).split("(")[0].strip() or "unreadable"
+    return LogError(f"truncated or corrupt HDF5 file ({reason})", file=name)
+
+
+class Datasets(Mapping[str, np.ndarray]):
+    """The datasets of an open HDF5 log, by path, each read from the file when looked up.
+
+    Nothing is cached: a dataset is read when asked for and is the caller's to
+    keep, so a log never holds more in memory than its caller does.
+    """
+
+    def __init__(self, fh: Any, paths: list[str], name: str) -> None:
+        self._fh, self._paths, self._name = fh, dict.fromkeys(paths), name
+
+    def __getitem__(self, path: str) -> np.ndarray:
+        if path not in self._paths:
+            raise KeyError(path)
+        try:
+            return np.asarray(self._fh[path][()])  # dtype kept; the log check judges it
+        except (OSError, RuntimeError, KeyError, ValueError) as exc:
+            raise _corrupt(exc, self._name) from None
+
+    def __contains__(self, path: object) -> bool:
+        return path in self._paths
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._paths)
+
+    def __len__(self) -> int:
+        return len(self._paths)
+
+    def dataset(self, path: str) -> Any:
+        """The h5py dataset itself, for reading a slice of it (``ds[i:j]``)."""
+        return self._fh[path]
 
 
 def _read(target: Any, name: str) -> LogData:
@@ -51,22 +88,23 @@ def _read(target: Any, name: str) -> LogData:
     try:
         fh = h5py.File(target, "r")
     except OSError as exc:
-        reason = str(exc).split("(")[0].strip() or "unreadable"
-        raise LogError(f"truncated or corrupt HDF5 file ({reason})", file=name) from None
-    log = LogData(file=name, format="hdf5")
+        raise _corrupt(exc, name) from None
+    log = LogData(file=name, format="hdf5", closer=fh.close)
+    paths: list[str] = []
     try:
-        with fh:
-            log.attrs[""] = _attrs(fh.attrs)
+        log.attrs[""] = _attrs(fh.attrs)
 
-            def visit(path: str, obj: Any) -> None:
-                if len(obj.attrs):
-                    log.attrs[path] = _attrs(obj.attrs)
-                if isinstance(obj, h5py.Dataset):
-                    log.arrays[path] = np.asarray(obj[()])  # dtype kept; the log check judges it
+        def visit(path: str, obj: Any) -> None:
+            if len(obj.attrs):
+                log.attrs[path] = _attrs(obj.attrs)
+            if isinstance(obj, h5py.Dataset):
+                paths.append(path)
 
-            fh.visititems(visit)
+        fh.visititems(visit)
     except (OSError, RuntimeError, KeyError) as exc:
-        raise LogError(f"truncated or corrupt HDF5 file ({str(exc).split('(')[0].strip()})", file=name) from None
+        fh.close()
+        raise _corrupt(exc, name) from None
+    log.arrays = Datasets(fh, paths, name)
     return log
 
 
