@@ -119,6 +119,7 @@ def _say_error(exc: InjuryError) -> None:
 
 
 SUBCOMMANDS: dict[str, str] = {
+    "compare": "injurycli.cli.compare:compare",
 }
 """Subcommands of ``injury-score``: name -> ``module:attribute`` of a click command, imported only
 when that subcommand runs or help is shown. A new subcommand is one module and one line here."""
