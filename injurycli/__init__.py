@@ -7,32 +7,44 @@ The library in three calls::
     report = score_arrays(time, segments, joints)    # arrays in memory (SI)
     report.value, report.regions, report.to_dict()
 
-Importing the package does no I/O and imports neither h5py nor click.
+Importing the package does no I/O and imports neither numpy, h5py nor click: each
+name is imported from its module on first use.
 """
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING
 
-from injurycli.core.errors import InjuryError
-from injurycli.core.inputs import Joint, Segment
-from injurycli.core.report import MeasureResult, Report
-from injurycli.core.scoring import score_arrays
+from injurycli._version import __version__
 
-try:
-    __version__ = version("injurycli")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0"
+if TYPE_CHECKING:  # pragma: no cover
+    from injurycli.api import check_file, score_file, trace_file
+    from injurycli.core.errors import InjuryError
+    from injurycli.core.inputs import Joint, Segment
+    from injurycli.core.report import MeasureResult, Report
+    from injurycli.core.scoring import score_arrays
 
 __all__ = [
     "InjuryError", "Joint", "MeasureResult", "Report", "Segment",
     "check_file", "score_arrays", "score_file", "trace_file", "__version__",
 ]
 
+_HOMES = {
+    "InjuryError": "injurycli.core.errors", "Joint": "injurycli.core.inputs",
+    "Segment": "injurycli.core.inputs", "MeasureResult": "injurycli.core.report",
+    "Report": "injurycli.core.report", "score_arrays": "injurycli.core.scoring",
+    "score_file": "injurycli.api", "check_file": "injurycli.api", "trace_file": "injurycli.api",
+}
+"""Where each public name lives: imported on first use, so that ``injury-score --version``
+(and anything else that needs no numbers) starts without numpy."""
+
 
 def __getattr__(name: str):
-    # score_file and check_file pull in the readers and the schema: load them only when asked.
-    if name in ("score_file", "check_file", "trace_file"):
-        from injurycli import api
-        return getattr(api, name)
+    if name in _HOMES:
+        from importlib import import_module
+        return getattr(import_module(_HOMES[name]), name)
     raise AttributeError(f"module 'injurycli' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -233,3 +233,30 @@ def test_a_registered_subcommand_runs_in_place_of_scoring_and_is_listed_in_help(
     assert "echo-path" in helped.stdout and "Say which file it was given." in helped.stdout
     # anything else is still a log to score
     assert run("./echo-path").exit_code == 2
+
+
+def test_version_starts_without_numpy_or_h5py():
+    import subprocess
+    code = (
+        "import sys\n"
+        "from injurycli.cli import main\n"
+        "try:\n"
+        "    main(['--version'])\n"
+        "except SystemExit as exc:\n"
+        "    assert exc.code in (0, None), exc.code\n"
+        "heavy = [m for m in ('numpy', 'h5py', 'yaml', 'jsonschema', 'importlib.metadata') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"injury-score, version {__version__}"
+
+
+def test_importing_the_package_imports_nothing_numeric_until_a_name_is_used():
+    import subprocess
+    code = ("import sys, injurycli\n"
+            "assert 'numpy' not in sys.modules\n"
+            "injurycli.score_arrays\n"
+            "assert 'numpy' in sys.modules and 'h5py' not in sys.modules\n"
+            "assert set(dir(injurycli)) >= {'score_file', 'Report', 'InjuryError'}\n")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -2,20 +2,25 @@
 
 from __future__ import annotations
 
-from typing import Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Callable, Iterable, Mapping
 
-import numpy as np
-
-
-def _top(values: np.ndarray, k: int = 3) -> np.ndarray:
-    return np.sort(values)[::-1][:k]
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
 
 
-AGGREGATES: dict[str, Callable[[np.ndarray], float]] = {
-    "mean": lambda v: float(np.mean(v)),
-    "top3": lambda v: float(np.mean(_top(v))),
-    "quadratic": lambda v: float(np.sum(_top(v) ** 2)),
-    "max": lambda v: float(np.max(v)),
+def _top(values: "np.ndarray", k: int = 3) -> "np.ndarray":
+    ordered = values.copy()
+    ordered.sort()
+    return ordered[::-1][:k]
+
+
+# Array methods, not numpy functions: the command line imports this table (for its option
+# choices) before it needs numpy.
+AGGREGATES: dict[str, Callable[["np.ndarray"], float]] = {
+    "mean": lambda v: float(v.mean()),
+    "top3": lambda v: float(_top(v).mean()),
+    "quadratic": lambda v: float((_top(v) ** 2).sum()),
+    "max": lambda v: float(v.max()),
 }
 """Aggregate name -> function of the available measure values.
 
@@ -43,6 +48,8 @@ def aggregates(values: Iterable[float]) -> dict[str, float | None]:
     >>> aggregates([0.5, 2.0, 1.0, 0.5])
     {'mean': 1.0, 'top3': 1.1666666666666667, 'quadratic': 5.25, 'max': 2.0}
     """
+    import numpy as np
+
     v = np.asarray(list(values), dtype=float)
     if v.size == 0:
         return {name: None for name in AGGREGATES}

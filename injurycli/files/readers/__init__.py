@@ -24,11 +24,12 @@ import zlib
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Any, BinaryIO, Callable, Mapping
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, BinaryIO, Callable, Mapping
 
 from injurycli.core.errors import LogError
+
+if TYPE_CHECKING:  # pragma: no cover - numpy is needed only by the readers themselves
+    import numpy as np
 
 GZIP_SIGNATURE = b"\x1f\x8b"
 
