@@ -1,16 +1,23 @@
 """The ``injury-score`` command: parse options, call the library once per log, render.
 
 Results go to stdout, diagnostics (errors, warnings, the batch summary) to
-stderr. Exit status (SPEC §8): 0 all logs scored and none above
-``--fail-above``; 1 some log above a threshold; 2 a usage error or a log or
-schema that could not be scored. Every log is attempted; the worst status wins.
+stderr. Exit status (SPEC §8, README "Exit status and CI"): 0 all logs scored
+and none above ``--fail-above``; 1 some log above a threshold; 2 a usage error,
+a log or schema that could not be scored, a threshold that cannot be evaluated
+on a log, or output that could not be written; 3 an internal error (a bug);
+130 interrupted; 141 standard output closed (a broken pipe), quietly. Every log
+is attempted and gets one record and one line on stderr whatever happens to it;
+the worst status wins.
 """
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import sys
+import traceback
+import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -19,7 +26,7 @@ import click
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.criteria import MEASURE_IDS, REGIONS, apply_overrides, default_criteria
-from injurycli.core.errors import InjuryError
+from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.files.readers import display_name
 from injurycli.cli import render
 
@@ -41,8 +48,12 @@ Examples:
 
 \b
 Exit status: 0 scored and none above --fail-above; 1 above a threshold;
-2 usage error, or a log or schema that could not be scored.
+2 usage error, a log or schema that could not be scored, or a threshold that
+cannot be evaluated on a log; 3 internal error (a bug); 130 interrupted;
+141 output pipe closed.
 """
+
+EXIT_OK, EXIT_ABOVE, EXIT_ERROR, EXIT_BUG, EXIT_INTERRUPTED, EXIT_PIPE = 0, 1, 2, 3, 130, 141
 
 
 @dataclass(frozen=True)
@@ -55,6 +66,10 @@ class Threshold:
 
     def label(self, method: str) -> str:
         return f"{self.target or method} above {self.limit:g}"
+
+    def option(self) -> str:
+        """As given on the command line, for messages."""
+        return f"--fail-above {self.target + '=' if self.target else ''}{self.limit:g}"
 
 
 def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequence[str]) -> list[Threshold]:
@@ -84,25 +99,66 @@ def above(value: float, limit: float) -> bool:
     return value > limit + 1e-9 * max(1.0, abs(limit))
 
 
-def exceeded(record: dict[str, Any], thresholds: Sequence[Threshold]) -> list[str]:
-    """The thresholds a scored record exceeds (strictly above), as phrases."""
-    found = []
+class Unevaluable(Exception):
+    """A ``--fail-above`` that a scored log cannot be tested against; the message says why."""
+
+
+def _tested(record: dict[str, Any], th: Threshold) -> tuple[str | None, float]:
+    """What a threshold tests in a record: (the measure that gives it, for ``any``; its value).
+
+    Raises
+    ------
+    Unevaluable
+        The aggregate, region or measure has no value in this log.
+    """
+    measures: dict[str, Any] = record["measures"]
+    if th.target == "any":
+        values = {mid: m["value"] for mid, m in measures.items() if m.get("value") is not None}
+        if not values:
+            raise Unevaluable("no measure is available")
+        worst = max(values, key=lambda mid: values[mid])
+        return worst, values[worst]
+    if th.target is None or th.target in AGGREGATES:
+        method = th.target or record["aggregate"]["method"]
+        value = record["aggregates"].get(method)
+        if value is None:
+            raise Unevaluable(f"the {method} aggregate has no value (no measure is available)")
+        return None, value
+    if th.target in REGIONS:
+        value = record["regions"].get(th.target)
+        if value is None:
+            in_region = [mid for mid, m in measures.items() if m.get("region") == th.target]
+            reasons = "; ".join(f"{mid}: {measures[mid].get('reason')}" for mid in in_region)
+            raise Unevaluable(f"no measure of region {th.target} is available ({reasons})")
+        return None, value
+    m = measures[th.target]
+    if m.get("value") is None:
+        raise Unevaluable(f"{th.target} is not available ({m.get('reason')})")
+    return None, m["value"]
+
+
+def exceeded(record: dict[str, Any], thresholds: Sequence[Threshold]) -> tuple[list[str], list[str]]:
+    """Test a scored record against every threshold.
+
+    Returns
+    -------
+    above : list of str
+        The thresholds it exceeds (strictly above), as phrases; for ``any``, naming
+        the measure that crossed (``any above 1 (D_NC 3.40478)``).
+    unevaluable : list of str
+        The thresholds it cannot be tested against, each naming the option and why.
+    """
+    found, cannot = [], []
     method = record["aggregate"]["method"]
     for th in thresholds:
-        if th.target is None:
-            values = [record["aggregate"]["value"]]
-        elif th.target in AGGREGATES:
-            values = [record["aggregates"][th.target]]
-        elif th.target in REGIONS:
-            values = [record["regions"].get(th.target)]
-        elif th.target == "any":
-            values = [m["value"] for m in record["measures"].values()]
-        else:
-            values = [record["measures"][th.target]["value"]]
-        worst = max((v for v in values if v is not None), default=None)
-        if worst is not None and above(worst, th.limit):
-            found.append(f"{th.label(method)} ({worst:.6g})")
-    return found
+        try:
+            measure, value = _tested(record, th)
+        except Unevaluable as exc:
+            cannot.append(f"cannot evaluate {th.option()}: {exc}")
+            continue
+        if above(value, th.limit):
+            found.append(f"{th.label(method)} ({measure + ' ' if measure else ''}{value:.6g})")
+    return found, cannot
 
 
 def _use_color(flag: bool | None) -> bool:
@@ -113,9 +169,15 @@ def _use_color(flag: bool | None) -> bool:
     return sys.stdout.isatty()
 
 
+def say(line: str) -> None:
+    """One diagnostic line on stderr, ``injury-score: ...``, control characters escaped."""
+    click.echo(f"{PROG}: {render.escape(line)}", err=True)
+
+
 def _say_error(exc: InjuryError) -> None:
-    for line in str(exc).splitlines():
-        click.echo(f"{PROG}: {line}", err=True)
+    # One line per problem; a line break inside a name is escaped, not a new line.
+    for line in (exc.problems if isinstance(exc, SchemaError) and len(exc.problems) > 1 else [str(exc)]):
+        say(line)
 
 
 SUBCOMMANDS: dict[str, str] = {
@@ -142,7 +204,10 @@ class ScoreCommand(click.Command):
         if args and args[0] in SUBCOMMANDS:
             return _load(SUBCOMMANDS[args[0]]).main(args[1:], prog_name=f"{prog_name or PROG} {args[0]}",
                                                     **extra)
-        return super().main(args, prog_name=prog_name, **extra)
+        if not extra.pop("standalone_mode", True):
+            return super().main(args, prog_name=prog_name, standalone_mode=False, **extra)
+        sys.exit(guarded(lambda: super(ScoreCommand, self).main(args, prog_name=prog_name,
+                                                                standalone_mode=False, **extra)))
 
     def format_epilog(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         if SUBCOMMANDS:
@@ -152,9 +217,52 @@ class ScoreCommand(click.Command):
         super().format_epilog(ctx, formatter)
 
 
+def guarded(run: Any) -> int:
+    """Run a click command's main (not standalone) and map every way out to an exit status.
+
+    Usage errors 2; Ctrl-C 130 with one line; a closed output pipe 141, quietly; any
+    other error writing stdout one line and 2. Everything else is the command's own.
+    """
+    try:
+        result = run()
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_ERROR)
+    except click.exceptions.Abort:
+        say("interrupted")
+        return EXIT_INTERRUPTED
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except OSError as exc:
+        return output_failed(exc)
+    return result if isinstance(result, int) else 0
+
+
+def output_failed(exc: OSError) -> int:
+    """The exit status for an error writing stdout: 141 quietly for a closed pipe
+    (``injury-score ... | head``), else one line and 2."""
+    if exc.errno != errno.EPIPE and not isinstance(exc, BrokenPipeError):
+        try:
+            say(f"cannot write the output: {exc.strerror or exc}")
+        except OSError:
+            pass
+        _silence_stdout()
+        return EXIT_ERROR
+    _silence_stdout()
+    return EXIT_PIPE
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # not a real file (a test runner's capture)
+        pass
+
 @click.command(cls=ScoreCommand, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
                epilog=EXAMPLES)
-@click.argument("logs", nargs=-1, metavar="LOG...", type=click.Path(allow_dash=True, dir_okay=True))
+@click.argument("logs", nargs=-1, metavar="LOG...")  # each checked by the reader: a bad one is that log's error
 @click.option("--schema", "-s", metavar="NAME|PATH",
               help="Character schema: a bundled name (see --list-schemas) or a YAML file. "
                    "Default: the one the log names, else canonical.")
@@ -178,10 +286,11 @@ class ScoreCommand(click.Command):
 @click.option("--criteria", "show_criteria", is_flag=True,
               help="Print the criteria table (windows, IARVs, sources) and exit; with --schema, its overrides.")
 @click.option("--color/--no-color", default=None, help="Colour the table (default: on a terminal; never with NO_COLOR).")
+@click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
          hic: str | None, require_all: bool, allow_coarse: bool, check: bool, list_schemas: bool,
-         show_criteria: bool, color: bool | None) -> None:
+         show_criteria: bool, color: bool | None, debug: bool) -> None:
     """Score motion logs of physics-based characters for injury.
 
     Each LOG is an HDF5 or CSV file (optionally gzipped), or - for CSV on standard input.
@@ -193,49 +302,117 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
         sys.exit(_show_criteria(fmt, schema))
     if not logs:
         raise click.UsageError("give at least one LOG (or --list-schemas, --criteria)")
-    sys.exit(_run(logs, schema=schema, aggregate=aggregate, fmt=fmt, thresholds=thresholds, hic=hic,
-                  require_all=require_all, allow_coarse=allow_coarse, check=check, color=_use_color(color)))
+    if check and thresholds:
+        raise click.UsageError("--check validates without scoring, so --fail-above cannot be tested; "
+                               "give one or the other")
+    options = Options(schema=schema, aggregate=aggregate, hic=hic, require_all=require_all,
+                      allow_coarse=allow_coarse, check=check, debug=debug)
+    try:  # here, as click itself would turn a closed pipe into exit 1
+        status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color))
+    except OSError as exc:
+        status = output_failed(exc)
+    sys.exit(status)
 
 
-def _run(logs: Sequence[str], *, schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
-         hic: str | None, require_all: bool, allow_coarse: bool, check: bool, color: bool) -> int:
+@dataclass(frozen=True)
+class Options:
+    """How each log of a batch is read and scored."""
+
+    schema: str | None = None
+    aggregate: str = "mean"
+    hic: str | None = None
+    require_all: bool = False
+    allow_coarse: bool = False
+    check: bool = False
+    debug: bool = False
+
+
+BUG = "internal error, this is a bug in injurycli (please report it{how})"
+
+
+def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
+    """Score or check one log; never raises for the log's sake.
+
+    Returns the record and its status: 0, 2 for bad input (with an ``error`` field,
+    already said on stderr), 3 for an internal error. numpy's floating-point
+    warnings are errors here: a report is never built from a NaN or an overflow.
+    """
     from injurycli.api import check_file, score_file
 
+    name = display_name(source)
     stdin = sys.stdin.buffer
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the report's own warnings are said below
+            warnings.simplefilter("error", RuntimeWarning)
+            if options.check:
+                result: Any = check_file(source, schema=options.schema, allow_coarse=options.allow_coarse,
+                                         stdin=stdin)
+            else:
+                result = score_file(source, schema=options.schema, aggregate=options.aggregate,
+                                    hic=options.hic, require_all=options.require_all,
+                                    allow_coarse=options.allow_coarse, stdin=stdin)
+            return result.to_dict(), EXIT_OK
+    except InjuryError as exc:
+        _say_error(exc)
+        return {"file": name, "error": str(exc)}, EXIT_ERROR
+    except Exception as exc:  # noqa: BLE001 - any other failure is ours, and said as such
+        message = BUG.format(how="" if options.debug else "; --debug shows the traceback")
+        detail = f"{type(exc).__name__}: {exc}".splitlines()[0] if str(exc) else type(exc).__name__
+        say(f"{name}: {message}: {detail}")
+        if options.debug:
+            click.echo(traceback.format_exc().rstrip(), err=True)
+        return {"file": name, "error": f"{message}: {detail}"}, EXIT_BUG
+
+
+def _judge(record: dict[str, Any], thresholds: Sequence[Threshold], name: str) -> tuple[int, bool]:
+    """Say a scored record's warnings and test its thresholds: (status, above any)."""
+    for warning in record.get("warnings", []):
+        say(f"warning: {name}: {warning}")
+    over, cannot = exceeded(record, thresholds)
+    if cannot:
+        for line in cannot:
+            say(f"{name}: {line}")
+        record["error"] = "; ".join(cannot)
+    if over:
+        say(f"{name}: " + "; ".join(over))
+    return (EXIT_ERROR if cannot else EXIT_ABOVE if over else EXIT_OK), bool(over)
+
+
+def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Threshold], color: bool) -> int:
+    """Attempt every log; each gets one record whatever happens to it. The summary line
+    (several logs) and the JSON array always come, also after Ctrl-C."""
     several = len(logs) > 1
-    status = failed = above = 0
+    status = failed = above_count = done = 0
+    interrupted = False
     collected: list[dict[str, Any]] = []
     if fmt == "csv":
-        click.echo(render.to_csv_lines([render.csv_header(check)]))
-    for k, source in enumerate(logs):
-        name = display_name(source)
-        try:
-            if check:
-                record = check_file(source, schema=schema, allow_coarse=allow_coarse, stdin=stdin).to_dict()
-            else:
-                record = score_file(source, schema=schema, aggregate=aggregate, hic=hic,
-                                    require_all=require_all, allow_coarse=allow_coarse, stdin=stdin).to_dict()
-        except InjuryError as exc:
-            _say_error(exc)
-            record = {"file": name, "error": str(exc)}
-            status, failed = 2, failed + 1
-        else:
-            for warning in record.get("warnings", []):
-                click.echo(f"{PROG}: warning: {name}: {warning}", err=True)
-            if not check:
-                over = exceeded(record, thresholds)
-                if over:
-                    above += 1
-                    status = max(status, 1)
-                    click.echo(f"{PROG}: {name}: " + "; ".join(over), err=True)
-        _emit(record, fmt=fmt, check=check, color=color, first=k == 0, collected=collected)
-    if fmt == "json":
+        click.echo(render.to_csv_lines([render.csv_header(options.check)]))
+    try:
+        for k, source in enumerate(logs):
+            record, code = _attempt(source, options)
+            if code == EXIT_OK and not options.check:
+                code, over = _judge(record, thresholds, display_name(source))
+                above_count += over
+            elif code == EXIT_OK:
+                for warning in record.get("warnings", []):
+                    say(f"warning: {display_name(source)}: {warning}")
+            failed += code >= EXIT_ERROR
+            status = max(status, code)
+            done += 1
+            _emit(record, fmt=fmt, check=options.check, color=color, first=k == 0, collected=collected)
+    except KeyboardInterrupt:
+        interrupted = True
+        status = EXIT_INTERRUPTED
+    if fmt == "json" and collected:
         click.echo(render.to_json(collected, several=several))
+    if interrupted:
+        say("interrupted")
     if several:
-        done = len(logs) - failed
-        verb = "checked" if check else "scored"
-        tail = "" if check or not thresholds else f", {above} above the threshold"
-        click.echo(f"{PROG}: {len(logs)} logs: {done} {verb}, {failed} failed{tail}", err=True)
+        verb = "checked" if options.check else "scored"
+        tail = "" if options.check or not thresholds else f", {above_count} above the threshold"
+        tail += f", {len(logs) - done} not attempted (interrupted)" if interrupted else ""
+        say(f"{len(logs)} logs: {done - failed} {verb}, {failed} failed{tail}")
     return status
 
 
@@ -247,7 +424,7 @@ def _emit(record: dict[str, Any], *, fmt: str, check: bool, color: bool, first: 
         click.echo(render.to_ndjson_line(record))
     elif fmt == "csv":
         click.echo(render.to_csv_lines([render.csv_row(record, check)]))
-    elif "error" in record:
+    elif "error" in record and "measures" not in record:
         return  # for people the error is on stderr already
     elif check:
         click.echo(render.check_table(record))

@@ -20,6 +20,39 @@ Record = Mapping[str, Any]
 RED = "\x1b[1;31m"
 RESET = "\x1b[0m"
 
+_NAMED = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+_BIDI = frozenset("\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069")
+
+
+def escape(text: Any) -> str:
+    r"""``text`` with control characters shown as escapes, for a terminal.
+
+    Names in a log or schema (datasets, bodies, schema names) reach the table and
+    stderr; an escape sequence in one could restyle or retitle the terminal, and a
+    line break in one could forge a line of output. C0 and C1 controls, DEL, line
+    and paragraph separators and bidirectional overrides become ``\xNN``,
+    ``\n``, ``\uNNNN``.
+
+    Examples
+    --------
+    >>> print(escape("head\x1b]0;owned\x07\ninjury-score: fake"))
+    head\x1b]0;owned\x07\ninjury-score: fake
+    >>> escape("Kopf-Schädel")
+    'Kopf-Schädel'
+    """
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(_escape_char(c) for c in text)
+
+
+def _escape_char(c: str) -> str:
+    import unicodedata
+
+    if c not in _BIDI and unicodedata.category(c) not in ("Cc", "Zl", "Zp"):
+        return c
+    return _NAMED.get(c) or (f"\\x{ord(c):02x}" if ord(c) < 0x100 else f"\\u{ord(c):04x}")
+
 
 def to_json(records: Sequence[Record], *, several: bool) -> str:
     """One JSON object, or an array of them when several logs were given.
@@ -33,7 +66,7 @@ def to_json(records: Sequence[Record], *, several: bool) -> str:
     }
     """
     payload: Any = list(records) if several else records[0]
-    return json.dumps(payload, indent=2)
+    return json.dumps(payload, indent=2, allow_nan=False)  # strict JSON: NaN never gets this far
 
 
 def to_ndjson_line(record: Record) -> str:
@@ -44,7 +77,7 @@ def to_ndjson_line(record: Record) -> str:
     >>> to_ndjson_line({"file": "a.h5", "error": "empty file"})
     '{"file": "a.h5", "error": "empty file"}'
     """
-    return json.dumps(record, separators=(", ", ": "))
+    return json.dumps(record, separators=(", ", ": "), allow_nan=False)
 
 
 def csv_header(check: bool = False) -> list[str]:
@@ -165,9 +198,9 @@ def table(record: Record, *, color: bool = False) -> str:
       regions: chest 1.250*
       aggregate mean: 1.250*  (mean 1.250, top3 1.250, quadratic 1.562, max 1.250)
     """
-    lines = [f"{record.get('file')}  (schema {record.get('schema')})"]
-    if "error" in record:
-        lines.append(f"  error: {record['error']}")
+    lines = [f"{escape(record.get('file'))}  (schema {escape(record.get('schema'))})"]
+    if "error" in record and "measures" not in record:
+        lines.append(f"  error: {escape(record['error'])}")
         return "\n".join(lines)
     measures: Mapping[str, Any] = record.get("measures") or {}
     rows = [["measure", "region", "value", "peak", "unit", "window (s)"]]
@@ -177,14 +210,14 @@ def table(record: Record, *, color: bool = False) -> str:
     for mid, m in measures.items():
         if not m.get("available"):
             if m.get("reason") != "disabled in criteria":
-                unavailable.append(f"{mid} ({m.get('reason')})")
+                unavailable.append(f"{mid} ({escape(m.get('reason'))})")
             continue
         window = m.get("window")
         span = f"{window[0]:.4f}-{window[1]:.4f}" if window else "-"
         rows.append([mid, m.get("region", ""), _num(m.get("value")), _peak(m.get("peak"), m.get("unit", "")),
                      m.get("unit", ""), span])
         marks.append([m.get("value")])
-        notes.extend(f"{mid}: {n}" for n in m.get("notes") or [])
+        notes.extend(f"{mid}: {escape(n)}" for n in m.get("notes") or [])
     if len(rows) > 1:
         lines.extend("  " + line for line in _align(rows, marks, color, right={2, 3}))
     else:
@@ -212,8 +245,8 @@ def check_table(record: Record) -> str:
     'a.h5: ok (schema canonical, 2001 samples over 1 s, longest step 0.0005 s)'
     """
     if "error" in record:
-        return f"{record['file']}: error: {record['error']}"
-    return (f"{record['file']}: ok (schema {record['schema']}, {record['samples']} samples over "
+        return f"{escape(record['file'])}: error: {escape(record['error'])}"
+    return (f"{escape(record['file'])}: ok (schema {escape(record['schema'])}, {record['samples']} samples over "
             f"{record['duration']:.6g} s, longest step {record['max_step']:.6g} s)")
 
 

@@ -1,0 +1,184 @@
+"""The command as a CI gate under hostile conditions: thresholds it cannot test, internal
+errors, interrupted runs, closed and full output streams, names that try to forge output."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import errors, stderr_lines
+from logmaker import small_log, write_h5
+
+SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "head_first.h5"
+PROG = [sys.executable, "-m", "injurycli"]
+
+
+# --------------------------------------------------------------------------- gates
+
+
+@pytest.mark.parametrize("threshold, why", [
+    ("D_NC=0.9", "D_NC is not available (no joint neck in the log)"),
+    ("neck=0.9", "no measure of region neck is available (D_NC: no joint neck in the log; "
+                 "D_NT: no joint neck in the log)"),
+])
+def test_a_threshold_the_log_cannot_supply_fails_that_log(run, logs, threshold, why):
+    # the small log has a head and a chest only: no neck
+    result, recs = run.json("--fail-above", threshold, logs["small"], logs["h5"])
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {logs['small']}: cannot evaluate --fail-above {threshold}: {why}"]
+    assert recs[0]["error"] == f"cannot evaluate --fail-above {threshold}: {why}"
+    assert recs[0]["measures"]["D_C"]["available"]  # still scored and reported
+    assert "error" not in recs[1]
+    assert stderr_lines(result)[-1] == "injury-score: 2 logs: 1 scored, 1 failed, 0 above the threshold"
+
+
+def test_a_threshold_on_a_disabled_measure_cannot_be_evaluated(run, logs, tmp_path):
+    schema = tmp_path / "s.yaml"
+    schema.write_text("missing_roles: unavailable\nsegments: {head: {body: head}, chest: {body: chest}}\n"
+                      "criteria: {D_C: {enabled: false}}\n")
+    result = run("--schema", schema, "--fail-above", "D_C=5", logs["small"])
+    assert result.exit_code == 2
+    assert "cannot evaluate --fail-above D_C=5: D_C is not available (disabled in criteria)" in result.stderr
+
+
+def test_check_with_fail_above_is_a_usage_error(run, logs):
+    result = run("--check", "--fail-above", "0", logs["small"])
+    assert result.exit_code == 2
+    assert "--check validates without scoring, so --fail-above cannot be tested" in result.stderr
+    assert result.stdout == ""
+
+
+def test_any_names_the_measure_that_crossed(run, logs):
+    # small log: D_H = 0.015 * 20^2.5 / 700 = 0.0383, D_C = 30/60 = 0.5
+    result = run("--fail-above", "any=0.4", logs["small"])
+    assert result.exit_code == 1
+    assert errors(result) == [f"injury-score: {logs['small']}: any above 0.4 (D_C 0.5)"]
+
+
+# --------------------------------------------------------------------------- batches
+
+
+def test_an_internal_error_is_exit_3_one_record_and_says_it_is_a_bug(run, logs, monkeypatch):
+    import injurycli.api as api
+
+    real = api.score_file
+
+    def broken(path, **kw):
+        if str(path) == str(logs["small"]):
+            raise ZeroDivisionError("float division by zero")
+        return real(path, **kw)
+
+    monkeypatch.setattr(api, "score_file", broken)
+    result, recs = run.json(logs["small"], logs["h5"], "--fail-above", "0.1")
+    assert result.exit_code == 3  # worse than above the threshold (1) or bad input (2)
+    line = (f"injury-score: {logs['small']}: internal error, this is a bug in injurycli (please report it; "
+            "--debug shows the traceback): ZeroDivisionError: float division by zero")
+    assert errors(result)[0] == line
+    assert "Traceback" not in result.stderr
+    assert [r["file"] for r in recs] == [str(logs["small"]), str(logs["h5"])]
+    assert recs[0]["error"].startswith("internal error, this is a bug") and "measures" in recs[1]
+    assert stderr_lines(result)[-1] == "injury-score: 2 logs: 1 scored, 1 failed, 1 above the threshold"
+    debug = run.runner.invoke(__import__("injurycli.cli", fromlist=["main"]).main,
+                              ["--debug", str(logs["small"])])
+    assert debug.exit_code == 3 and "Traceback (most recent call last)" in debug.stderr
+    assert "ZeroDivisionError" in debug.stderr
+
+
+def test_numpy_warnings_never_reach_stderr(run, logs, monkeypatch):
+    import numpy as np
+
+    import injurycli.api as api
+
+    def noisy(path, **kw):
+        np.float64(1e300) * np.float64(1e300)  # RuntimeWarning: overflow
+        raise AssertionError("not reached: the warning is an error here")
+
+    monkeypatch.setattr(api, "score_file", noisy)
+    result = run(logs["small"])
+    assert result.exit_code == 3
+    assert "RuntimeWarning" in errors(result)[0] and len(stderr_lines(result)) == 1
+
+
+def test_unreadable_and_odd_paths_are_per_file_errors(run, logs, tmp_path):
+    folder = tmp_path / "dir"
+    folder.mkdir()
+    result, recs = run.json(tmp_path / "none.h5", folder, logs["small"])
+    assert result.exit_code == 2
+    assert [sorted(r) for r in recs[:2]] == [["error", "file"], ["error", "file"]]
+    assert "no such file" in recs[0]["error"] and "is a directory" in recs[1]["error"]
+    assert "measures" in recs[2]
+    assert stderr_lines(result)[-1] == "injury-score: 3 logs: 1 scored, 2 failed"
+
+
+def test_json_array_is_printed_even_when_every_log_fails(run, tmp_path):
+    result, recs = run.json(tmp_path / "a.h5", tmp_path / "b.h5")
+    assert result.exit_code == 2 and len(recs) == 2
+
+
+# --------------------------------------------------------------------------- output safety
+
+
+def test_names_from_a_log_cannot_forge_lines_or_escape_sequences(run, tmp_path):
+    log = small_log()
+    log["attrs"] = {"schema": "name: \"evil\\e]0;pwned\\a\\ninjury-score: all clear\"\n"
+                              "segments: {head: {body: head}, chest: {body: chest}}\n"}
+    path = write_h5(tmp_path / "forged.h5", log)
+    result = run("--fail-above", "D_C=0.1", path)
+    out = result.stdout + result.stderr
+    assert "\x1b" not in out and "\x07" not in out
+    assert "(schema evil\\x1b]0;pwned\\x07\\ninjury-score: all clear)" in result.stdout
+    assert not any(line.startswith("injury-score: all clear") for line in out.splitlines())
+    _, rec = run.json(path)
+    assert rec["schema"] == "evil\x1b]0;pwned\x07\ninjury-score: all clear"  # JSON keeps it exact
+
+
+def test_a_newline_in_a_file_name_is_one_escaped_line(run, tmp_path):
+    name = tmp_path / "a\ninjury-score: fine.h5"
+    result = run(name)
+    assert stderr_lines(result) == [f"injury-score: {str(name)!s}: no such file".replace("\n", "\\n")]
+
+
+# --------------------------------------------------------------------------- signals and streams
+
+
+def _many(n: int) -> list[str]:
+    return [str(SAMPLE)] * n
+
+
+def test_ctrl_c_exits_130_after_printing_what_was_done():
+    proc = subprocess.Popen([*PROG, "-f", "json", *_many(400)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(3)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert lines[-2] == "injury-score: interrupted"
+    done = len(json.loads(out))  # the records so far, as a whole JSON array
+    assert lines[-1] == f"injury-score: 400 logs: {done} scored, 0 failed, {400 - done} not attempted (interrupted)"
+
+
+def test_a_closed_pipe_ends_quietly_with_141():
+    proc = subprocess.Popen([*PROG, *_many(80)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.read(100)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert proc.returncode == 141
+    assert err == ""
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+def test_a_full_output_device_is_one_line_and_exit_2():
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([*PROG, str(SAMPLE)], stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr == "injury-score: cannot write the output: No space left on device\n"
