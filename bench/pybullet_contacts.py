@@ -97,8 +97,8 @@ def drop(timestep: float, contact: dict[str, float], duration: float = 0.6) -> d
             z = p.getBasePositionAndOrientation(body, physicsClientId=cid)[0][2]
             depth = max(depth, SIDE / 2 - z)
         data = rec.arrays()
-    t = data["time"]
-    a = np.linalg.norm(data["bodies"]["box"]["acceleration"], axis=1) / STANDARD_GRAVITY
+    t = data.time
+    a = np.linalg.norm(data.bodies["box"]["acceleration"], axis=1) / STANDARD_GRAVITY
     return {
         "peak": float(a.max()),
         "mean_3ms": window_max_mean(t, a, 0.003),
@@ -122,10 +122,10 @@ def humanoid_drop(timestep: float, contact: dict[str, float], duration: float = 
         rec = PyBulletRecorder(body, "pybullet-humanoid", client=cid)
         rec.step(int(round(duration / timestep)))
         data = rec.arrays()
-    t = data["time"]
+    t = data.time
     out = {}
     for role, name in (("head", "neck"), ("pelvis", "root")):
-        a = np.linalg.norm(data["bodies"][name]["acceleration"], axis=1) / STANDARD_GRAVITY
+        a = np.linalg.norm(data.bodies[name]["acceleration"], axis=1) / STANDARD_GRAVITY
         out[f"{role}_peak"] = float(a.max())
         out[f"{role}_3ms"] = window_max_mean(t, a, 0.003)
         out[f"{role}_15ms"] = window_max_mean(t, a, 0.015)

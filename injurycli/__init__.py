@@ -19,18 +19,23 @@ from injurycli._version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
     from injurycli.api import check_file, score_file, trace_file
-    from injurycli.core.errors import InjuryError
+    from injurycli.core.errors import (
+        CriteriaError, InjuryError, InputArrayError, LogError, MissingDependencyError, SchemaError,
+    )
     from injurycli.core.inputs import Joint, Segment
     from injurycli.core.report import MeasureResult, Report
     from injurycli.core.scoring import score_arrays
 
 __all__ = [
-    "InjuryError", "Joint", "MeasureResult", "Report", "Segment",
+    "CriteriaError", "InjuryError", "InputArrayError", "LogError", "MissingDependencyError", "SchemaError",
+    "Joint", "MeasureResult", "Report", "Segment",
     "check_file", "score_arrays", "score_file", "trace_file", "__version__",
 ]
 
 _HOMES = {
-    "InjuryError": "injurycli.core.errors", "Joint": "injurycli.core.inputs",
+    **dict.fromkeys(["CriteriaError", "InjuryError", "InputArrayError", "LogError", "MissingDependencyError",
+                     "SchemaError"], "injurycli.core.errors"),
+    "Joint": "injurycli.core.inputs",
     "Segment": "injurycli.core.inputs", "MeasureResult": "injurycli.core.report",
     "Report": "injurycli.core.report", "score_arrays": "injurycli.core.scoring",
     "score_file": "injurycli.api", "check_file": "injurycli.api", "trace_file": "injurycli.api",

@@ -104,7 +104,7 @@ def test_box_at_rest_reads_plus_one_g_up(client, g):
     body = box(client, 0.025)
     rec = PyBulletRecorder(body, BOX_SCHEMA, client=client)
     rec.step(120)
-    acc = rec.arrays()["bodies"]["baseLink"]["acceleration"][-60:]
+    acc = rec.arrays().bodies["baseLink"]["acceleration"][-60:]
     np.testing.assert_allclose(acc, np.tile([0, 0, g], (60, 1)), atol=1e-3 * g)
 
 
@@ -116,26 +116,34 @@ def test_falling_box_reads_zero_and_time_is_steps(client):
     rec = PyBulletRecorder(body, BOX_SCHEMA, client=client)
     rec.step(100)
     data = rec.arrays()
-    np.testing.assert_allclose(data["time"], dt * np.arange(1, 101), rtol=1e-12)
-    np.testing.assert_allclose(data["bodies"]["baseLink"]["acceleration"], 0, atol=1e-9)
-    np.testing.assert_allclose(data["bodies"]["baseLink"]["angular_velocity"][-1], [0.3, 0.2, -0.1],
+    np.testing.assert_allclose(data.time, dt * np.arange(1, 101), rtol=1e-12)
+    np.testing.assert_allclose(data.bodies["baseLink"]["acceleration"], 0, atol=1e-9)
+    np.testing.assert_allclose(data.bodies["baseLink"]["angular_velocity"][-1], [0.3, 0.2, -0.1],
                                atol=1e-9)
 
 
-def test_kinematic_schema_reads_gravity_down_in_free_fall(client):
+def test_kinematic_schema_logs_gravity_down_in_free_fall(client, tmp_path):
+    """arrays() is proper acceleration whatever the schema; the saved log is kinematic."""
     body = box(client, 10.0)
-    rec = PyBulletRecorder(body, dict(BOX_SCHEMA, acceleration="kinematic"), client=client)
+    rec = PyBulletRecorder(body, dict(BOX_SCHEMA, acceleration="kinematic", gravity=[0, 0, -G]), client=client)
     rec.step(20)
-    acc = rec.arrays()["bodies"]["baseLink"]["acceleration"]
-    np.testing.assert_allclose(acc, np.tile([0, 0, -G], (20, 1)), atol=1e-9)
+    np.testing.assert_allclose(rec.arrays().bodies["baseLink"]["acceleration"], 0, atol=1e-9)
+    with h5py.File(rec.save(tmp_path / "k.h5"), "r") as f:
+        np.testing.assert_allclose(f["bodies/baseLink/acceleration"][:], np.tile([0, 0, -G], (20, 1)),
+                                   atol=1e-9)
 
 
-def test_kinematic_schema_with_other_gravity_is_refused(client):
+def test_kinematic_schema_with_other_gravity_is_refused(client, tmp_path):
     body = box(client, 10.0)
     schema = dict(BOX_SCHEMA, acceleration="kinematic", gravity=[0, -9.81, 0])
-    rec = PyBulletRecorder(body, schema, client=client)
-    with pytest.raises(InjuryError, match="gravity"):
-        rec.step()
+    with pytest.raises(SchemaError, match=r"gravity: a kinematic log needs the schema's gravity"):
+        PyBulletRecorder(body, schema, client=client)
+    rec = PyBulletRecorder(body, dict(BOX_SCHEMA, acceleration="kinematic", gravity=[0, 0, -G]), client=client)
+    rec.step(2)
+    p.setGravity(0, -G, 0, physicsClientId=client)   # changed after construction: refused on saving
+    rec.step(2)
+    with pytest.raises(SchemaError, match=r"engine's, \[0.0, -9.81, 0.0\] m/s\^2"):
+        rec.save(tmp_path / "x.h5")
 
 
 def test_default_damping_reads_as_bullets_drag_law(client):
@@ -152,7 +160,7 @@ def test_default_damping_reads_as_bullets_drag_law(client):
     v = np.asarray(before)
     speed = np.linalg.norm(v, axis=1, keepdims=True)
     drag = -d * v * (1 + speed)
-    np.testing.assert_allclose(rec.arrays()["bodies"]["baseLink"]["acceleration"], drag, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(rec.arrays().bodies["baseLink"]["acceleration"], drag, rtol=1e-5, atol=1e-9)
 
 
 def test_pendulum_release_matches_rigid_body_dynamics(client, tmp_path):
@@ -166,13 +174,13 @@ def test_pendulum_release_matches_rigid_body_dynamics(client, tmp_path):
               "joints": {"neck": {"joint": "hinge"}}}
     rec = PyBulletRecorder(body, schema, client=client)
     rec.step(1)
-    a_proper = rec.arrays()["bodies"]["bob"]["acceleration"][0]
+    a_proper = rec.arrays().bodies["bob"]["acceleration"][0]
     a_kinematic = a_proper + [0, 0, -G]
     expected = -G * m * r**2 / (icm + m * r**2)
     assert a_kinematic[2] == pytest.approx(expected, rel=2e-3)
     assert abs(a_kinematic[0]) < 0.01 * G   # centripetal part is 0 at rest
     # the hinge carries the rest of the weight: F = m (a - g)
-    f = rec.arrays()["joints"]["hinge"]["force_on_child"][0]
+    f = rec.arrays().joints["hinge"]["force_on_child"][0]
     np.testing.assert_allclose(f, m * a_proper, atol=1e-3 * m * G)
 
 
@@ -191,7 +199,7 @@ def test_swinging_pendulum_agrees_with_positions_and_newton(client, tmp_path):
         positions.append(p.getLinkState(body, 0, computeForwardKinematics=1, physicsClientId=client)[0])
     x = np.asarray(positions)
     data = rec.arrays()
-    a = data["bodies"]["bob"]["acceleration"]
+    a = data.bodies["bob"]["acceleration"]
     scale = np.abs(a).max()
     # at the bottom: no tangential part, centripetal ω²r up with ω² from energy, plus the 1 g of support
     omega2 = 2 * m * G * r * (1 - math.cos(2.0)) / (icm + m * r**2)
@@ -200,9 +208,9 @@ def test_swinging_pendulum_agrees_with_positions_and_newton(client, tmp_path):
     a_from_positions = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt**2 - np.array([0, 0, -G])
     np.testing.assert_allclose(a[2:], a_from_positions, atol=0.01 * scale)
     # Newton on the bob, whose only other load is gravity
-    f = data["joints"]["hinge"]["force_on_child"]
+    f = data.joints["hinge"]["force_on_child"]
     np.testing.assert_allclose(f, m * a, atol=0.01 * m * scale)
-    np.testing.assert_array_equal(data["joints"]["hinge"]["force_on_parent"], -f)
+    np.testing.assert_array_equal(data.joints["hinge"]["force_on_parent"], -f)
 
 
 # -- joint forces -------------------------------------------------------------------
@@ -237,14 +245,14 @@ def test_hanging_chain_joint_carries_the_weight_below(client, tmp_path, kind):
               "joints": {"neck": {"joint": "shoulder"}}}
     rec = PyBulletRecorder(body, schema, client=client)
     rec.step(200)
-    joints = rec.arrays()["joints"]
+    joints = rec.arrays().joints
     np.testing.assert_allclose(joints["shoulder"]["force_on_child"][-1], [0, 0, (m1 + m2) * G], atol=1e-4)
     np.testing.assert_allclose(joints["shoulder"]["force_on_parent"][-1], [0, 0, -(m1 + m2) * G],
                                atol=1e-4)
 
     rec2 = PyBulletRecorder(body, CHAIN_SCHEMA, client=client)
     rec2.step(5)
-    wrist = rec2.arrays()["joints"]["wrist"]
+    wrist = rec2.arrays().joints["wrist"]
     np.testing.assert_allclose(wrist["force_on_child"][-1], [0, 0, m2 * G], atol=1e-4)
     np.testing.assert_allclose(wrist["force_on_parent"][-1], [0, 0, -m2 * G], atol=1e-4)
 
@@ -270,8 +278,8 @@ def test_joint_force_includes_contact_impulses(client, tmp_path):
     rec = PyBulletRecorder(body, schema, client=client)
     rec.step(300)
     data = rec.arrays()
-    a_top = data["bodies"]["top"]["acceleration"]
-    f = data["joints"]["weld"]["force_on_child"]
+    a_top = data.bodies["top"]["acceleration"]
+    f = data.joints["weld"]["force_on_child"]
     assert a_top[:, 2].max() > 100 * G                              # a real impact happened
     np.testing.assert_allclose(f, 2.0 * a_top, atol=1e-6 * np.abs(f).max())
 
@@ -438,7 +446,7 @@ def test_recorder_takes_a_bundled_schema_by_name(client, humanoid):
     assert rec.schema.name == "pybullet-humanoid"
     assert rec.schema_text == humanoid_schema_path().read_text()
     rec.step(3)
-    assert set(rec.arrays()["bodies"]) == {e["body"] for e in humanoid_schema()["segments"].values()}
+    assert set(rec.arrays().bodies) == {e["body"] for e in humanoid_schema()["segments"].values()}
 
 
 def test_schema_problems_name_the_file_and_key_path(client, tmp_path):
@@ -459,6 +467,7 @@ def test_schema_problems_name_the_file_and_key_path(client, tmp_path):
 def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
     """Non-SI units, xyzw, kinematic, a renamed channel: the log reads back as recorded."""
     from injurycli.api import load_file
+    from injurycli.engines.writer import to_schema_convention
 
     dt = 1 / 500
     p.setTimeStep(dt, physicsClientId=client)
@@ -481,9 +490,10 @@ def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
         assert f["bodies/baseLink"].attrs["mass"] == pytest.approx(1e3 * mass)              # g
         assert f.attrs["schema"] == schema
     _, log, _ = load_file(path)   # 2 ms steps: too coarse to score, fine to read
-    recorded = rec.arrays()
-    np.testing.assert_allclose(log.time, recorded["time"], rtol=1e-12)
-    np.testing.assert_allclose(log.segments["pelvis"].acceleration,
-                               recorded["bodies"]["baseLink"]["acceleration"], atol=1e-9)
-    np.testing.assert_allclose(log.segments["pelvis"].orientation, recorded["bodies"]["baseLink"]["orientation"])
+    recorded = rec.arrays()   # proper, wxyz: the log holds the schema's kinematic, xyzw
+    acc, orn = to_schema_convention(recorded.bodies["baseLink"]["acceleration"],
+                                    recorded.bodies["baseLink"]["orientation"], rec.schema, np.array([0, 0, -G]))
+    np.testing.assert_allclose(log.time, recorded.time, rtol=1e-12)
+    np.testing.assert_allclose(log.segments["pelvis"].acceleration, acc, atol=1e-9)
+    np.testing.assert_allclose(log.segments["pelvis"].orientation, orn)
     assert log.segments["pelvis"].mass == pytest.approx(mass)

@@ -49,16 +49,15 @@ by :func:`injurycli.engines.writer.write_log`.
 
 from __future__ import annotations
 
-import os
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from injurycli.core.errors import InjuryError, MissingDependencyError
-from injurycli.core.inputs import JOINT_ROLES, Joint, Segment
+from injurycli.core.inputs import JOINT_ROLES
 from injurycli.engines.loading import SchemaLike, load_recorder_schema, raise_problems
-from injurycli.engines.writer import write_log
+from injurycli.engines.recorder import Recorder, Recording, gravity_problems
 from injurycli.files.schema import JointSpec
 
 _INITIAL_CAPACITY = 1024
@@ -99,29 +98,10 @@ class JointChain:
     chain: tuple[str, ...]
 
 
-@dataclass
-class Recording:
-    """Arrays recorded by :class:`MujocoRecorder`, SI, proper acceleration, ``wxyz``.
-
-    Attributes
-    ----------
-    time : (N,) float, s
-    bodies : dict of body name -> dict of channel -> array
-        ``acceleration`` (N, 3) m/s², ``orientation`` (N, 4),
-        ``angular_velocity`` (N, 3) rad/s; world frame.
-    joints : dict of joint name -> dict of channel -> array
-        ``force_on_parent``, ``force_on_child`` (N, 3) N, world frame.
-    masses : dict of body name -> float, kg
-    """
-
-    time: np.ndarray
-    bodies: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
-    joints: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
-    masses: dict[str, float] = field(default_factory=dict)
-
-
-class MujocoRecorder:
+class MujocoRecorder(Recorder):
     """Log segment kinematics and joint forces of a MuJoCo simulation.
+
+    Implements the recorder protocol of :mod:`injurycli.engines.recorder`.
 
     Parameters
     ----------
@@ -150,8 +130,9 @@ class MujocoRecorder:
         If mujoco is not installed.
     SchemaError
         Listing every problem of the schema itself, every role whose body is
-        unknown to the model, and every joint chain that is not a path down
-        the body tree, each with its key path.
+        unknown to the model, every joint chain that is not a path down
+        the body tree, and a kinematic schema's gravity that is not the
+        model's, each with its key path.
 
     Notes
     -----
@@ -194,6 +175,7 @@ class MujocoRecorder:
         self.joint_names: list[str] = [c.name for c in self.joint_chains.values()]
         if len(set(self.joint_names)) != len(self.joint_names):
             problems.append(("joints", "two joint roles share one log joint name"))
+        problems += gravity_problems(self.schema, np.asarray(self.model.opt.gravity, dtype=float))
         raise_problems(self.schema, schema_problems, problems)
 
         self.body_names: list[str] = list(dict.fromkeys(self.segment_bodies.values()))
@@ -354,37 +336,7 @@ class MujocoRecorder:
             }
         return rec
 
-    def inputs(self) -> tuple[np.ndarray, dict[str, Segment], dict[str, Joint]]:
-        """Return ``(time, segments, joints)`` for :func:`injurycli.score_arrays`.
-
-        Masses (converted from the schema's ``units.mass`` to kg) and long axes
-        come from the schema where it gives them, else the mass from the model;
-        the neck ``axis``/``axis_frame`` from the schema. Pass
-        ``acceleration="proper"``, ``quaternion="wxyz"`` (the defaults).
-        """
-        rec = self.arrays()
-        kg = self.schema.factor("mass")
-        segments: dict[str, Segment] = {}
-        for role, body in self.segment_bodies.items():
-            spec = self.schema.segments[role]
-            segments[role] = Segment(
-                acceleration=rec.bodies[body]["acceleration"],
-                orientation=rec.bodies[body]["orientation"],
-                mass=rec.masses[body] if spec.mass is None else spec.mass * kg,
-                long_axis=spec.long_axis,
-            )
-        joints: dict[str, Joint] = {}
-        for role, chain in self.joint_chains.items():
-            spec = self.schema.joints[role]
-            joints[role] = Joint(
-                force_on_parent=rec.joints[chain.name]["force_on_parent"],
-                force_on_child=rec.joints[chain.name]["force_on_child"],
-                axis=spec.axis,
-                axis_frame=spec.axis_frame,  # type: ignore[arg-type]
-            )
-        return rec.time, segments, joints
-
-    def provenance(self) -> dict[str, Any]:
+    def attributes(self) -> dict[str, Any]:
         """Engine settings stored as root attributes of the log.
 
         Returns
@@ -429,49 +381,3 @@ class MujocoRecorder:
             "geom_solimp": np.unique(np.asarray(m.geom_solimp, dtype=float).reshape(-1, 5), axis=0),
             "geom_friction": np.unique(np.asarray(m.geom_friction, dtype=float).reshape(-1, 3), axis=0),
         }
-
-    def save(
-        self,
-        path: str | os.PathLike,
-        *,
-        dtype: Literal["float32", "float64"] | type = "float64",
-        compression: Literal["gzip"] | None = "gzip",
-        compression_level: int = 4,
-    ) -> None:
-        """Write the recording as an HDF5 log (SPEC §7).
-
-        Datasets follow the schema's ``channels`` templates (canonical by
-        default), values in the schema's ``units``, ``acceleration`` kind and
-        ``quaternion`` order, so that the log matches the schema embedded in
-        its root attribute ``schema``. Each body group gets a ``mass``
-        attribute (in ``units.mass``); the root gets :meth:`provenance`.
-
-        Parameters
-        ----------
-        path : str or path
-            The file to write (overwritten).
-        dtype : {"float32", "float64"}
-            Dtype of the channel datasets. ``/time`` is always float64, so that
-            it stays strictly increasing over long runs.
-        compression : {"gzip", None}
-            HDF5 filter for every dataset.
-        compression_level : int
-            gzip level, 0-9.
-
-        Raises
-        ------
-        InjuryError
-            If nothing was recorded, or the dtype is not float32/float64.
-
-        Warns
-        -----
-        UserWarning
-            For ``acceleration: kinematic`` with a schema gravity that is not
-            the model's.
-        """
-        prov = self.provenance()
-        rec = self.arrays()
-        write_log(path, time=rec.time, bodies=rec.bodies, joints=rec.joints, masses=rec.masses,
-                  schema=self.schema, gravity=prov["gravity"],
-                  root_attrs={"recorder": "injurycli.engines.mujoco", **prov},
-                  dtype=dtype, compression=compression, compression_level=compression_level)

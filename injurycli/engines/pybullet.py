@@ -75,7 +75,7 @@ pybullet)::
     schema = {"name": "box", "segments": {"pelvis": {"body": "baseLink"}}}
     rec = PyBulletRecorder(box, schema, client=cid)
     rec.step(100)
-    rec.arrays()["bodies"]["baseLink"]["acceleration"][-1]   # [0, 0, 9.81]
+    rec.arrays().bodies["baseLink"]["acceleration"][-1]   # [0, 0, 9.81]
     rec.save("box.h5")
     p.disconnect(cid)
 
@@ -86,19 +86,17 @@ path or YAML text; it is validated by :func:`injurycli.files.schema.load_schema`
 from __future__ import annotations
 
 import importlib.metadata
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from injurycli.core.errors import InjuryError, MissingDependencyError
 from injurycli.core.inputs import JOINT_ROLES
 from injurycli.engines.loading import SchemaLike, load_recorder_schema, raise_problems
-from injurycli.engines.writer import to_schema_convention, write_log
+from injurycli.engines.recorder import Recorder, Recording, gravity_problems
 from injurycli.files.schema import Schema, bundled_schemas
-from injurycli.files.yamlio import load_yaml
 
 if TYPE_CHECKING:  # pragma: no cover
     from types import ModuleType
@@ -213,8 +211,10 @@ def _rotation(pb: "ModuleType", quaternion_xyzw: Any) -> np.ndarray:
     return np.asarray(pb.getMatrixFromQuaternion(quaternion_xyzw), dtype=float).reshape(3, 3)
 
 
-class PyBulletRecorder:
+class PyBulletRecorder(Recorder):
     """Sample a PyBullet multibody after every step, for injury scoring.
+
+    Implements the recorder protocol of :mod:`injurycli.engines.recorder`.
 
     Parameters
     ----------
@@ -226,10 +226,9 @@ class PyBulletRecorder:
         :class:`~injurycli.files.schema.Schema`, validated by
         :func:`injurycli.files.schema.load_schema`. Its ``segments`` name links (the
         base link by its URDF name, as ``getBodyInfo`` reports it), its
-        ``joints`` name joints. ``quaternion`` (default ``wxyz``, as for every
-        schema; PyBullet's own order is ``xyzw``) and ``acceleration`` (default
-        ``proper``) say what :meth:`arrays` returns; :meth:`save` also applies
-        the schema's ``units`` and ``channels``.
+        ``joints`` name joints. :meth:`save` applies its ``quaternion`` order
+        (PyBullet's own is ``xyzw``), ``acceleration`` kind, ``units`` and
+        ``channels``; :meth:`arrays` is always proper and ``wxyz``.
     client : int
         The PyBullet physics client id.
     engine_parameters : mapping, optional
@@ -245,14 +244,15 @@ class PyBulletRecorder:
     MissingDependencyError
         If pybullet is not installed.
     SchemaError
-        Listing every problem of the schema itself and every link or joint it
-        names that the multibody lacks, each with its key path.
+        Listing every problem of the schema itself, every link or joint it
+        names that the multibody lacks, and a kinematic schema's gravity that
+        is not the engine's, each with its key path.
 
     Notes
     -----
     Construct the recorder right before stepping: it takes the velocities at
     construction as the reference for the first acceleration. Step with
-    :meth:`step`, or call :meth:`sample` after each of your own
+    :meth:`step`, or call :meth:`record` after each of your own
     ``stepSimulation`` calls.
     """
 
@@ -266,8 +266,8 @@ class PyBulletRecorder:
         self.schema_text = self.schema.text
         links, joints = _names(self._pb, body, client)
         self._plan, problems = _plan(self.schema, links, joints)
+        problems += gravity_problems(self.schema, self._engine()[1])
         raise_problems(self.schema, schema_problems, problems)
-        self._gravity_declared = _declares_gravity(self.schema)
         self.engine_parameters = dict(engine_parameters or {})
         if self.engine_parameters:
             self._pb.setPhysicsEngineParameter(**self.engine_parameters, physicsClientId=client)
@@ -276,6 +276,10 @@ class PyBulletRecorder:
         self._links = sorted({i for i in self._plan.bodies.values() if i >= 0}
                              | set(self._plan.joints.values()))
         self._time = float(start_time)
+        self.clear()
+
+    def clear(self) -> None:
+        """Drop every sample; the next one's acceleration is taken from the velocities now."""
         self._times: list[float] = []
         self._steps: list[float] = []
         self._gravity: list[np.ndarray] = []
@@ -309,18 +313,14 @@ class PyBulletRecorder:
                       params["gravityAccelerationZ"]], dtype=float)
         return float(params["fixedTimeStep"]), g, params
 
-    def sample(self) -> None:
+    def record(self) -> None:
         """Record one sample; call it after each ``stepSimulation``.
 
         The acceleration is the velocity change since the previous sample (or
-        construction) divided by the engine's current ``fixedTimeStep``.
+        construction, or :meth:`clear`) divided by the engine's current
+        ``fixedTimeStep``.
         """
         dt, g, _ = self._engine()
-        if self.schema.acceleration == "kinematic" and self._gravity_declared \
-                and not np.allclose(self.schema.gravity_si(), g, rtol=1e-6, atol=1e-9):
-            raise InjuryError(f"a kinematic log needs the schema's gravity to be the engine's, "
-                              f"{g.tolist()} m/s^2; found {list(self.schema.gravity_si())} m/s^2",
-                              key="gravity")
         states = self._link_states()
         velocities = self._velocities(states)
         for name, index in self._plan.bodies.items():
@@ -343,56 +343,42 @@ class PyBulletRecorder:
         """Advance the simulation ``n`` steps, sampling after each."""
         for _ in range(n):
             self._pb.stepSimulation(physicsClientId=self.client)
-            self.sample()
+            self.record()
 
     def __len__(self) -> int:
         return len(self._times)
 
     # -- results ------------------------------------------------------------------
 
-    def arrays(self) -> dict[str, Any]:
-        """Return what was recorded, as arrays, in the schema's acceleration kind and quaternion order.
+    def arrays(self) -> Recording:
+        """Return what was recorded: SI, proper acceleration, ``wxyz``, world frame.
 
         Returns
         -------
-        dict
-            ``time`` : (N,) float, s.
-            ``bodies`` : {body: {``acceleration`` (N, 3) m/s², proper or
-            kinematic as the schema says, ``orientation`` (N, 4) unit
-            quaternion body -> world in the schema's order,
-            ``angular_velocity`` (N, 3) rad/s, world frame}}.
-            ``joints`` : {joint: {``force_on_child``, ``force_on_parent``
-            (N, 3) N, world frame}}.
+        Recording
+            ``time`` (N,) s; ``bodies`` {body: {``acceleration`` (N, 3) m/s²
+            proper, ``orientation`` (N, 4) unit quaternion body -> world
+            ``wxyz``, ``angular_velocity`` (N, 3) rad/s}}; ``joints`` {joint:
+            {``force_on_child``, ``force_on_parent`` (N, 3) N}}; ``masses``
+            {body: kg} from ``getDynamicsInfo``.
         """
-        data = self._recorded()
-        gravity = np.array(self._gravity, dtype=float).reshape(-1, 3)
-        for channels in data["bodies"].values():
-            channels["acceleration"], channels["orientation"] = to_schema_convention(
-                channels["acceleration"], channels["orientation"], self.schema, gravity)
-        return data
-
-    def _recorded(self) -> dict[str, Any]:
-        """What was recorded, as :meth:`arrays` but with proper acceleration and ``wxyz``."""
         n = len(self._times)
 
         def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
             return np.array(rows, dtype=float).reshape(n, width)
 
-        return {
-            "time": np.array(self._times, dtype=float),
-            "bodies": {name: {"acceleration": stack(self._acc[name], 3),
-                              "orientation": stack(self._orn[name], 4)[:, XYZW_TO_WXYZ],
-                              "angular_velocity": stack(self._omega[name], 3)}
-                       for name in self._plan.bodies},
-            "joints": {name: {"force_on_child": stack(self._force[name], 3),
-                              "force_on_parent": -stack(self._force[name], 3)}
-                       for name in self._plan.joints},
-        }
-
-    def masses(self) -> dict[str, float]:
-        """Mass of every recorded body in kg, from ``getDynamicsInfo``."""
-        return {name: float(self._pb.getDynamicsInfo(self.body, i, physicsClientId=self.client)[0])
-                for name, i in self._plan.bodies.items()}
+        return Recording(
+            time=np.array(self._times, dtype=float),
+            bodies={name: {"acceleration": stack(self._acc[name], 3),
+                           "orientation": stack(self._orn[name], 4)[:, XYZW_TO_WXYZ],
+                           "angular_velocity": stack(self._omega[name], 3)}
+                    for name in self._plan.bodies},
+            joints={name: {"force_on_child": stack(self._force[name], 3),
+                           "force_on_parent": -stack(self._force[name], 3)}
+                    for name in self._plan.joints},
+            masses={name: float(self._pb.getDynamicsInfo(self.body, i, physicsClientId=self.client)[0])
+                    for name, i in self._plan.bodies.items()},
+        )
 
     def attributes(self) -> dict[str, Any]:
         """Root attributes for the log: the schema and the engine's settings.
@@ -443,44 +429,14 @@ class PyBulletRecorder:
                 out["contactDamping"][name] = float(info[8])
         return {k: v for k, v in out.items() if v}
 
-    def save(self, path: str | os.PathLike[str], *, dtype: Literal["float32", "float64"] = "float64",
-             compression: Literal["gzip"] | None = None, compression_level: int = 4) -> Path:
-        """Write the log in the layout its schema names (SPEC §7; canonical by default).
-
-        Values are in the schema's ``units``, ``acceleration`` kind and
-        ``quaternion`` order, at its ``channels`` names, so that the log matches
-        the schema embedded in its root attribute ``schema``. Each body group
-        gets a ``mass`` attribute (in ``units.mass``) and the contact settings
-        of its link where ``changeDynamics`` set them; the root gets
-        :meth:`attributes`.
-
-        Parameters
-        ----------
-        path : path
-            The file to write (overwritten).
-        dtype : {"float64", "float32"}
-            Storage type of the channels; ``/time`` is always float64.
-        compression : {None, "gzip"}
-            Dataset compression.
-        compression_level : int
-            gzip level, 0–9.
-
-        Returns and raises as :func:`injurycli.engines.writer.write_log`:
-        the path written, or InjuryError for an empty recording or an unknown
-        ``dtype`` or ``compression``.
-        """
-        data = self._recorded()
+    def _body_attributes(self) -> dict[str, dict[str, float]]:
+        """The contact settings of each body's link, where ``changeDynamics`` set them."""
         contact: dict[str, dict[str, float]] = {}
         for key, by_body in self._contact_settings().items():
             for name, value in by_body.items():
                 contact.setdefault(name, {})[key] = value
-        return write_log(path, time=data["time"], bodies=data["bodies"], joints=data["joints"],
-                         masses=self.masses(), schema=self.schema,
-                         gravity=np.array(self._gravity, dtype=float).reshape(-1, 3),
-                         root_attrs=self.attributes(), body_attrs=contact,
-                         dtype=dtype, compression=compression, compression_level=compression_level)
+        return contact
 
-
-def _declares_gravity(schema: Schema) -> bool:
-    """Whether the schema's text gives ``gravity`` (else it is the schema default)."""
-    return "gravity" in (load_yaml(schema.text) or {})
+    def _recorded_gravity(self) -> np.ndarray:
+        """The engine's gravity at every sample, (N, 3) m/s²."""
+        return np.array(self._gravity, dtype=float).reshape(-1, 3)

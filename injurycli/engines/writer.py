@@ -10,13 +10,12 @@ order. Reading the log back with that schema gives the recorded numbers.
 from __future__ import annotations
 
 import os
-import warnings
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
 import numpy as np
 
-from injurycli.core.errors import InjuryError
+from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.files.schema import JOINT_CHANNELS, SEGMENT_CHANNELS, Channel, Schema
 
 WXYZ_TO_XYZW = [1, 2, 3, 0]
@@ -57,6 +56,39 @@ def to_schema_convention(acceleration: np.ndarray, orientation: np.ndarray, sche
     if schema.quaternion == "xyzw":
         orientation = orientation[:, WXYZ_TO_XYZW]
     return acceleration, orientation
+
+
+def gravity_problem(schema: Schema, gravity: np.ndarray) -> str | None:
+    """Why a kinematic schema cannot describe a log recorded under ``gravity``, or None.
+
+    A reader converts a kinematic log to proper acceleration with the schema's gravity, so
+    it must be the engine's (within 1e-9, relative or m/s²).
+
+    Parameters
+    ----------
+    schema : Schema
+    gravity : (3,) or (N, 3) float, m/s²
+        The engine's gravity, once or at every sample.
+
+    Examples
+    --------
+    >>> from injurycli.files.schema import load_schema
+    >>> schema = load_schema("segments: {head: {body: h}}\\nacceleration: kinematic\\ngravity: [0, -9.81, 0]")
+    >>> gravity_problem(schema, np.array([0, -9.81, 0])) is None
+    True
+    >>> gravity_problem(schema, np.array([0, 0, -9.81]))
+    "a kinematic log needs the schema's gravity to be the engine's, [0.0, 0.0, -9.81] m/s^2; found [0.0, -9.81, 0.0] m/s^2"
+    """
+    if schema.acceleration != "kinematic":
+        return None
+    rows = np.asarray(gravity, dtype=float).reshape(-1, 3)
+    declared = np.asarray(schema.gravity_si(), dtype=float)
+    bad = ~np.all(np.isclose(rows, declared, rtol=1e-9, atol=1e-9), axis=1)
+    if not bad.any():
+        return None
+    engine = rows[int(np.argmax(bad))].tolist()
+    return (f"a kinematic log needs the schema's gravity to be the engine's, {engine} m/s^2; "
+            f"found {declared.tolist()} m/s^2")
 
 
 def write_log(
@@ -117,9 +149,7 @@ def write_log(
         If nothing was recorded, or ``dtype`` or ``compression`` is not one of
         those above.
 
-    Warns
-    -----
-    UserWarning
+    SchemaError
         For a kinematic log whose schema's gravity is not the engine's: a
         reader converting it back to proper acceleration uses the schema's.
     """
@@ -130,14 +160,9 @@ def write_log(
         raise InjuryError(f"expected 'gzip' or None, found {compression!r}", key="compression")
     if len(time) == 0:
         raise InjuryError("nothing recorded yet", file=os.fspath(path))
-    gravity = np.asarray(gravity, dtype=float)
-    if schema.acceleration == "kinematic" and not np.allclose(schema.gravity_si(), gravity, rtol=0, atol=1e-9):
-        engine = f"{gravity.tolist()} m/s^2" if gravity.ndim == 1 else "the engine's"
-        warnings.warn(
-            f"schema gravity {list(schema.gravity_si())} m/s^2 differs from {engine};"
-            " a reader converting this kinematic log to proper acceleration will use the schema's",
-            stacklevel=3,
-        )
+    problem = gravity_problem(schema, gravity)
+    if problem is not None:
+        raise SchemaError([f"{schema.source}: gravity: {problem}"])
     filters: dict[str, Any] = {"compression": compression}
     if compression == "gzip":
         filters["compression_opts"] = compression_level

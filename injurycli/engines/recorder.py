@@ -1,0 +1,197 @@
+"""The recorder protocol every engine's recorder implements (one home for its contract).
+
+A recorder is attached to a running simulation and a character schema (README,
+"Character schemas"), records one sample of the engine's state per step, and writes the
+canonical HDF5 layout with the schema and the engine's settings as root attributes, so that
+``injury-score log.h5`` needs no other input. Every recorder has the same methods, return
+types, defaults and errors:
+
+=========================  ==============================================================
+``record()``               one sample of the engine's current state
+``step(n=1)``              advance the engine ``n`` steps, recording one sample per step
+``len(rec)``, ``clear()``  the number of samples; drop them all
+``arrays()``               a :class:`Recording`: SI, proper acceleration, ``wxyz``, world frame
+``inputs()``               ``(time, segments, joints)`` for :func:`injurycli.score_arrays`
+``attributes()``           the root attributes of the log: the engine's settings
+``save(path, ...)``        write the log (``dtype="float64"``, ``compression="gzip"``);
+                           returns the path
+=========================  ==============================================================
+
+Errors: an invalid schema, or one naming bodies or joints the engine's model lacks, raises
+one :class:`~injurycli.SchemaError` listing every problem at construction; a schema with
+``acceleration: kinematic`` whose ``gravity`` is not the engine's is one of those problems
+(at construction, and at :meth:`Recorder.save` if the engine's gravity changed since), as a
+reader would convert the log back with the schema's. A missing engine raises
+:class:`~injurycli.MissingDependencyError`.
+
+A new recorder is one module with a subclass of :class:`Recorder` implementing
+``record``, ``step``, ``clear``, ``__len__``, ``arrays`` and ``attributes`` (and
+``_recorded_gravity`` where the engine's gravity can change), plus one line in
+:data:`injurycli.engines.RECORDERS`; the shared tests run on every registered recorder.
+"""
+
+from __future__ import annotations
+
+import os
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from injurycli.core.inputs import Joint, Segment
+from injurycli.engines.writer import gravity_problem, write_log
+from injurycli.files.schema import Schema
+
+
+@dataclass
+class Recording:
+    """What a recorder recorded, in one convention for every engine.
+
+    Attributes
+    ----------
+    time : (N,) float, s
+    bodies : dict of body name -> dict of channel -> array
+        ``acceleration`` (N, 3) m/s², **proper** (+1 g upward at rest); ``orientation``
+        (N, 4) unit quaternion body -> world, ``wxyz``; ``angular_velocity`` (N, 3) rad/s;
+        all world frame. The schema's ``acceleration`` kind and ``quaternion`` order apply
+        to the saved log only.
+    joints : dict of joint name -> dict of channel -> array
+        ``force_on_parent``, ``force_on_child`` (N, 3) N, world frame.
+    masses : dict of body name -> float, kg
+        From the engine's model.
+    """
+
+    time: np.ndarray
+    bodies: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    joints: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    masses: dict[str, float] = field(default_factory=dict)
+
+
+class Recorder(ABC):
+    """Base of the engines' recorders: the protocol (module docstring) and its shared half.
+
+    Attributes
+    ----------
+    schema : Schema
+        The validated character schema.
+    schema_text : str
+        Its YAML text, embedded in the log.
+    """
+
+    schema: Schema
+    schema_text: str
+
+    @abstractmethod
+    def record(self) -> None:
+        """Record one sample of the engine's current state."""
+
+    @abstractmethod
+    def step(self, n: int = 1) -> None:
+        """Advance the engine ``n`` steps, recording one sample per step."""
+
+    @abstractmethod
+    def clear(self) -> None:
+        """Drop every sample recorded so far (e.g. after resetting the simulation)."""
+
+    @abstractmethod
+    def __len__(self) -> int:
+        """The number of samples recorded."""
+
+    @abstractmethod
+    def arrays(self) -> Recording:
+        """Copies of what was recorded (SI, proper acceleration, ``wxyz``, world frame)."""
+
+    @abstractmethod
+    def attributes(self) -> dict[str, Any]:
+        """The engine's settings, stored as root attributes of the log (``engine``,
+        ``engine_version``, ``timestep`` in s, ``gravity`` (3,) m/s², solver settings)."""
+
+    def _recorded_gravity(self) -> np.ndarray:
+        """The engine's gravity, (3,) or one row per sample (N, 3), m/s²."""
+        return np.asarray(self.attributes()["gravity"], dtype=float)
+
+    def _body_attributes(self) -> dict[str, dict[str, Any]]:
+        """More attributes for a body's group in the log (contact settings, say)."""
+        return {}
+
+    def inputs(self) -> tuple[np.ndarray, dict[str, Segment], dict[str, Joint]]:
+        """Return ``(time, segments, joints)`` for :func:`injurycli.score_arrays`.
+
+        Masses (the schema's, converted from its ``units.mass`` to kg, else the model's) and
+        long axes come from the schema where it gives them; the neck ``axis`` and
+        ``axis_frame`` from the schema. Score them with ``acceleration="proper"`` and
+        ``quaternion="wxyz"`` (the defaults).
+
+        Returns
+        -------
+        time : (N,) float, s
+        segments : dict of role -> Segment
+        joints : dict of role -> Joint
+        """
+        rec = self.arrays()
+        kg = self.schema.factor("mass")
+        segments = {
+            role: Segment(acceleration=rec.bodies[spec.body]["acceleration"],
+                          orientation=rec.bodies[spec.body]["orientation"],
+                          mass=rec.masses[spec.body] if spec.mass is None else spec.mass * kg,
+                          long_axis=spec.long_axis)
+            for role, spec in self.schema.segments.items()
+        }
+        joints = {
+            role: Joint(force_on_parent=rec.joints[spec.joint]["force_on_parent"],
+                        force_on_child=rec.joints[spec.joint]["force_on_child"],
+                        axis=spec.axis, axis_frame=spec.axis_frame)  # type: ignore[arg-type]
+            for role, spec in self.schema.joints.items()
+        }
+        return rec.time, segments, joints
+
+    def save(self, path: str | os.PathLike[str], *, dtype: Literal["float32", "float64"] | type = "float64",
+             compression: Literal["gzip"] | None = "gzip", compression_level: int = 4) -> Path:
+        """Write the recording as an HDF5 log in the layout its schema names (canonical by default).
+
+        Values are in the schema's ``units``, ``acceleration`` kind and ``quaternion`` order,
+        at its ``channels`` names, so that the log matches the schema embedded in its root
+        attribute ``schema``. Each body group gets a ``mass`` attribute (in ``units.mass``);
+        the root gets :meth:`attributes` and ``recorder`` (the recorder's module).
+
+        Parameters
+        ----------
+        path : str or path
+            The file to write (overwritten).
+        dtype : {"float64", "float32"}
+            Dtype of the channel datasets; ``/time`` is always float64, so that it stays
+            strictly increasing over long runs.
+        compression : {"gzip", None}
+            HDF5 filter for every dataset.
+        compression_level : int
+            gzip level, 0-9.
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
+
+        Raises
+        ------
+        InjuryError
+            Nothing was recorded, or ``dtype`` or ``compression`` is not one of those above.
+        SchemaError
+            A kinematic schema whose gravity is not the engine's.
+        """
+        rec = self.arrays()
+        attrs = {"recorder": type(self).__module__, **self.attributes()}
+        return write_log(path, time=rec.time, bodies=rec.bodies, joints=rec.joints, masses=rec.masses,
+                         schema=self.schema, gravity=self._recorded_gravity(), root_attrs=attrs,
+                         body_attrs=self._body_attributes(), dtype=dtype, compression=compression,
+                         compression_level=compression_level)
+
+
+def gravity_problems(schema: Schema, gravity: np.ndarray) -> list[tuple[str, str]]:
+    """The ``(key path, message)`` of a kinematic schema whose gravity is not the engine's, if so.
+
+    For a recorder's construction-time list of model problems.
+    """
+    problem = gravity_problem(schema, gravity)
+    return [] if problem is None else [("gravity", problem)]
