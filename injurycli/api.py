@@ -113,8 +113,8 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
 
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
-               hic: str | None = None, require_all: bool = False, allow_coarse: bool = False,
-               stdin: BinaryIO | None = None) -> Report:
+               hic: str | None = None, filter: str | None = None, require_all: bool = False,
+               allow_coarse: bool = False, stdin: BinaryIO | None = None) -> Report:
     """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
 
     Parameters
@@ -128,6 +128,9 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         The aggregate reported as ``Report.value``.
     hic : {"standard", "fixed"}, optional
         Default: the schema's ``criteria.hic``, else ``standard``.
+    filter : {"j211", "none"}, optional
+        Filter every measure's inputs with its SAE J211-1 channel class, or none;
+        default: as the schema's criteria say per measure (raw unless set).
     require_all : bool
         Fail if a measure is not available.
     allow_coarse : bool
@@ -144,7 +147,7 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         For any problem with the log, the schema or the options, naming the
         file; also when the log supplies no measure at all.
     """
-    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
+    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter,
                                  allow_coarse=allow_coarse, stdin=stdin)
     if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
         require_all_available(report)
@@ -170,7 +173,7 @@ class Trace:
 
 
 def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
-               hic: str | None = None, allow_coarse: bool = False,
+               hic: str | None = None, filter: str | None = None, allow_coarse: bool = False,
                stdin: BinaryIO | None = None) -> Trace:
     """Score one log as :func:`score_file` does, keeping each measure's signal v(t).
 
@@ -185,15 +188,16 @@ def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     InjuryError
         As :func:`score_file`.
     """
-    log, _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic,
+    log, _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter,
                                         allow_coarse=allow_coarse, stdin=stdin, keep_signals=True)
     attributes = {k: v for k, v in log.attrs.get("", {}).items() if k != "schema"}
     return Trace(report, attributes)
 
 
 def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
-                    hic: str | None = None, allow_coarse: bool, stdin: BinaryIO | None,
-                    keep_signals: bool = False) -> tuple[LogData, Schema, Assembled, Report]:
+                    hic: str | None = None, filter: str | None = None, allow_coarse: bool,
+                    stdin: BinaryIO | None, keep_signals: bool = False
+                    ) -> tuple[LogData, Schema, Assembled, Report]:
     """Read, validate and score a log; check its sampling against the measures it supplies."""
     name = display_name(path)
     log, chosen, data, warnings = _read(path, schema, stdin)
@@ -205,6 +209,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
             quaternion=chosen.quaternion,  # type: ignore[arg-type]
             criteria=chosen.criteria,
             hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
+            filter=filter,
             aggregate=aggregate,
             file=name,
             schema=chosen.name,

@@ -180,7 +180,7 @@ def test_criteria_table_with_sources(run, tmp_path):
     result = run("--criteria")
     assert result.exit_code == 0
     lines = result.stdout.splitlines()
-    assert lines[0].split() == ["id", "region", "unit", "window", "(s)", "iarv", "source"]
+    assert lines[0].split() == ["id", "region", "unit", "window", "(s)", "iarv", "CFC", "source"]
     assert len([line for line in lines if line.startswith("D_")]) == 17
     assert "Mertz" in result.stdout and "0.01*" in result.stdout
     _, recs = run.json("--criteria")
@@ -189,12 +189,16 @@ def test_criteria_table_with_sources(run, tmp_path):
     schema.write_text("segments: {head: {body: h}}\ncriteria: {D_C: {iarv: 75}}\n")
     _, recs = run.json("--criteria", "--schema", schema)
     assert next(r for r in recs if r["id"] == "D_C")["iarv"] == 75
+    schema.write_text("segments: {head: {body: h}}\ncriteria: {D_C: {filter: j211}}\n")
+    _, recs = run.json("--criteria", "--schema", schema)
+    assert {(r["id"], r["cfc"], r["filter"]) for r in recs if r["id"] in ("D_C", "D_H")} == {
+        ("D_C", 180, 180.0), ("D_H", 1000, None)}
 
 
 def test_version_help_and_usage(run):
     assert run("--version").stdout.strip() == f"injury-score, version {__version__}"
     help_text = run("--help").stdout
-    for option in ("--schema", "--aggregate", "--format", "--fail-above", "--hic", "--require-all",
+    for option in ("--schema", "--aggregate", "--format", "--fail-above", "--hic", "--filter", "--require-all",
                    "--check", "--list-schemas", "--criteria", "--allow-coarse", "--version"):
         assert option in help_text
     assert "Examples:" in help_text and "injury-score fall.h5" in help_text

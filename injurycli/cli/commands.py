@@ -277,6 +277,9 @@ def _silence_stdout() -> None:
 @click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None,
               help="HIC over every window up to 15 ms (FMVSS 208, default) or over windows of exactly "
                    "15 ms (paper eq. 2). Default: the schema's criteria.hic, else standard.")
+@click.option("--filter", "filter_", type=click.Choice(["j211", "none"]), default=None,
+              help="Filter each measure's inputs with its SAE J211-1 channel frequency class (j211), or "
+                   "score raw signals (none). Default: as the schema's criteria say (raw, as the paper).")
 @click.option("--require-all", is_flag=True, help="Fail a log if any measure is not available.")
 @click.option("--allow-coarse", is_flag=True,
               help="Score logs sampled coarser than half the shortest window, with a warning and a note "
@@ -289,8 +292,8 @@ def _silence_stdout() -> None:
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
-         hic: str | None, require_all: bool, allow_coarse: bool, check: bool, list_schemas: bool,
-         show_criteria: bool, color: bool | None, debug: bool) -> None:
+         hic: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
+         list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool) -> None:
     """Score motion logs of physics-based characters for injury.
 
     Each LOG is an HDF5 or CSV file (optionally gzipped), or - for CSV on standard input.
@@ -305,7 +308,7 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
     if check and thresholds:
         raise click.UsageError("--check validates without scoring, so --fail-above cannot be tested; "
                                "give one or the other")
-    options = Options(schema=schema, aggregate=aggregate, hic=hic, require_all=require_all,
+    options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, require_all=require_all,
                       allow_coarse=allow_coarse, check=check, debug=debug)
     try:  # here, as click itself would turn a closed pipe into exit 1
         status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color))
@@ -321,6 +324,7 @@ class Options:
     schema: str | None = None
     aggregate: str = "mean"
     hic: str | None = None
+    filter: str | None = None
     require_all: bool = False
     allow_coarse: bool = False
     check: bool = False
@@ -350,7 +354,7 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
                                          stdin=stdin)
             else:
                 result = score_file(source, schema=options.schema, aggregate=options.aggregate,
-                                    hic=options.hic, require_all=options.require_all,
+                                    hic=options.hic, filter=options.filter, require_all=options.require_all,
                                     allow_coarse=options.allow_coarse, stdin=stdin)
             return result.to_dict(), EXIT_OK
     except InjuryError as exc:

@@ -266,7 +266,8 @@ def criteria_records(table_: Iterable[Criterion]) -> list[dict[str, Any]]:
     """The criteria table as JSON-ready records."""
     return [{"id": c.id, "region": c.region, "unit": c.unit, "window": c.window, "iarv": c.iarv,
              "enabled": c.enabled, "window_estimated": c.window_estimated,
-             "description": c.description, "source": c.source} for c in table_]
+             "cfc": c.cfc, "filter": c.filter, "description": c.description, "source": c.source}
+            for c in table_]
 
 
 def criteria_table(table_: Iterable[Criterion]) -> str:
@@ -276,14 +277,15 @@ def criteria_table(table_: Iterable[Criterion]) -> str:
     --------
     >>> from injurycli.core.criteria import default_criteria
     >>> print(criteria_table(default_criteria()[:1]))
-    id   region  unit  window (s)  iarv   source
-    D_H  head    HIC   0.015       700.0  Mertz, Prasad, Irwin 1997 (SAE 973318); FMVSS 208 S6.2 for the HIC15 definition
+    id   region  unit  window (s)  iarv   CFC   source
+    D_H  head    HIC   0.015       700.0  1000  Mertz, Prasad, Irwin 1997 (SAE 973318); FMVSS 208 S6.2 for the HIC15 definition
     """
-    rows = [["id", "region", "unit", "window (s)", "iarv", "source"]]
+    rows = [["id", "region", "unit", "window (s)", "iarv", "CFC", "source"]]
     for c in table_:
         window = f"{c.window:g}" + ("*" if c.window_estimated else "")
         iarv = f"{c.iarv:g}" if c.iarv != int(c.iarv) else f"{c.iarv:.1f}"
-        rows.append([c.id + ("" if c.enabled else " (disabled)"), c.region, c.unit, window, iarv, c.source])
+        cfc = f"{c.filter:g} (filtered)" if c.filter is not None else "-" if c.cfc is None else f"{c.cfc:g}"
+        rows.append([c.id + ("" if c.enabled else " (disabled)"), c.region, c.unit, window, iarv, cfc, c.source])
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     return "\n".join("  ".join(cell.ljust(widths[i]) for i, cell in enumerate(r)).rstrip() for r in rows)
 

@@ -42,6 +42,11 @@ class Criterion:
         The injury assessment reference value c, in ``unit``.
     enabled : bool
         False when a schema or caller disabled the measure.
+    cfc : float or None, Hz
+        The channel frequency class of the measure's inputs (SAE J211-1).
+    filter : float or None, Hz
+        The class the inputs are filtered with before scoring; None (the
+        default, as in the paper) scores the raw signals.
     """
 
     id: str
@@ -55,6 +60,8 @@ class Criterion:
     window_estimated: bool = False
     description: str = ""
     source: str = ""
+    cfc: float | None = None
+    filter: float | None = None
 
 
 @lru_cache(maxsize=1)
@@ -75,7 +82,44 @@ def default_criteria() -> tuple[Criterion, ...]:
 MEASURE_IDS: tuple[str, ...] = tuple(c.id for c in default_criteria())
 """All measure ids in table order."""
 
-OVERRIDE_KEYS = ("window", "iarv", "enabled")
+OVERRIDE_KEYS = ("window", "iarv", "enabled", "filter")
+
+FILTER_CHOICES = ("j211", "none")
+"""Filter settings by name: each measure's own class (``j211``) or raw signals (``none``)."""
+
+
+def filter_setting(criterion: Criterion, value: Any, path: str) -> float | None:
+    """The CFC (Hz) that ``filter: value`` means for ``criterion``, or None for raw signals.
+
+    ``value`` is ``"j211"`` (the measure's class from the criteria data), ``"none"``
+    or a class in Hz. Raises :class:`CriteriaError` naming ``path`` otherwise.
+
+    Examples
+    --------
+    >>> head = default_criteria()[0]
+    >>> filter_setting(head, "j211", "filter"), filter_setting(head, 600, "filter")
+    (1000.0, 600.0)
+    """
+    if value == "none":
+        return None
+    if value == "j211":
+        if criterion.cfc is None:
+            raise CriteriaError(f"{path}: {criterion.id} has no channel class to filter with")
+        return float(criterion.cfc)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not (value > 0 and math.isfinite(value)):
+        raise CriteriaError(f"{path}: must be j211, none or a channel class in Hz > 0, found {value!r}")
+    return float(value)
+
+
+def with_filter(table: tuple[Criterion, ...], setting: str | None) -> tuple[Criterion, ...]:
+    """Apply one filter setting (``"j211"``, ``"none"`` or None: as the table says) to every measure."""
+    if setting is None:
+        return table
+    if setting not in FILTER_CHOICES:
+        raise CriteriaError(f"unknown filter {setting!r} (known: {', '.join(FILTER_CHOICES)})", key="filter")
+    return tuple(replace(c, filter=None if setting == "none" or c.cfc is None else float(c.cfc))
+                 for c in table)
 
 
 def apply_overrides(
@@ -86,7 +130,7 @@ def apply_overrides(
 
     Parameters
     ----------
-    overrides : mapping of measure id -> {"window": s, "iarv": float, "enabled": bool}
+    overrides : mapping of measure id -> {"window": s, "iarv": float, "enabled": bool, "filter": ...}
         Any subset of the keys; unknown ids or keys raise :class:`CriteriaError`.
     table : tuple of Criterion, optional
         The table to start from; the default table if omitted.
@@ -118,6 +162,11 @@ def apply_overrides(
                     problems.append(f"{path}: must be a finite number > 0, found {value!r}")
                 else:
                     fields[key] = float(value)
+            elif key == "filter":
+                try:
+                    fields[key] = filter_setting(by_id[mid], value, path)
+                except CriteriaError as exc:
+                    problems.append(exc.message)
             elif key == "enabled":
                 if not isinstance(value, bool):
                     problems.append(f"{path}: must be true or false, found {value!r}")

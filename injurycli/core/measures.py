@@ -57,11 +57,16 @@ class JointArrays:
 
 @dataclass
 class Character:
-    """Everything the measures read: time (N,) s, segments and joints by role."""
+    """Everything the measures read: time (N,) s, segments and joints by role.
+
+    ``filtered`` is the channel frequency class (Hz) the signals were filtered
+    with, or None for raw signals.
+    """
 
     time: np.ndarray
     segments: dict[str, SegmentArrays]
     joints: dict[str, JointArrays]
+    filtered: float | None = None
 
     def segment(self, role: str) -> SegmentArrays:
         if role not in self.segments:

@@ -11,8 +11,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
-from injurycli.core.criteria import REGIONS, Criterion, apply_overrides
+from injurycli.core.criteria import REGIONS, Criterion, apply_overrides, with_filter
 from injurycli.core.errors import InjuryError, InputArrayError
+from injurycli.core.filters import FilteredViews
 from injurycli.core.hic import hic as hic_of
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
                               QuaternionOrder, Segment, as_joint, as_segment, as_series)
@@ -35,6 +36,7 @@ def score_arrays(
     quaternion: QuaternionOrder = "wxyz",
     criteria: Mapping[str, Mapping[str, Any]] | None = None,
     hic: HicMode = "standard",
+    filter: str | None = None,
     aggregate: str = "mean",
     require_all: bool = False,
     file: str | None = None,
@@ -65,6 +67,11 @@ def score_arrays(
     hic : {"standard", "fixed"}
         HIC over all windows up to W (FMVSS 208, default) or over windows of
         exactly W (paper eq. 2).
+    filter : {"j211", "none"}, optional
+        ``"j211"`` filters each measure's inputs with its channel frequency class
+        (SAE J211-1, see :mod:`injurycli.core.filters`), ``"none"`` scores raw
+        signals; default: as ``criteria`` says per measure (raw unless a measure
+        has ``filter`` set). Filtering needs uniform sampling.
     aggregate : {"mean", "top3", "quadratic", "max"}
         The aggregate reported as ``Report.value``.
     require_all : bool
@@ -103,9 +110,11 @@ def score_arrays(
         raise InjuryError(f"unknown HIC form {hic!r} (known: standard, fixed)", key="hic")
     character = character_arrays(time, segments, joints or {}, acceleration=acceleration,
                                  gravity=gravity, quaternion=quaternion)
-    table = apply_overrides(criteria)
+    table = with_filter(apply_overrides(criteria), filter)
     notes = list(warnings)
-    results = {c.id: score_measure(character, c, hic, notes, keep_signal=keep_signals) for c in table}
+    filtered = FilteredViews(character)
+    results = {c.id: score_measure(filtered.view(c, notes), c, hic, notes, keep_signal=keep_signals)
+               for c in table}
     notes.extend(assumed_note(role, j) for role, j in character.joints.items() if j.assumed)
     values = {k: m.value for k, m in results.items() if m.available}
     region_of = {c.id: c.region for c in table}
@@ -162,6 +171,10 @@ def score_measure(character: Character, criterion: Criterion, hic: HicMode,
     result.notes = joint_notes(character, criterion.quantity, criterion.side)
     if keep_signal:
         result.signal = v
+    if criterion.filter is not None:
+        result.notes.append(f"inputs filtered with CFC {criterion.filter:g} (SAE J211-1)"
+                            if character.filtered == criterion.filter else
+                            f"not filtered: the sampling is too coarse for CFC {criterion.filter:g}")
     return result
 
 
