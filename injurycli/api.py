@@ -220,7 +220,10 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
         raise exc.with_file(name)
     _blame_log(report, data.absent)
     if not report.available():
-        first = next(m for m in report.measures.values() if m.reason != DISABLED)
+        first = next((m for m in report.measures.values() if m.reason != DISABLED), None)
+        if first is None:
+            raise SchemaError([f"{chosen.source or chosen.name}: criteria: every measure is disabled, "
+                               "so there is nothing to score"])
         raise LogError(f"no measure can be computed from this log ({first.id}: {first.reason}, "
                        "and likewise the others)", file=name)
     # Only the measures the log supplies decide whether its sampling is fine enough.

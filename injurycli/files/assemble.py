@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from injurycli.core.errors import LogError
+from injurycli.core.errors import InputArrayError, LogError, SchemaError
+from injurycli.core.plausible import check_plausible
 from injurycli.core.inputs import JOINT_ROLES, Joint, Segment
 from injurycli.files.logcheck import check_quaternions, check_series, check_time
 from injurycli.files.readers import LogData
@@ -145,14 +146,22 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         raise missing(log, time_channel)
     time = check_time(np.asarray(log.arrays[time_channel]), file=file, key=time_channel)
     time = time * schema.factor("time")
+    plausible(time, "time", None, file, time_channel)
     quat = tuple(schema.quaternion)
-    a_si, f_si, m_si = schema.factor("acceleration"), schema.factor("force"), schema.factor("mass")
+    m_si = schema.factor("mass")
+    _plausible_gravity(schema)
 
-    def series(channel: Channel, components: tuple[str, ...]) -> tuple[np.ndarray | None, str]:
+    def series(channel: Channel, components: tuple[str, ...],
+               quantity: str | None = None) -> tuple[np.ndarray | None, str]:
+        """A checked channel; with a ``quantity``, in SI and within its plausibility bound."""
         raw, key = find(log, channel, components)
         if raw is None:
             return None, key
-        return check_series(raw, len(components), time, file=file, key=key), key
+        checked = check_series(raw, len(components), time, file=file, key=key)
+        if quantity is not None:
+            checked = _in_si(checked, schema.factor(quantity))
+            plausible(checked, quantity, time, file, key)
+        return checked, key
 
     absent: list[str] = []
     segments: dict[str, Segment] = {}
@@ -160,7 +169,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
     for role, spec in schema.segments.items():
         acc_channel = schema.segment_channel(role, "acceleration")
         ori_channel = schema.segment_channel(role, "orientation")
-        acc, _ = series(acc_channel, VECTOR)
+        acc, _ = series(acc_channel, VECTOR, "acceleration")
         ori, ori_key = series(ori_channel, quat)
         if acc is None:
             angular, _ = find(log, schema.segment_channel(role, "angular_velocity"), VECTOR)
@@ -174,11 +183,14 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
             check_quaternions(ori, time, file=file, key=ori_key)
         group = schema.body_group(role)
         mass = spec.mass if spec.mass is not None else _attr_mass(log, group)
+        if mass is not None:
+            mass *= m_si
+            plausible(np.float64(mass), "mass", None, file, f"{group} (mass)")
         long_axis = spec.long_axis if spec.long_axis is not None else _attr_axis(log, group)
         segments[role] = Segment(
-            acceleration=_in_si(acc, a_si),
+            acceleration=acc,
             orientation=ori,
-            mass=None if mass is None else mass * m_si,
+            mass=mass,
             long_axis=None if long_axis is None else np.asarray(long_axis, dtype=float),
         )
 
@@ -186,8 +198,8 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
     for role, spec in schema.joints.items():
         parent_channel = schema.joint_channel(role, "force_on_parent")
         child_channel = schema.joint_channel(role, "force_on_child")
-        parent, _ = series(parent_channel, VECTOR)
-        child, _ = series(child_channel, VECTOR)
+        parent, _ = series(parent_channel, VECTOR, "force")
+        child, _ = series(child_channel, VECTOR, "force")
         if parent is None and child is None:
             if schema.missing_roles == "unavailable":
                 absent.append(role)
@@ -199,14 +211,15 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
             axis_world, axis_key = series(axis_channel, VECTOR)
             if axis_world is None:
                 raise missing(log, axis_channel)
-            norms = np.linalg.norm(axis_world, axis=1)
-            zero = np.flatnonzero(norms == 0)
+            scale = np.max(np.abs(axis_world), axis=1)
+            zero = np.flatnonzero(scale == 0)
             if zero.size:
                 raise LogError(f"zero-length axis at sample {int(zero[0])} (t = {time[zero[0]]:.6g} s)",
                                file=file, key=axis_key)
+            axis_world = axis_world / scale[:, None]  # only its direction counts; now free of overflow
         joints[role] = Joint(
-            force_on_parent=None if parent is None else _in_si(parent, f_si),
-            force_on_child=None if child is None else _in_si(child, f_si),
+            force_on_parent=parent,
+            force_on_child=child,
             axis=None if spec.axis is None else np.asarray(spec.axis, dtype=float),
             axis_frame=spec.axis_frame,  # type: ignore[arg-type]
             axis_world=axis_world,
@@ -230,6 +243,21 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         warnings=warnings,
         absent=absent,
     )
+
+
+def plausible(values: np.ndarray, quantity: str, time: np.ndarray | None, file: str, key: str) -> None:
+    """:func:`~injurycli.core.plausible.check_plausible`, as a log's error naming the channel."""
+    try:
+        check_plausible(values, quantity, time=time)
+    except InputArrayError as exc:
+        raise LogError(exc.message, file=file, key=key) from None
+
+
+def _plausible_gravity(schema: Schema) -> None:
+    try:
+        check_plausible(np.asarray(schema.gravity_si()), "acceleration")
+    except InputArrayError as exc:
+        raise SchemaError([f"{schema.source or schema.name}: gravity: {exc.message}"]) from None
 
 
 def _in_si(checked: np.ndarray, factor: float) -> np.ndarray:

@@ -129,11 +129,14 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, *, file: str, key: str,
     ...
     injurycli.core.errors.LogError: x.h5: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
     """
-    norm = np.linalg.norm(q, axis=1)
+    norm = np.linalg.norm(np.clip(q, -2.0, 2.0), axis=1)  # clipped: no overflow, and still far from 1
     bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
     if bad.size:
         i = int(bad[0])
-        raise LogError(f"quaternion far from unit length (|q| = {norm[i]:.6g}) at {_at(time, i)}",
+        size = f"{norm[i]:.6g}"
+        if np.any(np.abs(q[i]) > 2.0):
+            size = f"more than 2, a component {q[i][np.argmax(np.abs(q[i]))]:.6g}"
+        raise LogError(f"quaternion far from unit length (|q| = {size}) at {_at(time, i)}",
                        file=file, key=key)
 
 

@@ -19,6 +19,7 @@ import difflib
 import json
 import math
 import os
+import stat
 import string
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -32,7 +33,7 @@ from injurycli.core.criteria import MEASURE_IDS, apply_overrides
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.core.units import UNITS
-from injurycli.files.yamlio import load_yaml
+from injurycli.files.yamlio import MAX_TEXT, load_yaml
 
 Channel = str | tuple[str, ...]
 """A log channel: one path (an (N, k) dataset, or CSV columns ``<path>.x`` ...),
@@ -293,17 +294,31 @@ def read_schema_text(spec: "str | os.PathLike[str]", *, source: str | None = Non
         return path.read_text("utf-8"), path.name, spec
     if isinstance(spec, os.PathLike) or (isinstance(spec, str) and "\n" not in spec and os.path.exists(spec)):
         path = Path(spec)
-        try:
-            text = path.read_text("utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise SchemaError([f"{path}: cannot read schema: {exc}"]) from None
-        return text, str(path), path.stem
+        return _read_schema_file(path), str(path), path.stem
     if isinstance(spec, str) and ("\n" in spec or ":" in spec):
         return spec, source or "<schema text>", None
     raise SchemaError([
         f"{spec}: no bundled schema or file of that name{did_you_mean(str(spec), bundled)}"
         f" (bundled: {', '.join(bundled) or 'none'})"
     ])
+
+
+def _read_schema_file(path: Path) -> str:
+    """A schema file's text: a regular file (not a device or a pipe, which could be endless)
+    of at most :data:`~injurycli.files.yamlio.MAX_TEXT` bytes, in UTF-8."""
+    try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise SchemaError([f"{path}: not a regular file (a schema is a YAML file)"])
+        if info.st_size > MAX_TEXT:
+            raise SchemaError([f"{path}: {info.st_size} bytes, more than the {MAX_TEXT} a schema may have"])
+        with path.open("rb") as fh:
+            data = fh.read(MAX_TEXT + 1)
+        if len(data) > MAX_TEXT:  # grew while being read
+            raise SchemaError([f"{path}: more than the {MAX_TEXT} bytes a schema may have"])
+        return data.decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SchemaError([f"{path}: cannot read schema: {exc}"]) from None
 
 
 def parse_schema(text: str, *, source: str = "<schema text>", default_name: str | None = None) -> Schema:
@@ -417,7 +432,7 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[tuple[str, str]]:
     for role, seg in segments.items():
         seg = _mapping(seg)
         mass = seg.get("mass")
-        if is_number(mass) and mass > 0 and not math.isfinite(mass):
+        if is_number(mass) and not math.isfinite(mass):  # NaN passes "> 0" in the JSON Schema
             problems.append((f"segments.{role}.mass", f"must be finite, found {mass!r}"))
         if _is_vec3(seg.get("long_axis")):
             problems.extend(_axis_problems(f"segments.{role}.long_axis", seg["long_axis"]))

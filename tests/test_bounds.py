@@ -1,0 +1,178 @@
+"""Bounded cost and honest blame: YAML bounds, schema files, plausibility of a log's values."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+from conftest import errors
+from injurycli.core.errors import InputArrayError, LogError, SchemaError
+from injurycli.core.plausible import bounds, check_plausible
+from injurycli.files.schema import load_schema, parse_schema
+from injurycli.files.yamlio import MAX_DEPTH, MAX_NODES, MAX_TEXT, load_yaml
+from logmaker import G, small_log, write_csv, write_h5
+
+SEGMENTS = "segments: {head: {body: head}, chest: {body: chest}}\n"
+
+
+def alias_bomb(levels: int = 9, width: int = 10) -> str:
+    """The "billion laughs": each level a list of ``width`` aliases of the one before."""
+    lines = ["l0: &l0 [" + ", ".join(["lol"] * width) + "]"]
+    for k in range(1, levels):
+        lines.append(f"l{k}: &l{k} [" + ", ".join([f"*l{k - 1}"] * width) + "]")
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------- YAML
+
+
+def test_an_alias_bomb_is_refused_fast():
+    start = time.perf_counter()
+    with pytest.raises(SchemaError, match=f"aliases expand to more than {MAX_NODES} nodes"):
+        parse_schema(alias_bomb() + SEGMENTS, source="bomb.yaml")
+    assert time.perf_counter() - start < 10  # generous; unbounded it takes minutes
+
+
+def test_aliases_that_expand_a_little_are_fine():
+    assert load_yaml("a: &x [1, 2]\nb: *x\nc: *x") == {"a": [1, 2], "b": [1, 2], "c": [1, 2]}
+    # 3 + 1 nodes, then 3 times that plus 1 per level: 121 in all
+    assert load_yaml(alias_bomb(levels=4, width=3))["l3"][0][0][0] == ["lol"] * 3
+
+
+@pytest.mark.parametrize("text", ["[" * 5000 + "]" * 5000, "a:\n" + "".join(" " * k + "- \n" for k in range(1, 200))])
+def test_deep_nesting_is_invalid_yaml_not_a_recursion_error(text):
+    with pytest.raises(SchemaError, match=f"nested deeper than {MAX_DEPTH} levels"):
+        parse_schema(text, source="deep.yaml")
+
+
+def test_nesting_up_to_the_bound_is_fine():
+    assert load_yaml("[" * MAX_DEPTH + "]" * MAX_DEPTH) is not None
+
+
+def test_schema_text_has_a_size_limit():
+    text = SEGMENTS + "description: " + "x" * MAX_TEXT + "\n"
+    with pytest.raises(SchemaError, match=f"more than the {MAX_TEXT} allowed"):
+        parse_schema(text, source="big.yaml")
+
+
+def test_a_log_schema_attribute_bomb_is_that_logs_error(run, tmp_path):
+    log = small_log()
+    log["attrs"] = {"schema": alias_bomb() + SEGMENTS}
+    path = write_h5(tmp_path / "bomb.h5", log)
+    result = run(path)
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {path} (schema attribute): line 5, column 5: invalid YAML: "
+                              f"aliases expand to more than {MAX_NODES} nodes"]
+
+
+def test_a_deeply_nested_csv_comment_is_a_plain_comment(run, tmp_path):
+    path = write_csv(tmp_path / "deep.csv", small_log())
+    path.write_text("# note: " + "[" * 3000 + "\n" + path.read_text())
+    result = run("--schema", "canonical", path)
+    assert result.exit_code == 0
+
+
+# --------------------------------------------------------------------------- schema files
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="needs /dev/zero (POSIX)")
+def test_a_schema_path_must_be_a_regular_file(run, logs, tmp_path):
+    result = run("--schema", "/dev/zero", logs["small"])  # unbounded, once read to the end
+    assert result.exit_code == 2
+    assert errors(result) == ["injury-score: /dev/zero: not a regular file (a schema is a YAML file)"]
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)  # opening it for reading would wait for a writer forever
+    with pytest.raises(SchemaError, match="not a regular file"):
+        load_schema(str(fifo))
+
+
+def test_a_schema_file_has_a_size_limit(tmp_path):
+    big = tmp_path / "big.yaml"
+    big.write_text(SEGMENTS + "#" * MAX_TEXT)
+    with pytest.raises(SchemaError, match=f"more than the {MAX_TEXT} a schema may have"):
+        load_schema(big)
+
+
+def test_a_nan_mass_is_the_schemas_fault(run, logs, tmp_path):
+    schema = tmp_path / "nan.yaml"
+    schema.write_text("segments: {head: {body: head, mass: .nan}, chest: {body: chest}}\n")
+    result = run("--schema", schema, logs["small"])
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {schema}: segments.head.mass: must be finite, found nan"]
+
+
+def test_a_schema_that_disables_every_measure_is_the_schemas_error(run, logs, tmp_path):
+    from injurycli.core.criteria import MEASURE_IDS
+
+    schema = tmp_path / "off.yaml"
+    off = ", ".join(f"{m}: {{enabled: false}}" for m in MEASURE_IDS)
+    schema.write_text(f"missing_roles: unavailable\n{SEGMENTS}criteria: {{{off}}}\n")
+    result = run("--schema", schema, logs["small"])
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {schema}: criteria: every measure is disabled, "
+                              "so there is nothing to score"]
+
+
+# --------------------------------------------------------------------------- plausibility
+
+
+def test_the_bounds_are_the_criteria_datas():
+    import tomllib
+    from importlib import resources
+
+    data = tomllib.loads(resources.files("injurycli").joinpath("data/criteria.toml").read_text("utf-8"))
+    assert bounds() == {k: float(v) for k, v in data["plausibility"].items()}
+    assert bounds()["acceleration"] / G > 1e6 > 1e5  # well past any usable engine output
+
+
+def test_check_plausible_names_the_first_bad_sample():
+    t = np.array([0.0, 0.5, 1.0])
+    with pytest.raises(InputArrayError, match=r"implausible force -2e\+09 N at sample 1 \(t = 0.5 s\)"):
+        check_plausible(np.array([[0, 0, 1.0], [-2e9, 0, 0], [3e9, 0, 0]]), "force", time=t, key="f")
+    check_plausible(np.full((3, 3), bounds()["force"]), "force", time=t)  # at the bound is fine
+
+
+@pytest.mark.parametrize("value", [1e300, 1e160, 1e30, 1.1e7, -5e8])
+@pytest.mark.parametrize("fmt", ["h5", "csv"])
+def test_a_huge_finite_sample_is_rejected_naming_file_channel_sample_and_time(run, tmp_path, value, fmt):
+    log = small_log()
+    log["bodies"]["head"]["acceleration"][100, 2] = value
+    path = (write_h5 if fmt == "h5" else write_csv)(tmp_path / f"huge.{fmt}", log)
+    result = run("--fail-above", "0", path)  # silently passing the gate is what this guards against
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {path}: bodies/head/acceleration: implausible acceleration "
+                              f"{value:.6g} m/s² at sample 100 (t = 0.05 s): beyond the bound of 1e+07 m/s² "
+                              "(criteria data, [plausibility])"]
+
+
+def test_the_bound_applies_in_si_after_the_schemas_units(run, tmp_path):
+    log = small_log()
+    log["bodies"]["head"]["acceleration"][:, 2] = 2e6  # 2e6 g is 1.96e7 m/s²: past the bound
+    path = write_h5(tmp_path / "g.h5", log)
+    schema = tmp_path / "g.yaml"
+    schema.write_text("units: {acceleration: g}\n" + SEGMENTS)
+    result = run("--schema", schema, path)
+    assert result.exit_code == 2 and "implausible acceleration 1.96133e+07 m/s²" in result.stderr
+    schema.write_text("units: {acceleration: mm/s^2}\n" + SEGMENTS)  # 2e6 mm/s² = 2000 m/s²: fine
+    assert run("--schema", schema, path).exit_code == 0
+
+
+def test_an_implausible_segment_mass_is_rejected(run, tmp_path):
+    log = small_log()
+    log["bodies"]["head"]["attrs"] = {"mass": 1e12}
+    path = write_h5(tmp_path / "m.h5", log)
+    result = run(path)
+    assert result.exit_code == 2
+    assert "bodies/head (mass): implausible mass 1e+12 kg: beyond the bound of 1e+06 kg" in result.stderr
+
+
+def test_huge_quaternion_components_are_one_clean_error():
+    from injurycli.files.logcheck import check_quaternions
+
+    q = np.array([[1.0, 0, 0, 0], [1e200, 0, 0, 0]])
+    with pytest.raises(LogError, match=r"\|q\| = more than 2, a component 1e\+200\) at sample 1"):
+        with np.errstate(all="raise"):
+            check_quaternions(q, np.array([0.0, 1.0]), file="x.h5", key="o")
