@@ -264,3 +264,28 @@ def test_importing_the_package_imports_nothing_numeric_until_a_name_is_used():
             "assert 'numpy' in sys.modules and 'h5py' not in sys.modules\n"
             "assert set(dir(injurycli)) >= {'score_file', 'Report', 'InjuryError'}\n")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_an_output_format_added_from_outside_is_one_class_and_one_line(run, logs, monkeypatch):
+    """A tab-separated format registered with one line is offered by --format and gets
+    header, every record and footer, in order."""
+    from injurycli.cli import render
+
+    class Tsv(render.Renderer):
+        def header(self):
+            return "file\tvalue"
+
+        def record(self, record):
+            value = (record.get("aggregate") or {}).get("value")
+            return f"{record['file']}\t{'' if value is None else repr(value)}"
+
+        def footer(self):
+            return f"# {self.several and 'several' or 'one'}"
+
+    monkeypatch.setitem(render.RENDERERS, "tsv", Tsv)
+    _, scored = run.json(logs["h5"], logs["small"])
+    result = run("-f", "tsv", logs["h5"], logs["small"])
+    assert result.exit_code == 0
+    assert result.stdout.splitlines() == ["file\tvalue", *(f"{r['file']}\t{r['aggregate']['value']!r}"
+                                                           for r in scored), "# several"]
+    assert "tsv" in run("--help").stdout

@@ -31,7 +31,6 @@ from injurycli.files.readers import display_name
 from injurycli.cli import render
 
 PROG = "injury-score"
-FORMATS = ("table", "json", "ndjson", "csv")
 
 EXAMPLES = """\b
 Examples:
@@ -180,6 +179,21 @@ def _say_error(exc: InjuryError) -> None:
         say(line)
 
 
+class FormatChoice(click.Choice):
+    """``--format``: the names of :data:`injurycli.cli.render.RENDERERS`, read when asked."""
+
+    def __init__(self) -> None:
+        super().__init__(list(render.RENDERERS))
+
+    @property  # type: ignore[override]
+    def choices(self) -> tuple[str, ...]:
+        return tuple(render.RENDERERS)
+
+    @choices.setter
+    def choices(self, value: Any) -> None:
+        pass  # always the registry's
+
+
 SUBCOMMANDS: dict[str, str] = {
     "compare": "injurycli.cli.compare:compare",
 }
@@ -268,7 +282,7 @@ def _silence_stdout() -> None:
                    "Default: the one the log names, else canonical.")
 @click.option("--aggregate", "-a", type=click.Choice(list(AGGREGATES)), default="mean", show_default=True,
               help="The aggregate to report and to test with --fail-above.")
-@click.option("--format", "-f", "fmt", type=click.Choice(FORMATS), default="table", show_default=True,
+@click.option("--format", "-f", "fmt", type=FormatChoice(), default="table", show_default=True,
               help="table for people; json (an array for several logs), ndjson or csv for programs.")
 @click.option("--fail-above", "thresholds", multiple=True, metavar="X|NAME=X", callback=_parse_threshold,
               help="Exit 1 if the chosen aggregate is above X; NAME=X tests a measure (D_H), a region "
@@ -389,11 +403,10 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     several = len(logs) > 1
     status = failed = above_count = done = 0
     interrupted = False
-    collected: list[dict[str, Any]] = []
-    if fmt == "csv":
-        click.echo(render.to_csv_lines([render.csv_header(options.check)]))
+    out = render.RENDERERS[fmt](check=options.check, color=color, several=several)
+    _echo(out.header(), out)
     try:
-        for k, source in enumerate(logs):
+        for source in logs:
             record, code = _attempt(source, options)
             if code == EXIT_OK and not options.check:
                 code, over = _judge(record, thresholds, display_name(source))
@@ -404,12 +417,11 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
             failed += code >= EXIT_ERROR
             status = max(status, code)
             done += 1
-            _emit(record, fmt=fmt, check=options.check, color=color, first=k == 0, collected=collected)
+            _echo(out.record(record), out)
     except KeyboardInterrupt:
         interrupted = True
         status = EXIT_INTERRUPTED
-    if fmt == "json" and collected:
-        click.echo(render.to_json(collected, several=several))
+    _echo(out.footer(), out)
     if interrupted:
         say("interrupted")
     if several:
@@ -420,22 +432,9 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     return status
 
 
-def _emit(record: dict[str, Any], *, fmt: str, check: bool, color: bool, first: bool,
-          collected: list[dict[str, Any]]) -> None:
-    if fmt == "json":
-        collected.append(record)
-    elif fmt == "ndjson":
-        click.echo(render.to_ndjson_line(record))
-    elif fmt == "csv":
-        click.echo(render.to_csv_lines([render.csv_row(record, check)]))
-    elif "error" in record and "measures" not in record:
-        return  # for people the error is on stderr already
-    elif check:
-        click.echo(render.check_table(record))
-    else:
-        if not first:
-            click.echo("")
-        click.echo(render.table(record, color=color), color=color)
+def _echo(text: str | None, out: render.Renderer) -> None:
+    if text is not None:
+        click.echo(text, color=out.color if out.ansi else None)
 
 
 def _list_schemas(fmt: str) -> int:

@@ -1,8 +1,11 @@
 """Output renderers of the CLI: table (people), json, ndjson and csv (programs).
 
-All take plain records: a report's ``to_dict()`` (SPEC §8), a check result's
-``to_dict()``, or an error record ``{"file": ..., "error": ...}``; they return
-text and print nothing. No click here.
+All take plain records: a report's ``to_dict()`` (README, "A session"), a check
+result's ``to_dict()``, or an error record ``{"file": ..., "error": ...}``; they
+return text and print nothing. No click here.
+
+Each ``--format`` is a :class:`Renderer` (header, record, footer, listing) in
+:data:`RENDERERS`: a new output format is one class and one line there.
 """
 
 from __future__ import annotations
@@ -251,15 +254,9 @@ def check_table(record: Record) -> str:
 
 
 def listing(records: Sequence[Record], fmt: str, table_text: str) -> str:
-    """A list of flat records (schemas, criteria) in ``fmt``; ``table_text`` is the table form."""
-    if fmt == "json":
-        return to_json(records, several=True)
-    if fmt == "ndjson":
-        return "\n".join(to_ndjson_line(r) for r in records)
-    if fmt == "csv":
-        keys = list(records[0]) if records else []
-        return to_csv_lines([keys, *([_cell(r[k]) for k in keys] for r in records)])
-    return table_text
+    """A list of flat records (schemas, criteria) in the format ``fmt`` of :data:`RENDERERS`;
+    ``table_text`` is the form for people."""
+    return RENDERERS[fmt]().listing(records, table_text)
 
 
 def criteria_records(table_: Iterable[Criterion]) -> list[dict[str, Any]]:
@@ -304,3 +301,112 @@ def schemas_table(schemas: Iterable[tuple[str, str]]) -> str:
     items = [(n, d if len(d) <= 72 else d[:69].rstrip() + "...") for n, d in schemas]
     width = max((len(n) for n, _ in items), default=0)
     return "\n".join(f"{n.ljust(width)}  {d}".rstrip() for n, d in items)
+
+
+class Renderer:
+    """One output format of ``injury-score``: text before the first log, for each log, after the last.
+
+    The command makes one renderer per run and prints what each method returns (nothing for
+    None). A new output format is one subclass (or any class with these methods) and one line
+    in :data:`RENDERERS`; ``--format`` offers every entry.
+
+    Parameters
+    ----------
+    check : bool
+        The records are ``--check`` results, not reports.
+    color : bool
+        Colour is wanted (a terminal, no ``NO_COLOR``).
+    several : bool
+        More than one log was given.
+
+    Attributes
+    ----------
+    ansi : bool
+        Whether the text may carry colour codes (printed as they are when ``color``).
+    """
+
+    ansi = False
+
+    def __init__(self, *, check: bool = False, color: bool = False, several: bool = False) -> None:
+        self.check, self.color, self.several = check, color, several
+        self.count = 0
+
+    def header(self) -> str | None:
+        """Text before the first record."""
+        return None
+
+    def record(self, record: Record) -> str | None:
+        """Text for one log's record (a report, a check result or ``{"file", "error"}``)."""
+        raise NotImplementedError
+
+    def footer(self) -> str | None:
+        """Text after the last record (also after an interruption)."""
+        return None
+
+    def listing(self, records: Sequence[Record], table_text: str) -> str:
+        """A list of flat records (schemas, criteria); ``table_text`` is its form for people."""
+        return table_text
+
+
+class TableRenderer(Renderer):
+    """For people: a table per report (a blank line between), one line per checked log."""
+
+    ansi = True
+
+    def record(self, record: Record) -> str | None:
+        self.count += 1
+        if "error" in record and "measures" not in record:
+            return None  # for people the error is on stderr already
+        if self.check:
+            return check_table(record)
+        return ("" if self.count == 1 else "\n") + table(record, color=self.color)
+
+
+class JsonRenderer(Renderer):
+    """One JSON object for one log, an array for several, printed after the last."""
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(**options)
+        self.records: list[Record] = []
+
+    def record(self, record: Record) -> None:
+        self.records.append(record)
+
+    def footer(self) -> str | None:
+        return to_json(self.records, several=self.several) if self.records else None
+
+    def listing(self, records: Sequence[Record], table_text: str) -> str:
+        return to_json(records, several=True)
+
+
+class NdjsonRenderer(Renderer):
+    """One JSON object per line, as each log is done."""
+
+    def record(self, record: Record) -> str:
+        return to_ndjson_line(record)
+
+    def listing(self, records: Sequence[Record], table_text: str) -> str:
+        return "\n".join(to_ndjson_line(r) for r in records)
+
+
+class CsvRenderer(Renderer):
+    """A header row, then one row per log (see :func:`csv_header`)."""
+
+    def header(self) -> str:
+        return to_csv_lines([csv_header(self.check)])
+
+    def record(self, record: Record) -> str:
+        return to_csv_lines([csv_row(record, self.check)])
+
+    def listing(self, records: Sequence[Record], table_text: str) -> str:
+        keys = list(records[0]) if records else []
+        return to_csv_lines([keys, *([_cell(r[k]) for k in keys] for r in records)])
+
+
+RENDERERS: dict[str, type[Renderer]] = {
+    "table": TableRenderer,
+    "json": JsonRenderer,
+    "ndjson": NdjsonRenderer,
+    "csv": CsvRenderer,
+}
+"""The output formats of ``--format``, by name; the first is the default."""
