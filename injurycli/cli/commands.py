@@ -196,6 +196,7 @@ class FormatChoice(click.Choice):
 
 SUBCOMMANDS: dict[str, str] = {
     "compare": "injurycli.cli.compare:compare",
+    "report": "injurycli.cli.report:report",
 }
 """Subcommands of ``injury-score``: name -> ``module:attribute`` of a click command, imported only
 when that subcommand runs or help is shown. A new subcommand is one module and one line here."""

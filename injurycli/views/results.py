@@ -1,4 +1,4 @@
-"""Scored results from a log or from a saved ``-f json`` / ``-f ndjson`` output.
+"""Scored results from a log, a saved ``-f json`` / ``-f ndjson`` output or a CSV of scores.
 
 A saved result is recognised by content: its first non-blank character is ``{``
 or ``[`` (no HDF5 or CSV log starts so). Each record is checked for the fields
@@ -7,11 +7,15 @@ of SPEC §8 that the views read, so that a wrong file is one clear line.
 
 from __future__ import annotations
 
+import csv
 import json
+import math
 import os
 from pathlib import Path
 from typing import Any
 
+from injurycli.core.aggregate import AGGREGATES, aggregates, regions
+from injurycli.core.criteria import MEASURE_IDS, REGIONS, default_criteria
 from injurycli.core.errors import LogError
 from injurycli.files.readers import display_name
 
@@ -56,6 +60,8 @@ def load_records(source: str | os.PathLike[str], *, schema: str | None = None, a
     """The scored records of ``source``: a saved result file's, or a log's once scored."""
     if is_saved_result(source):
         return read_results(source)
+    if is_score_table(source):
+        return read_score_table(source)
     from injurycli.api import score_file
 
     return [score_file(source, schema=schema, aggregate=aggregate, hic=hic,
@@ -91,3 +97,82 @@ def _check_record(record: Any, name: str, k: int) -> None:
 
 def _number_or_null(value: Any) -> bool:
     return value is None or (isinstance(value, (int, float)) and not isinstance(value, bool))
+
+
+def is_score_table(source: str | os.PathLike[str]) -> bool:
+    """Whether ``source`` is a CSV of scores (a column per measure id, no ``time`` column):
+    the ``-f csv`` output, or the fall study's ``trials.csv``."""
+    header = _csv_header(source)
+    return header is not None and "time" not in header and bool(set(header) & set(MEASURE_IDS))
+
+
+def read_score_table(source: str | os.PathLike[str]) -> list[Record]:
+    """The records of a CSV of scores, one per row.
+
+    A row's name is its ``file`` column, else its first column (``trial 3``); the
+    measures are its measure-id columns (an empty cell is not available); regions
+    and aggregates are computed from them as for a log (SPEC §5). The other
+    columns (a fall's height, say) are kept as the record's ``parameters``.
+
+    Raises
+    ------
+    LogError
+        A cell of a measure column that is not a number, naming the row and column.
+    """
+    name = display_name(source)
+    with Path(source).open(newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+    header, body = rows[0], [r for r in rows[1:] if r]
+    region_of = {c.id: c.region for c in default_criteria()}
+    records = []
+    for k, row in enumerate(body, 2):
+        cells = dict(zip(header, row))
+        if cells.get("error"):
+            records.append({"file": cells.get("file", f"row {k}"), "error": cells["error"]})
+            continue
+        values = {mid: _cell_number(cells[mid], name, k, mid) for mid in MEASURE_IDS if mid in cells}
+        present = {mid: v for mid, v in values.items() if v is not None}
+        label = cells["file"] if "file" in cells else f"{header[0]} {row[0]}"
+        method = cells.get("method") or "mean"
+        aggs = aggregates(present.values())
+        records.append({
+            "file": label, "schema": cells.get("schema") or None,
+            "aggregate": {"method": method, "value": aggs.get(method)}, "aggregates": aggs,
+            "regions": regions(present, region_of, REGIONS),
+            "measures": {mid: {"value": v, "region": region_of[mid], "available": v is not None,
+                               **({} if v is not None else {"reason": "not in the table"})}
+                         for mid, v in values.items()},
+            "warnings": [w for w in cells.get("warnings", "").split("; ") if w],
+            "parameters": {h: cells[h] for h in header if h not in _SCORE_COLUMNS and h != header[0]},
+        })
+    return records
+
+
+_SCORE_COLUMNS = {"file", "schema", "method", "value", "warnings", "error", "D_AVG", *AGGREGATES,
+                  *REGIONS, *MEASURE_IDS}
+
+
+def _csv_header(source: str | os.PathLike[str]) -> list[str] | None:
+    try:
+        with Path(source).open("rb") as fh:
+            head = fh.read(65536)
+    except OSError:
+        return None
+    if head[:2] == b"\x1f\x8b" or b"\0" in head:
+        return None
+    for line in head.decode("utf-8", errors="replace").splitlines():
+        if line.strip() and not line.startswith("#"):
+            return next(csv.reader([line]))
+    return None
+
+
+def _cell_number(text: str, name: str, row: int, column: str) -> float | None:
+    if text.strip() == "":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise LogError(f"row {row}, column {column}: expected a number, found {text!r}", file=name)
+    return value
