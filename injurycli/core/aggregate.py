@@ -10,23 +10,24 @@ if TYPE_CHECKING:  # pragma: no cover
 
 def _top(values: "np.ndarray", k: int = 3) -> "np.ndarray":
     ordered = values.copy()
-    ordered.sort()
-    return ordered[::-1][:k]
+    ordered.sort(axis=-1)
+    return ordered[..., ::-1][..., :k]
 
 
 # Array methods, not numpy functions: the command line imports this table (for its option
 # choices) before it needs numpy.
-AGGREGATES: dict[str, Callable[["np.ndarray"], float]] = {
-    "mean": lambda v: float(v.mean()),
-    "top3": lambda v: float(_top(v).mean()),
-    "quadratic": lambda v: float((_top(v) ** 2).sum()),
-    "max": lambda v: float(v.max()),
+AGGREGATES: dict[str, Callable[["np.ndarray"], "np.ndarray"]] = {
+    "mean": lambda v: v.mean(axis=-1),
+    "top3": lambda v: _top(v).mean(axis=-1),
+    "quadratic": lambda v: (_top(v) ** 2).sum(axis=-1),
+    "max": lambda v: v.max(axis=-1),
 }
-"""Aggregate name -> function of the available measure values.
+"""Aggregate name -> function of the available measure values, (..., M) -> (...).
 
 ``mean`` is D_AVG (eq. 14); ``top3`` the mean of the three largest (NISS-like);
 ``quadratic`` the sum of squares of the three largest (ISS/NISS form); ``max``
 the largest (MAIS-like). With fewer than three values, those there are are used.
+A leading axis (a batch of characters) is kept.
 """
 
 
@@ -53,7 +54,7 @@ def aggregates(values: Iterable[float]) -> dict[str, float | None]:
     v = np.asarray(list(values), dtype=float)
     if v.size == 0:
         return {name: None for name in AGGREGATES}
-    return {name: fn(v) for name, fn in AGGREGATES.items()}
+    return {name: float(fn(v)) for name, fn in AGGREGATES.items()}
 
 
 def regions(values: Mapping[str, float], region_of: Mapping[str, str],

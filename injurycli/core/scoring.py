@@ -103,11 +103,7 @@ def score_arrays(
     >>> r.measures["D_H"].reason
     'no segment head in schema'
     """
-    if aggregate not in AGGREGATES:
-        raise InjuryError(f"unknown aggregate {aggregate!r} (known: {', '.join(AGGREGATES)})",
-                          key="aggregate")
-    if hic not in ("standard", "fixed"):
-        raise InjuryError(f"unknown HIC form {hic!r} (known: standard, fixed)", key="hic")
+    check_options(aggregate, hic)
     character = character_arrays(time, segments, joints or {}, acceleration=acceleration,
                                  gravity=gravity, quaternion=quaternion)
     table = with_filter(apply_overrides(criteria), filter)
@@ -116,13 +112,30 @@ def score_arrays(
     results = {c.id: score_measure(filtered.view(c, notes), c, hic, notes, keep_signal=keep_signals)
                for c in table}
     notes.extend(assumed_note(role, j) for role, j in character.joints.items() if j.assumed)
-    values = {k: m.value for k, m in results.items() if m.available}
-    region_of = {c.id: c.region for c in table}
-    report = Report(results, regions(values, region_of, REGIONS), aggregates(values.values()),
-                    aggregate, notes, file, schema, character.time if keep_signals else None)
+    report = build_report(results, table, aggregate, notes, file, schema)
+    if keep_signals:
+        report.time = character.time
     if require_all:
         require_all_available(report)
     return report
+
+
+def build_report(results: Mapping[str, MeasureResult], table: Iterable[Criterion], aggregate: str,
+                 warnings: list[str], file: str | None = None, schema: str | None = None) -> Report:
+    """A :class:`Report` from its measures: regions and aggregates over the available ones."""
+    values = {k: m.value for k, m in results.items() if m.available}
+    region_of = {c.id: c.region for c in table}
+    return Report(dict(results), regions(values, region_of, REGIONS), aggregates(values.values()),
+                  aggregate, warnings, file, schema)
+
+
+def check_options(aggregate: str, hic: str) -> None:
+    """Raise :class:`InjuryError` for an unknown aggregate or HIC form."""
+    if aggregate not in AGGREGATES:
+        raise InjuryError(f"unknown aggregate {aggregate!r} (known: {', '.join(AGGREGATES)})",
+                          key="aggregate")
+    if hic not in ("standard", "fixed"):
+        raise InjuryError(f"unknown HIC form {hic!r} (known: standard, fixed)", key="hic")
 
 
 def require_all_available(report: Report) -> None:
@@ -144,8 +157,7 @@ def score_measure(character: Character, criterion: Criterion, hic: HicMode,
     Short-log warnings are appended to ``warnings``; with ``keep_signal`` the
     quantity v(t) is kept as ``MeasureResult.signal``.
     """
-    result = MeasureResult(criterion.id, criterion.region, False, criterion.unit,
-                           criterion.iarv, criterion.window)
+    result = empty_result(criterion)
     if not criterion.enabled:
         result.reason = DISABLED
         return result
@@ -162,12 +174,8 @@ def score_measure(character: Character, criterion: Criterion, hic: HicMode,
         w = window_max(t, v, criterion.window)
         peak, window, short = w.average, (w.t0, w.t1), w.short
     if short:
-        warnings.append(f"{criterion.id}: log is {t[-1] - t[0]:.6g} s long, shorter than the "
-                        f"{criterion.window:g} s window; the missing time counts as zero")
-    result.available = True
-    result.value = float(peak / criterion.iarv)
-    result.peak = float(peak)
-    result.window = (float(window[0]), float(window[1]))
+        warnings.append(short_log_warning(criterion, float(t[-1] - t[0])))
+    fill_result(result, criterion, float(peak), window)
     result.notes = joint_notes(character, criterion.quantity, criterion.side)
     if keep_signal:
         result.signal = v
@@ -176,6 +184,27 @@ def score_measure(character: Character, criterion: Criterion, hic: HicMode,
                             if character.filtered == criterion.filter else
                             f"not filtered: the sampling is too coarse for CFC {criterion.filter:g}")
     return result
+
+
+def short_log_warning(criterion: Criterion, duration: float) -> str:
+    """The warning for a log of ``duration`` s shorter than the measure's window."""
+    return (f"{criterion.id}: log is {duration:.6g} s long, shorter than the "
+            f"{criterion.window:g} s window; the missing time counts as zero")
+
+
+def fill_result(result: MeasureResult, criterion: Criterion, peak: float,
+                window: tuple[float, float]) -> None:
+    """Mark ``result`` available with its peak (in the measure's unit) and window (s)."""
+    result.available = True
+    result.value = float(peak / criterion.iarv)
+    result.peak = float(peak)
+    result.window = (float(window[0]), float(window[1]))
+
+
+def empty_result(criterion: Criterion) -> MeasureResult:
+    """A not-yet-available result for ``criterion``."""
+    return MeasureResult(criterion.id, criterion.region, False, criterion.unit,
+                         criterion.iarv, criterion.window)
 
 
 def character_arrays(
@@ -207,7 +236,7 @@ def character_arrays(
 
     segs: dict[str, SegmentArrays] = {}
     for role, value in segments.items():
-        _known_role(role, SEGMENT_ROLES, "segment")
+        known_role(role, SEGMENT_ROLES, "segment")
         seg = as_segment(value)
         out = SegmentArrays()
         if seg.acceleration is not None:
@@ -216,17 +245,12 @@ def character_arrays(
         if seg.orientation is not None:
             out.orientation = to_wxyz(_series(seg.orientation, 4, t, f"segments.{role}.orientation"),
                                       quaternion)
-        if seg.mass is not None:
-            if not (np.isfinite(seg.mass) and seg.mass > 0):
-                raise InputArrayError(f"must be > 0, found {seg.mass}", key=f"segments.{role}.mass")
-            out.mass = float(seg.mass)
-        if seg.long_axis is not None:
-            out.long_axis = _unit(seg.long_axis, f"segments.{role}.long_axis")
+        out.mass, out.long_axis = segment_constants(role, seg)
         segs[role] = out
 
     jnts: dict[str, JointArrays] = {}
     for role, value in joints.items():
-        _known_role(role, JOINT_ROLES, "joint")
+        known_role(role, JOINT_ROLES, "joint")
         joint = as_joint(value)
         fp = fc = None
         if joint.force_on_parent is not None:
@@ -241,23 +265,45 @@ def character_arrays(
             fp = -fc
         if fc is None:
             fc = -fp
-        if joint.axis_frame not in ("child", "parent"):
-            raise InputArrayError(f"must be 'child' or 'parent', found {joint.axis_frame!r}",
-                                  key=f"joints.{role}.axis_frame")
-        out_j = JointArrays(fp, fc, assumed, axis_frame=joint.axis_frame)
-        if joint.axis is not None:
-            out_j.axis = _unit(joint.axis, f"joints.{role}.axis")
+        out_j = JointArrays(fp, fc, assumed)
+        out_j.axis, out_j.axis_frame = joint_constants(role, joint, out_j.axis)
         if joint.axis_world is not None:
-            aw = _series(joint.axis_world, 3, t, f"joints.{role}.axis_world")
-            norm = np.linalg.norm(aw, axis=1, keepdims=True)
-            if np.any(norm == 0):
-                raise InputArrayError("axis must be non-zero", key=f"joints.{role}.axis_world")
-            out_j.axis_world = aw / norm
+            out_j.axis_world = unit_rows(_series(joint.axis_world, 3, t, f"joints.{role}.axis_world"),
+                                         f"joints.{role}.axis_world")
         jnts[role] = out_j
     return Character(t, segs, jnts)
 
 
-def _known_role(role: str, known: Iterable[str], kind: str) -> None:
+def segment_constants(role: str, seg: Segment) -> tuple[float | None, np.ndarray | None]:
+    """A segment's checked mass (kg) and unit long axis (3,), each None if not given."""
+    mass = axis = None
+    if seg.mass is not None:
+        if not (np.isfinite(seg.mass) and seg.mass > 0):
+            raise InputArrayError(f"must be > 0, found {seg.mass}", key=f"segments.{role}.mass")
+        mass = float(seg.mass)
+    if seg.long_axis is not None:
+        axis = _unit(seg.long_axis, f"segments.{role}.long_axis")
+    return mass, axis
+
+
+def joint_constants(role: str, joint: Joint, default_axis: np.ndarray) -> tuple[np.ndarray, str]:
+    """A joint's checked unit axis (3,) and the segment frame it is given in."""
+    if joint.axis_frame not in ("child", "parent"):
+        raise InputArrayError(f"must be 'child' or 'parent', found {joint.axis_frame!r}",
+                              key=f"joints.{role}.axis_frame")
+    axis = default_axis if joint.axis is None else _unit(joint.axis, f"joints.{role}.axis")
+    return axis, joint.axis_frame
+
+
+def unit_rows(aw: np.ndarray, key: str) -> np.ndarray:
+    """Rows (N, 3) scaled to unit length; InputArrayError naming ``key`` for a zero row."""
+    norm = np.linalg.norm(aw, axis=1, keepdims=True)
+    if np.any(norm == 0):
+        raise InputArrayError("axis must be non-zero", key=key)
+    return aw / norm
+
+
+def known_role(role: str, known: Iterable[str], kind: str) -> None:
     if role not in known:
         raise InputArrayError(f"unknown {kind} role (known: {', '.join(known)})",
                               key=f"{kind}s.{role}")

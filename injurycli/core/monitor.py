@@ -1,0 +1,482 @@
+"""An online injury monitor: the scores of a running simulation, step by step.
+
+A :class:`Monitor` takes each step's channels as the engine produces them and
+keeps, per character, every measure's running value: at any time it equals
+what :func:`injurycli.score_arrays` gives on the log recorded so far (the
+same candidates, evaluated with the same arithmetic; see
+:mod:`injurycli.core.online`). Memory is bounded by the longest window, not
+the episode. A batch of B characters (a leading axis on every input) is
+scored in one vectorised update, which is how vector environments and
+controller optimisers use it.
+
+The signals are the measures' own quantities (:data:`injurycli.core.measures.QUANTITIES`),
+so every measure means here exactly what it means offline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from injurycli.core.aggregate import AGGREGATES
+from injurycli.core.criteria import REGIONS, Criterion, apply_overrides
+from injurycli.core.errors import InjuryError, InputArrayError
+from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
+                                   QuaternionOrder, Segment, as_joint, as_segment)
+from injurycli.core.measures import (QUANTITIES, Character, JointArrays, SegmentArrays,
+                                     Unavailable, assumed_note, joint_notes)
+from injurycli.core.online import Ring, RunningHic, RunningWindows
+from injurycli.core.report import Report
+from injurycli.core.rotation import to_wxyz
+from injurycli.core.scoring import (DISABLED, HicMode, build_report, check_options, empty_result,
+                                    fill_result, joint_constants, known_role, segment_constants,
+                                    short_log_warning, unit_rows)
+
+SEGMENT_CHANNELS = ("acceleration", "orientation")
+JOINT_CHANNELS = ("force_on_parent", "force_on_child", "axis_world")
+
+
+@dataclass(frozen=True)
+class Event:
+    """A measure or region that has just reached a level for the first time.
+
+    Attributes
+    ----------
+    character : int
+        Index in the batch (0 for a single character).
+    kind : {"measure", "region"}
+    id : str
+        The measure id (``"D_AL"``) or region name (``"legs"``).
+    level : float
+        The level reached, in IARVs (1.0 is the IARV).
+    value : float
+        The value when it was noticed (>= ``level``).
+    time : float, s
+        The character's time at the end of the update that noticed it.
+    """
+
+    character: int
+    kind: str
+    id: str
+    level: float
+    value: float
+    time: float
+
+
+@dataclass
+class MonitorState:
+    """Every character's scores on its samples so far.
+
+    Arrays have the batch on axis 0 (absent for a single-character monitor);
+    NaN where a value is not available (or fewer than two samples were seen).
+
+    Attributes
+    ----------
+    ids : tuple of str
+        The measure ids, in table order (the last axis of the measure arrays).
+    value : (B, M) float
+        Each measure's normalised value D (1.0 is the IARV).
+    peak : (B, M) float
+        Peak window average in the measure's unit (g or kN), or the HIC.
+    window : (B, M, 2) float, s
+        Where the peak is.
+    short : (B, M) bool
+        The log so far is shorter than the measure's window.
+    regions : dict of region -> (B,) float
+    aggregates : dict of method -> (B,) float
+    time : (B,) float, s
+        Each character's latest sample time.
+    samples : (B,) int
+        Samples since each character's (re)start.
+    """
+
+    ids: tuple[str, ...]
+    value: np.ndarray
+    peak: np.ndarray
+    window: np.ndarray
+    short: np.ndarray
+    regions: dict[str, np.ndarray]
+    aggregates: dict[str, np.ndarray]
+    time: np.ndarray
+    samples: np.ndarray
+
+
+Levels = float | Sequence[float] | Mapping[str, float | Sequence[float]] | None
+
+
+class Monitor:
+    """Running injury scores of one character, or of a batch of B characters.
+
+    Parameters
+    ----------
+    segments : mapping of role -> Segment or dict
+        The character's segment roles with their constants: ``mass`` (kg) and
+        ``long_axis`` (3,) where the femur and tibia measures need them. Arrays
+        are not given here but to :meth:`update`.
+    joints : mapping of role -> Joint or dict, optional
+        Joint roles with ``axis`` and ``axis_frame`` (the neck).
+    batch : int, optional
+        B: score B characters at once (every input then has B on axis 0).
+        None (default) for one character.
+    acceleration, gravity, quaternion, criteria, hic, aggregate
+        As for :func:`injurycli.score_arrays`.
+    levels : float, sequence of float, or mapping, optional
+        Levels (in IARVs) at which to report an :class:`Event` for a measure
+        or region the first time it reaches them: one level, several, or a
+        mapping from measure id or region name to its levels (others get
+        none). Default 1.0 for everything: the IARV.
+    on_event : callable, optional
+        Called with each :class:`Event` as it happens (they are also returned
+        by :meth:`update`).
+
+    Examples
+    --------
+    A chest at 30 g for 10 ms, fed one 0.1 ms step at a time, reaches half its IARV:
+
+    >>> m = Monitor({"chest": {}})
+    >>> for i in range(500):
+    ...     a = 30 * 9.80665 if 100 <= i <= 200 else 0.0
+    ...     _ = m.update(i * 1e-4, {"chest": {"acceleration": [0.0, 0.0, a]}})
+    >>> round(float(m.state().value[m.ids.index("D_C")]), 9)
+    0.5
+    """
+
+    def __init__(
+        self,
+        segments: Mapping[str, Segment | Mapping[str, Any]],
+        joints: Mapping[str, Joint | Mapping[str, Any]] | None = None,
+        *,
+        batch: int | None = None,
+        acceleration: AccelerationKind = "proper",
+        gravity: ArrayLike = (0.0, 0.0, -9.80665),
+        quaternion: QuaternionOrder = "wxyz",
+        criteria: Mapping[str, Mapping[str, Any]] | None = None,
+        hic: HicMode = "standard",
+        aggregate: str = "mean",
+        levels: Levels = 1.0,
+        on_event: Callable[[Event], Any] | None = None,
+    ) -> None:
+        check_options(aggregate, hic)
+        if acceleration not in ("proper", "kinematic"):
+            raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
+                                  key="acceleration")
+        if batch is not None and not (isinstance(batch, int) and batch >= 1):
+            raise InputArrayError(f"must be a whole number >= 1, found {batch!r}", key="batch")
+        self.single = batch is None
+        self.batch = 1 if batch is None else batch
+        self.gravity = np.asarray(gravity, dtype=float)
+        if self.gravity.shape != (3,):
+            raise InputArrayError(f"expected shape (3,), found {self.gravity.shape}", key="gravity")
+        self.kinematic = acceleration == "kinematic"
+        self.quaternion, self.hic, self.aggregate = quaternion, hic, aggregate
+        self.table = apply_overrides(criteria)
+        self.ids = tuple(c.id for c in self.table)
+        self.segments = {role: segment_constants(role, as_segment(s)) for role, s in segments.items()
+                         if known_role(role, SEGMENT_ROLES, "segment") is None}
+        self.joints = {role: joint_constants(role, as_joint(j), JointArrays(None, None).axis)
+                       for role, j in (joints or {}).items()
+                       if known_role(role, JOINT_ROLES, "joint") is None}
+        self.on_event = on_event
+        self._levels = _levels(levels, self.ids, REGIONS)
+        self._started = False
+
+    # -- the first update fixes which channels are fed and which measures exist --
+
+    def _start(self, fed: frozenset[tuple[str, str]], character: Character) -> None:
+        self._fed = fed
+        self._reasons: dict[str, str] = {}
+        self._assumed = {role for role, j in character.joints.items() if j.assumed}
+        live: list[Criterion] = []
+        for c in self.table:
+            if not c.enabled:
+                self._reasons[c.id] = DISABLED
+                continue
+            try:
+                QUANTITIES[c.quantity](character, c.side)
+            except Unavailable as exc:
+                self._reasons[c.id] = str(exc)
+                continue
+            live.append(c)
+        self._live = live
+        self._notes = {c.id: joint_notes(character, c.quantity, c.side) for c in live}
+        self._warn_assumed = [assumed_note(role, j) for role, j in character.joints.items() if j.assumed]
+        self.ring = Ring(self.batch, max(1, len(live)))
+        hic_std = [k for k, c in enumerate(live) if c.unit == "HIC" and self.hic == "standard"]
+        windowed = [k for k in range(len(live)) if k not in hic_std]
+        self._windowed = np.array(windowed, dtype=np.int64)
+        self._windows = RunningWindows(self.ring, self._windowed,
+                                       np.array([live[k].window for k in windowed]))
+        self._hics = [(k, RunningHic(self.ring, k, live[k].window)) for k in hic_std]
+        self._crossed_m = np.zeros((self.batch, len(self.ids), self._levels[0].shape[1]), dtype=bool)
+        self._crossed_r = np.zeros((self.batch, len(REGIONS), self._levels[0].shape[1]), dtype=bool)
+        self._started = True
+
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Start characters afresh (a new episode): all, or those where ``mask`` (B,) is true."""
+        if not self._started:
+            return
+        m = np.ones(self.batch, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        if m.shape != (self.batch,):
+            raise InputArrayError(f"expected shape ({self.batch},), found {m.shape}", key="mask")
+        self.ring.restart(m)
+        self._windows.restart(m)
+        for _, h in self._hics:
+            h.restart(m)
+        self._crossed_m[m] = self._crossed_r[m] = False
+
+    # -- updates --
+
+    def update(self, t: ArrayLike, segments: Mapping[str, Mapping[str, ArrayLike]],
+               joints: Mapping[str, Mapping[str, ArrayLike]] | None = None) -> list[Event]:
+        """Take in one step (or a block of steps) of every character.
+
+        Parameters
+        ----------
+        t : float, (n,), (B,) or (B, n) float, s
+            The samples' times: one step (a float, or (B,) for a batch), or a
+            block of n steps ((n,), or (B, n) for a batch). A batch may give
+            one time for all its characters.
+        segments : mapping of role -> {"acceleration": ..., "orientation": ...}
+            Per role, arrays of shape (3,) / (4,) for one step, (n, 3) for a
+            block, with B in front for a batch; m/s², world frame.
+        joints : mapping of role -> {"force_on_parent": ..., "force_on_child": ...}
+            Forces (N) shaped the same way; ``axis_world`` optionally.
+
+        Returns
+        -------
+        list of Event
+            Measures and regions that reached a level in this update.
+
+        Raises
+        ------
+        InputArrayError
+            Naming the role and channel of a bad input (shape, not finite,
+            time not increasing, a channel not fed as in the first update).
+        """
+        times = self._times(t)
+        n = times.shape[1]
+        character, fed = self._character(segments, joints or {}, n)
+        if not self._started:
+            self._start(fed, character)
+        elif fed != self._fed:
+            raise InputArrayError(f"channels differ from the first update's: expected "
+                                  f"{_listing(self._fed)}, found {_listing(fed)}", key="update")
+        if self._live:
+            values = np.stack([QUANTITIES[c.quantity](character, c.side) for c in self._live],
+                              axis=-1).reshape(self.batch, n, len(self._live))
+        else:
+            values = np.zeros((self.batch, n, 1))
+        banks: list[Any] = [self._windows] + [h for _, h in self._hics]
+        for i in range(n):
+            self.ring.reserve(min(b.oldest() for b in banks))
+            self.ring.push(times[:, i], values[:, i])
+            for bank in banks:
+                bank.push()
+        return self._events()
+
+    def _times(self, t: ArrayLike) -> np.ndarray:
+        """Times as (B, n)."""
+        arr = np.asarray(t, dtype=float)
+        if self.single:
+            arr = arr.reshape(1, -1) if arr.ndim <= 1 else arr
+        elif arr.ndim == 0:
+            arr = np.full((self.batch, 1), float(arr))
+        elif arr.ndim == 1:
+            arr = arr.reshape(self.batch, 1) if arr.shape == (self.batch,) else arr
+        if arr.ndim != 2 or arr.shape[0] != self.batch or arr.shape[1] < 1:
+            raise InputArrayError(f"wrong shape {np.shape(t)} for a batch of {self.batch}", key="time")
+        if not np.all(np.isfinite(arr)):
+            raise InputArrayError("not finite", key="time")
+        if arr.shape[1] > 1 and np.any(np.diff(arr, axis=1) <= 0):
+            raise InputArrayError("not strictly increasing within the block", key="time")
+        return arr
+
+    def _rows(self, value: ArrayLike, width: int, n: int, key: str) -> np.ndarray:
+        """One channel as (B * n, width), character-major."""
+        arr = np.asarray(value, dtype=float)
+        want = ((n, width) if n > 1 else (width,)) if self.single else \
+            ((self.batch, n, width) if n > 1 else (self.batch, width))
+        if arr.shape != want and not (arr.shape == (self.batch, n, width) or
+                                      (self.single and arr.shape == (n, width))):
+            raise InputArrayError(f"expected shape {want}, found {arr.shape}", key=key)
+        arr = arr.reshape(self.batch * n, width)
+        if not np.all(np.isfinite(arr)):
+            raise InputArrayError("not finite", key=key)
+        return arr
+
+    def _character(self, segments: Mapping[str, Mapping[str, ArrayLike]],
+                   joints: Mapping[str, Mapping[str, ArrayLike]], n: int
+                   ) -> tuple[Character, frozenset[tuple[str, str]]]:
+        """The block's arrays as a :class:`Character` (rows: character-major, then time)."""
+        fed: set[tuple[str, str]] = set()
+        for role, channels in segments.items():
+            _known(role, self.segments, "segment")
+            fed.update((role, k) for k in _channels(channels, SEGMENT_CHANNELS, f"segments.{role}"))
+        for role, channels in joints.items():
+            _known(role, self.joints, "joint")
+            fed.update((role, k) for k in _channels(channels, JOINT_CHANNELS, f"joints.{role}"))
+        segs: dict[str, SegmentArrays] = {}
+        for role, (mass, axis) in self.segments.items():
+            given = segments.get(role, {})
+            out = SegmentArrays(mass=mass, long_axis=axis)
+            if "acceleration" in given:
+                a = self._rows(given["acceleration"], 3, n, f"segments.{role}.acceleration")
+                out.acceleration = a - self.gravity if self.kinematic else a
+            if "orientation" in given:
+                out.orientation = to_wxyz(self._rows(given["orientation"], 4, n,
+                                                     f"segments.{role}.orientation"), self.quaternion)
+            segs[role] = out
+        jnts: dict[str, JointArrays] = {}
+        for role, (axis, frame) in self.joints.items():
+            given = joints.get(role, {})
+            fp, fc = (self._rows(given[k], 3, n, f"joints.{role}.{k}") if k in given else None
+                      for k in ("force_on_parent", "force_on_child"))
+            if fp is None and fc is None:
+                continue
+            assumed = "force_on_parent" if fp is None else "force_on_child" if fc is None else None
+            j = JointArrays(-fc if fp is None else fp, -fp if fc is None else fc, assumed, axis, frame)
+            if "axis_world" in given:
+                key = f"joints.{role}.axis_world"
+                j.axis_world = unit_rows(self._rows(given["axis_world"], 3, n, key), key)
+            jnts[role] = j
+        return Character(np.empty(0), segs, jnts), frozenset(fed)
+
+    # -- results --
+
+    def _current(self) -> tuple[np.ndarray, ...]:
+        """(value, peak, window, short) arrays over all ids, (B, M...)."""
+        b, m = self.batch, len(self.ids)
+        value, peak = np.full((b, m), np.nan), np.full((b, m), np.nan)
+        window, short = np.full((b, m, 2), np.nan), np.zeros((b, m), dtype=bool)
+        if not self._started:
+            return value, peak, window, short
+        col = {c.id: self.ids.index(c.id) for c in self._live}
+        if self._windowed.size:
+            avg, t0, sh = self._windows.current()
+            for k, live_k in enumerate(self._windowed):
+                c = self._live[live_k]
+                i = col[c.id]
+                p = c.window * avg[:, k] ** 2.5 if c.unit == "HIC" else avg[:, k]
+                peak[:, i], window[:, i, 0], window[:, i, 1] = p, t0[:, k], t0[:, k] + c.window
+                short[:, i] = sh[:, k]
+        for live_k, h in self._hics:
+            i = col[self._live[live_k].id]
+            peak[:, i], window[:, i, 0], window[:, i, 1] = h.current()
+        for c in self._live:
+            value[:, col[c.id]] = peak[:, col[c.id]] / c.iarv
+        return value, peak, window, short
+
+    def state(self) -> MonitorState:
+        """Every character's measures, regions and aggregates on its samples so far."""
+        value, peak, window, short = self._current()
+        live = [self.ids.index(c.id) for c in self._live] if self._started else []
+        regions = {r: self.state_regions(value, r) for r in REGIONS}
+        aggs = {name: (fn(value[:, live]) if live else np.full(self.batch, np.nan))
+                for name, fn in AGGREGATES.items()}
+        samples = self.ring.count() if self._started else np.zeros(self.batch, dtype=np.int64)
+        time = self.ring.t_last.copy() if self._started else np.full(self.batch, np.nan)
+        state = MonitorState(self.ids, value, peak, window, short, regions, aggs, time, samples)
+        if self.single:
+            for name in ("value", "peak", "window", "short", "time", "samples"):
+                setattr(state, name, getattr(state, name)[0])
+            state.regions = {k: v[0] for k, v in regions.items()}
+            state.aggregates = {k: v[0] for k, v in aggs.items()}
+        return state
+
+    def report(self, character: int = 0, *, file: str | None = None,
+               schema: str | None = None) -> Report:
+        """One character's scores as the :class:`Report` that :func:`injurycli.score_arrays` gives.
+
+        Raises
+        ------
+        InjuryError
+            Fewer than two samples since the character's (re)start.
+        """
+        if not self._started or self.ring.count()[character] < 2:
+            raise InjuryError("needs at least 2 samples", key="time")
+        value, peak, window, short = self._current()
+        duration = float(self.ring.t_last[character] - self.ring.t_first[character])
+        warnings: list[str] = []
+        results = {}
+        for i, c in enumerate(self.table):
+            r = empty_result(c)
+            if c.id in self._reasons:
+                r.reason = self._reasons[c.id]
+            else:
+                if short[character, i]:
+                    warnings.append(short_log_warning(c, duration))
+                fill_result(r, c, float(peak[character, i]), tuple(window[character, i]))
+                r.notes = list(self._notes[c.id])
+            results[c.id] = r
+        return build_report(results, self.table, self.aggregate, warnings + self._warn_assumed,
+                            file, schema)
+
+    def _events(self) -> list[Event]:
+        value = self._current()[0]
+        levels = self._levels
+        events: list[Event] = []
+        by_region = np.stack([self.state_regions(value, r) for r in REGIONS], axis=1)
+        for kind, names, vals, crossed, table in (
+                ("measure", self.ids, value, self._crossed_m, levels[0]),
+                ("region", REGIONS, by_region, self._crossed_r, levels[1])):
+            hit = (vals[:, :, None] >= table[None, :, :]) & ~crossed
+            if not hit.any():
+                continue
+            crossed |= hit
+            for b, i, k in zip(*np.nonzero(hit)):
+                events.append(Event(int(b), kind, names[i], float(table[i, k]), float(vals[b, i]),
+                                    float(self.ring.t_last[b])))
+        if self.on_event is not None:
+            for e in events:
+                self.on_event(e)
+        return events
+
+    def state_regions(self, value: np.ndarray, region: str) -> np.ndarray:
+        """The largest available measure of ``region`` per character (NaN if none), (B,)."""
+        out = np.full(self.batch, np.nan)
+        for c in self._live:
+            if c.region == region:
+                out = np.fmax(out, value[:, self.ids.index(c.id)])
+        return out
+
+
+def _levels(levels: Levels, ids: Sequence[str], regions: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Levels as two (M, L) and (R, L) tables, padded with +inf (never reached)."""
+    names = list(ids) + list(regions)
+    if levels is None:
+        per = {k: [] for k in names}
+    elif isinstance(levels, Mapping):
+        unknown = [k for k in levels if k not in names]
+        if unknown:
+            raise InputArrayError(f"unknown measure or region {unknown[0]!r}", key="levels")
+        per = {k: list(np.atleast_1d(levels.get(k, []))) for k in names}
+    else:
+        per = {k: list(np.atleast_1d(levels)) for k in names}
+    width = max(1, max(len(v) for v in per.values()))
+    table = np.full((len(names), width), np.inf)
+    for i, k in enumerate(names):
+        table[i, :len(per[k])] = per[k]
+    if not np.all(np.isfinite(table) | (table == np.inf)):
+        raise InputArrayError("levels must be finite numbers", key="levels")
+    return table[:len(ids)], table[len(ids):]
+
+
+def _known(role: str, declared: Mapping[str, Any], kind: str) -> None:
+    if role not in declared:
+        raise InputArrayError(f"not declared when the monitor was made (declared: "
+                              f"{', '.join(declared) or 'none'})", key=f"{kind}s.{role}")
+
+
+def _channels(channels: Mapping[str, Any], known: Iterable[str], key: str) -> list[str]:
+    names = list(channels)
+    for name in names:
+        if name not in known:
+            raise InputArrayError(f"unknown channel {name!r} (known: {', '.join(known)})", key=key)
+    return names
+
+
+def _listing(fed: Iterable[tuple[str, str]]) -> str:
+    return ", ".join(f"{r}.{k}" for r, k in sorted(fed)) or "nothing"
