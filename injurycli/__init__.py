@@ -18,18 +18,19 @@ from typing import TYPE_CHECKING
 from injurycli._version import __version__
 
 if TYPE_CHECKING:  # pragma: no cover
-    from injurycli.api import check_file, score_file, trace_file
+    from injurycli.api import check_file, monitor, score_file, trace_file
     from injurycli.core.errors import (
         CriteriaError, InjuryError, InputArrayError, LogError, MissingDependencyError, SchemaError,
     )
     from injurycli.core.inputs import Joint, Segment
+    from injurycli.core.monitor import Monitor
     from injurycli.core.report import MeasureResult, Report
     from injurycli.core.scoring import score_arrays
 
 __all__ = [
     "CriteriaError", "InjuryError", "InputArrayError", "LogError", "MissingDependencyError", "SchemaError",
     "Joint", "MeasureResult", "Report", "Segment",
-    "check_file", "score_arrays", "score_file", "trace_file", "__version__",
+    "Monitor", "check_file", "monitor", "score_arrays", "score_file", "trace_file", "__version__",
 ]
 
 _HOMES = {
@@ -39,6 +40,7 @@ _HOMES = {
     "Segment": "injurycli.core.inputs", "MeasureResult": "injurycli.core.report",
     "Report": "injurycli.core.report", "score_arrays": "injurycli.core.scoring",
     "score_file": "injurycli.api", "check_file": "injurycli.api", "trace_file": "injurycli.api",
+    "monitor": "injurycli.api", "Monitor": "injurycli.core.monitor",
 }
 """Where each public name lives: imported on first use, so that ``injury-score --version``
 (and anything else that needs no numbers) starts without numpy."""

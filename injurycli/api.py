@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import BinaryIO
+from typing import Any, BinaryIO, Callable
 
 from injurycli.files.assemble import Assembled, assemble
 from injurycli.core.criteria import apply_overrides
@@ -18,6 +18,7 @@ from injurycli.core.errors import InjuryError, LogError, SchemaError
 from injurycli.files.logcheck import check_sampling
 from injurycli.core.inputs import JOINT_ROLES
 from injurycli.files.readers import LogData, display_name, read_log
+from injurycli.core.monitor import Event, Levels, Monitor
 from injurycli.core.report import Report
 from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
 from injurycli.core.scoring import DISABLED, require_all_available, score_arrays
@@ -245,4 +246,39 @@ def _blame_log(report: Report, absent: list[str]) -> None:
                 m.reason = f"no {kind} {role} in the log"
 
 
-__all__ = ["CheckResult", "Trace", "check_file", "load_file", "resolve_schema", "score_file", "trace_file"]
+def monitor(schema: Schema | Source, *, batch: int | None = None, hic: str | None = None,
+            aggregate: str = "mean", levels: Levels = 1.0,
+            on_event: Callable[[Event], Any] | None = None) -> Monitor:
+    """A :class:`~injurycli.core.monitor.Monitor` for the character a schema describes.
+
+    Parameters
+    ----------
+    schema : Schema, str or path
+        A bundled schema's name, a YAML file or text, or a :class:`Schema`. Its
+        roles, masses (converted to kg), long axes, neck axis, ``acceleration``
+        kind, gravity, quaternion order and criteria are used. The arrays given
+        to :meth:`Monitor.update` are SI (m/s², N) whatever the schema's
+        ``units``, which describe log files.
+    batch, aggregate, levels, on_event
+        As for :class:`~injurycli.core.monitor.Monitor`.
+    hic : {"standard", "fixed"}, optional
+        Default: the schema's ``criteria.hic``, else ``standard``.
+
+    Examples
+    --------
+    >>> m = monitor("canonical", batch=4)
+    >>> m.batch, len(m.ids)
+    (4, 17)
+    """
+    s = load_schema(schema)
+    m_si = s.factor("mass")
+    segments = {role: {"mass": None if spec.mass is None else spec.mass * m_si,
+                       "long_axis": spec.long_axis} for role, spec in s.segments.items()}
+    joints = {role: {"axis": spec.axis, "axis_frame": spec.axis_frame} for role, spec in s.joints.items()}
+    return Monitor(segments, joints, batch=batch, acceleration=s.acceleration,  # type: ignore[arg-type]
+                   gravity=s.gravity_si(), quaternion=s.quaternion,  # type: ignore[arg-type]
+                   criteria=s.criteria, hic=(hic or s.hic or "standard"),  # type: ignore[arg-type]
+                   aggregate=aggregate, levels=levels, on_event=on_event)
+
+
+__all__ = ["CheckResult", "monitor", "Trace", "check_file", "load_file", "resolve_schema", "score_file", "trace_file"]

@@ -9,7 +9,7 @@ plus a function registered here with :func:`quantity`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -67,6 +67,8 @@ class Character:
     segments: dict[str, SegmentArrays]
     joints: dict[str, JointArrays]
     filtered: float | None = None
+    shared: dict[tuple[str, str], Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+    """Intermediate results two measures share (a bone's axis, the neck's projections)."""
 
     def segment(self, role: str) -> SegmentArrays:
         if role not in self.segments:
@@ -126,8 +128,13 @@ _JOINT_OF = {"neck_compression": "neck", "neck_tension": "neck",
              "wrist_load": "wrist_{side}", "ankle_load": "ankle_{side}"}
 
 
+def row_norm(a: np.ndarray) -> np.ndarray:
+    """Length of each row of an (N, 3) array: :func:`numpy.linalg.norm`'s arithmetic, less overhead."""
+    return np.sqrt(np.add.reduce(a * a, axis=1))
+
+
 def _magnitude_g(a: np.ndarray) -> np.ndarray:
-    return np.linalg.norm(a, axis=1) / STANDARD_GRAVITY
+    return row_norm(a) / STANDARD_GRAVITY
 
 
 @quantity
@@ -168,6 +175,18 @@ def neck_axis(ch: Character) -> np.ndarray:
     return rotate(q, joint.axis)
 
 
+def _shared(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Compute ``fn(ch, role)`` once per character: paired measures read the same intermediate."""
+    def once(ch: Character, role: str = "") -> Any:
+        key = (fn.__name__, role)
+        if key not in ch.shared:
+            ch.shared[key] = fn(ch, role) if role else fn(ch)
+        return ch.shared[key]
+    once.__doc__ = fn.__doc__
+    return once
+
+
+@_shared
 def _neck_projections(ch: Character) -> tuple[np.ndarray, np.ndarray]:
     """(F_head . y_N, F_chest . y_N) in kN."""
     joint = ch.joint("neck")
@@ -199,8 +218,7 @@ def neck_tension(ch: Character, side: str | None = None) -> np.ndarray:
 
 def _joint_load(ch: Character, role: str) -> np.ndarray:
     joint = ch.joint(role)
-    return (np.linalg.norm(joint.force_on_parent, axis=1)
-            + np.linalg.norm(joint.force_on_child, axis=1)) / 1e3
+    return (row_norm(joint.force_on_parent) + row_norm(joint.force_on_child)) / 1e3
 
 
 @quantity
@@ -215,6 +233,7 @@ def ankle_load(ch: Character, side: str | None = None) -> np.ndarray:
     return _joint_load(ch, f"ankle_{side}")
 
 
+@_shared
 def _bone(ch: Character, role: str) -> tuple[float, np.ndarray, np.ndarray]:
     """(mass kg, proper acceleration (N, 3), long axis in world (N, 3))."""
     seg = ch.segment(role)
@@ -249,4 +268,4 @@ def femur_planar(ch: Character, side: str | None = None) -> np.ndarray:
     """m_upper_leg |a_local - (a_local . u) u| in kN (eq. 10)."""
     m, a, u = _bone(ch, f"upper_leg_{side}")
     along = np.einsum("ij,ij->i", a, u)[:, None] * u
-    return m * np.linalg.norm(a - along, axis=1) / 1e3
+    return m * row_norm(a - along) / 1e3

@@ -182,25 +182,27 @@ class Monitor:
         self.on_event = on_event
         self._levels = _levels(levels, self.ids, REGIONS)
         self._started = False
+        self._cache: tuple[np.ndarray, ...] | None = None
 
     # -- the first update fixes which channels are fed and which measures exist --
 
     def _start(self, fed: frozenset[tuple[str, str]], character: Character) -> None:
         self._fed = fed
         self._reasons: dict[str, str] = {}
-        self._assumed = {role for role, j in character.joints.items() if j.assumed}
+        reads = _Reads(character.time, character.segments, character.joints)
         live: list[Criterion] = []
         for c in self.table:
             if not c.enabled:
                 self._reasons[c.id] = DISABLED
                 continue
             try:
-                QUANTITIES[c.quantity](character, c.side)
+                QUANTITIES[c.quantity](reads, c.side)
             except Unavailable as exc:
                 self._reasons[c.id] = str(exc)
                 continue
             live.append(c)
         self._live = live
+        self._reads = reads.reads  # the channels the live measures read: convert only those
         self._notes = {c.id: joint_notes(character, c.quantity, c.side) for c in live}
         self._warn_assumed = [assumed_note(role, j) for role, j in character.joints.items() if j.assumed]
         self.ring = Ring(self.batch, max(1, len(live)))
@@ -210,6 +212,11 @@ class Monitor:
         self._windows = RunningWindows(self.ring, self._windowed,
                                        np.array([live[k].window for k in windowed]))
         self._hics = [(k, RunningHic(self.ring, k, live[k].window)) for k in hic_std]
+        self._cols = np.array([self.ids.index(c.id) for c in live], dtype=np.int64)
+        self._length = np.array([c.window for c in live])
+        self._iarv = np.array([c.iarv for c in live])
+        self._fixed_hic = np.array([live[k].unit == "HIC" for k in windowed], dtype=bool)
+        self._member = np.array([[c.region == r for c in live] for r in REGIONS], dtype=bool)
         self._crossed_m = np.zeros((self.batch, len(self.ids), self._levels[0].shape[1]), dtype=bool)
         self._crossed_r = np.zeros((self.batch, len(REGIONS), self._levels[0].shape[1]), dtype=bool)
         self._started = True
@@ -226,6 +233,7 @@ class Monitor:
         for _, h in self._hics:
             h.restart(m)
         self._crossed_m[m] = self._crossed_r[m] = False
+        self._cache = None
 
     # -- updates --
 
@@ -258,7 +266,8 @@ class Monitor:
         """
         times = self._times(t)
         n = times.shape[1]
-        character, fed = self._character(segments, joints or {}, n)
+        character, fed = self._character(segments, joints or {}, n,
+                                         self._reads if self._started else None)
         if not self._started:
             self._start(fed, character)
         elif fed != self._fed:
@@ -269,6 +278,7 @@ class Monitor:
                               axis=-1).reshape(self.batch, n, len(self._live))
         else:
             values = np.zeros((self.batch, n, 1))
+        self._cache = None
         banks: list[Any] = [self._windows] + [h for _, h in self._hics]
         for i in range(n):
             self.ring.reserve(min(b.oldest() for b in banks))
@@ -308,9 +318,15 @@ class Monitor:
         return arr
 
     def _character(self, segments: Mapping[str, Mapping[str, ArrayLike]],
-                   joints: Mapping[str, Mapping[str, ArrayLike]], n: int
-                   ) -> tuple[Character, frozenset[tuple[str, str]]]:
-        """The block's arrays as a :class:`Character` (rows: character-major, then time)."""
+                   joints: Mapping[str, Mapping[str, ArrayLike]], n: int,
+                   reads: set[tuple[str, str]] | None) -> tuple[Character, frozenset[tuple[str, str]]]:
+        """The block's arrays as a :class:`Character` (rows: character-major, then time).
+
+        With ``reads``, only those (role, channel) pairs are converted.
+        """
+        def wanted(role: str, kind: str) -> bool:
+            return reads is None or (role, kind) in reads
+
         fed: set[tuple[str, str]] = set()
         for role, channels in segments.items():
             _known(role, self.segments, "segment")
@@ -322,16 +338,16 @@ class Monitor:
         for role, (mass, axis) in self.segments.items():
             given = segments.get(role, {})
             out = SegmentArrays(mass=mass, long_axis=axis)
-            if "acceleration" in given:
+            if "acceleration" in given and wanted(role, "acceleration"):
                 a = self._rows(given["acceleration"], 3, n, f"segments.{role}.acceleration")
                 out.acceleration = a - self.gravity if self.kinematic else a
-            if "orientation" in given:
+            if "orientation" in given and wanted(role, "orientation"):
                 out.orientation = to_wxyz(self._rows(given["orientation"], 4, n,
                                                      f"segments.{role}.orientation"), self.quaternion)
             segs[role] = out
         jnts: dict[str, JointArrays] = {}
         for role, (axis, frame) in self.joints.items():
-            given = joints.get(role, {})
+            given = joints.get(role, {}) if wanted(role, "joint") else {}
             fp, fc = (self._rows(given[k], 3, n, f"joints.{role}.{k}") if k in given else None
                       for k in ("force_on_parent", "force_on_child"))
             if fp is None and fc is None:
@@ -347,33 +363,40 @@ class Monitor:
     # -- results --
 
     def _current(self) -> tuple[np.ndarray, ...]:
-        """(value, peak, window, short) arrays over all ids, (B, M...)."""
+        """(value, peak, window, short) arrays over all ids, (B, M...); kept until the next update."""
+        if self._cache is not None:
+            return self._cache
         b, m = self.batch, len(self.ids)
         value, peak = np.full((b, m), np.nan), np.full((b, m), np.nan)
         window, short = np.full((b, m, 2), np.nan), np.zeros((b, m), dtype=bool)
         if not self._started:
             return value, peak, window, short
-        col = {c.id: self.ids.index(c.id) for c in self._live}
-        if self._windowed.size:
+        cols = self._cols[self._windowed]
+        if cols.size:
             avg, t0, sh = self._windows.current()
-            for k, live_k in enumerate(self._windowed):
-                c = self._live[live_k]
-                i = col[c.id]
-                p = c.window * avg[:, k] ** 2.5 if c.unit == "HIC" else avg[:, k]
-                peak[:, i], window[:, i, 0], window[:, i, 1] = p, t0[:, k], t0[:, k] + c.window
-                short[:, i] = sh[:, k]
+            w = self._length[self._windowed]
+            hic = self._fixed_hic
+            peak[:, cols] = np.where(hic, w * np.abs(avg) ** 2.5, avg) if hic.any() else avg
+            window[:, cols, 0], window[:, cols, 1], short[:, cols] = t0, t0 + w, sh
         for live_k, h in self._hics:
-            i = col[self._live[live_k].id]
+            i = self._cols[live_k]
             peak[:, i], window[:, i, 0], window[:, i, 1] = h.current()
-        for c in self._live:
-            value[:, col[c.id]] = peak[:, col[c.id]] / c.iarv
-        return value, peak, window, short
+        value[:, self._cols] = peak[:, self._cols] / self._iarv
+        self._cache = value, peak, window, short
+        return self._cache
+
+    def _regions(self, value: np.ndarray) -> np.ndarray:
+        """The largest available measure of each region, (B, R); NaN where a region has none."""
+        live = value[:, None, self._cols]
+        out = np.max(np.where(self._member, live, -np.inf), axis=2)
+        return np.where(out == -np.inf, np.nan, out)
 
     def state(self) -> MonitorState:
         """Every character's measures, regions and aggregates on its samples so far."""
         value, peak, window, short = self._current()
         live = [self.ids.index(c.id) for c in self._live] if self._started else []
-        regions = {r: self.state_regions(value, r) for r in REGIONS}
+        by_region = self._regions(value) if self._started else np.full((self.batch, len(REGIONS)), np.nan)
+        regions = {r: by_region[:, k] for k, r in enumerate(REGIONS)}
         aggs = {name: (fn(value[:, live]) if live else np.full(self.batch, np.nan))
                 for name, fn in AGGREGATES.items()}
         samples = self.ring.count() if self._started else np.zeros(self.batch, dtype=np.int64)
@@ -418,7 +441,7 @@ class Monitor:
         value = self._current()[0]
         levels = self._levels
         events: list[Event] = []
-        by_region = np.stack([self.state_regions(value, r) for r in REGIONS], axis=1)
+        by_region = self._regions(value)
         for kind, names, vals, crossed, table in (
                 ("measure", self.ids, value, self._crossed_m, levels[0]),
                 ("region", REGIONS, by_region, self._crossed_r, levels[1])):
@@ -434,13 +457,25 @@ class Monitor:
                 self.on_event(e)
         return events
 
-    def state_regions(self, value: np.ndarray, region: str) -> np.ndarray:
-        """The largest available measure of ``region`` per character (NaN if none), (B,)."""
-        out = np.full(self.batch, np.nan)
-        for c in self._live:
-            if c.region == region:
-                out = np.fmax(out, value[:, self.ids.index(c.id)])
-        return out
+
+class _Reads(Character):
+    """A character that notes which channels the measures read."""
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        self.reads: set[tuple[str, str]] = set()
+
+    def acceleration(self, role: str) -> np.ndarray:
+        self.reads.add((role, "acceleration"))
+        return super().acceleration(role)
+
+    def orientation(self, role: str) -> np.ndarray:
+        self.reads.add((role, "orientation"))
+        return super().orientation(role)
+
+    def joint(self, role: str) -> JointArrays:
+        self.reads.add((role, "joint"))
+        return super().joint(role)
 
 
 def _levels(levels: Levels, ids: Sequence[str], regions: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:

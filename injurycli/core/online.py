@@ -136,9 +136,10 @@ def _integral_to(ring: Ring, k: np.ndarray, x: np.ndarray, columns: np.ndarray) 
     tk, tk1 = ring.time_at(k), ring.time_at(k + 1)
     vk, ck = ring.at(k, columns)
     vk1, _ = ring.at(k + 1, columns)
-    dx = x - tk
-    vx = vk + (vk1 - vk) * (dx / (tk1 - tk))
-    return ck + 0.5 * dx * (vk + vx)
+    with np.errstate(all="ignore"):  # entries masked out by the caller may divide by zero
+        dx = x - tk
+        vx = vk + (vk1 - vk) * (dx / (tk1 - tk))
+        return ck + 0.5 * dx * (vk + vx)
 
 
 class RunningWindows:

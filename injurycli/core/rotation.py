@@ -58,5 +58,22 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     w = q_wxyz[:, :1]
     u = q_wxyz[:, 1:]
     v = np.broadcast_to(v, u.shape)
-    uv = np.cross(u, v)
-    return v + 2.0 * (w * uv + np.cross(u, uv))
+    uv = cross(u, v)
+    return v + 2.0 * (w * uv + cross(u, uv))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays: :func:`numpy.cross`'s arithmetic, less overhead.
+
+    Examples
+    --------
+    >>> cross(np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    array([[0., 0., 1.]])
+    """
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
+    return out

@@ -1,0 +1,185 @@
+"""The online monitor equals the offline scorer on the log so far; events, resets, bounds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from injurycli import score_arrays
+from injurycli.core.errors import InjuryError, InputArrayError
+from injurycli.core.monitor import Monitor
+
+G = 9.80665
+SEGMENTS = ("head", "chest", "pelvis", "lower_arm_l", "lower_arm_r", "hand_l", "hand_r",
+            "upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r", "foot_l", "foot_r")
+JOINTS = ("neck", "wrist_l", "wrist_r", "ankle_l", "ankle_r")
+LEGS = {"upper_leg_l": 7.0, "upper_leg_r": 7.2, "lower_leg_l": 3.1, "lower_leg_r": 3.0}
+
+
+def constants() -> tuple[dict, dict]:
+    segs = {r: ({"mass": LEGS[r], "long_axis": [0.1, 0.2, 1.0]} if r in LEGS else {}) for r in SEGMENTS}
+    joints = {j: ({"axis": [0.0, 0.0, 1.0]} if j == "neck" else {}) for j in JOINTS}
+    return segs, joints
+
+
+def random_log(rng: np.random.Generator, n: int, batch: tuple[int, ...] = ()) -> dict:
+    """Every channel of a character, (*batch, n, k): impacts on noise; the wrists one-sided."""
+    def vec(scale: float) -> np.ndarray:
+        x = rng.normal(size=batch + (n, 3)) * scale
+        spikes = rng.random(batch + (n, 1)) < 0.05
+        return np.where(spikes, x * 20, x)
+
+    q = rng.normal(size=batch + (n, 4))
+    log = {"segments": {r: {"acceleration": vec(30.0), "orientation": q / np.linalg.norm(q, axis=-1,
+                                                                                          keepdims=True)}
+                        for r in SEGMENTS},
+           "joints": {j: {"force_on_parent": vec(300.0), "force_on_child": vec(300.0)} for j in JOINTS}}
+    for side in ("l", "r"):  # one side given: the other is assumed (Newton's third law)
+        del log["joints"][f"wrist_{side}"]["force_on_parent"]
+    return log
+
+
+def sliced(log: dict, index) -> tuple[dict, dict]:
+    pick = lambda group: {r: {k: v[index] for k, v in ch.items()} for r, ch in group.items()}
+    return pick(log["segments"]), pick(log["joints"])
+
+
+def offline(t: np.ndarray, log: dict, hic: str):
+    segs, joints = constants()
+    s, j = sliced(log, slice(None))
+    return score_arrays(t, {r: {**segs[r], **s[r]} for r in s},
+                        {r: {**joints[r], **j[r]} for r in j}, hic=hic)
+
+
+def assert_same(online, ref) -> None:
+    for mid, m in ref.measures.items():
+        o = online.measures[mid]
+        assert o.available == m.available and o.reason == m.reason, mid
+        if m.available:
+            assert o.value == pytest.approx(m.value, rel=1e-12, abs=1e-300), mid
+            assert o.peak == pytest.approx(m.peak, rel=1e-12, abs=1e-300), mid
+    for name, value in ref.aggregates.items():
+        assert online.aggregates[name] == pytest.approx(value, rel=1e-12), name
+    for name, value in ref.regions.items():
+        assert online.regions[name] == pytest.approx(value, rel=1e-12), name
+    assert online.warnings == ref.warnings
+
+
+steps = st.lists(st.sampled_from([1e-4, 3e-4, 1e-3, 2.5e-3, 5e-3, 1.7e-4]), min_size=1, max_size=8)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 90), hic=st.sampled_from(["standard", "fixed"]),
+       dts=steps, blocks=st.lists(st.integers(1, 17), min_size=1, max_size=12))
+def test_equals_the_offline_scorer_on_every_prefix(seed, n, hic, dts, blocks):
+    # Uneven steps drawn from a few sizes (window edges then fall on and between
+    # samples) with a random jitter; fed one step at a time and in blocks.
+    rng = np.random.default_rng(seed)
+    dt = rng.choice(dts, size=n) * rng.uniform(0.5, 1.5, size=n)
+    t = 1.0 + np.cumsum(dt)
+    log = random_log(rng, n)
+    segs, joints = constants()
+    one, block = Monitor(segs, joints, hic=hic), Monitor(segs, joints, hic=hic)
+    for i in range(n):
+        one.update(t[i], *sliced(log, i))
+        if i >= 1 and (i % 7 == 0 or i == n - 1):
+            assert_same(one.report(), offline(t[:i + 1], sliced_log(log, slice(0, i + 1)), hic))
+    at = 0
+    for count, size in enumerate(blocks * (n // max(1, sum(blocks)) + 1)):
+        if at >= n:
+            break
+        end = min(n, at + size)
+        block.update(t[at:end] if end - at > 1 else t[at], *sliced(log, slice(at, end) if end - at > 1 else at))
+        at = end
+        if at >= 2 and (count % 3 == 0 or at == n):
+            assert_same(block.report(), offline(t[:at], sliced_log(log, slice(0, at)), hic))
+
+
+def sliced_log(log: dict, index) -> dict:
+    s, j = sliced(log, index)
+    return {"segments": s, "joints": j}
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]))
+def test_a_batch_equals_its_characters_scored_alone_with_their_own_times_and_restarts(seed, hic):
+    rng = np.random.default_rng(seed)
+    b, n = 3, 80
+    t = np.cumsum(rng.uniform(0.5e-4, 6e-4, size=(b, n)), axis=1)
+    log = random_log(rng, n, (b,))
+    segs, joints = constants()
+    m = Monitor(segs, joints, batch=b, hic=hic)
+    restart_at = 30  # character 1 starts a new episode here (time starts over)
+    for i in range(n):
+        if i == restart_at:
+            m.reset(np.array([False, True, False]))
+        ti = t[:, i].copy()
+        if i >= restart_at:
+            ti[1] = t[1, i] - t[1, restart_at]
+        m.update(ti, *sliced(log, (slice(None), i)))
+    for k in range(b):
+        lo = restart_at if k == 1 else 0
+        tk = t[k, lo:] - (t[k, restart_at] if k == 1 else 0.0)
+        ref = offline(tk, sliced_log(log, (k, slice(lo, n))), hic)
+        assert_same(m.report(k), ref)
+    state = m.state()
+    assert state.value.shape == (b, 17) and state.samples.tolist() == [n, n - restart_at, n]
+
+
+def test_events_fire_once_at_the_iarv_and_at_the_callers_levels():
+    # The chest at 90 g for 10 ms: D_C reaches 0.5 when 30 g has been held over
+    # a 3 ms window (at 33 ms... any later) and 1.0 once 60 g is averaged (never
+    # below 90 g's 1.5). Left ankle load 12 kN (|F| of 6 kN on each side).
+    seen = []
+    m = Monitor({"chest": {}, "lower_leg_l": {}, "foot_l": {}}, {"ankle_l": {}},
+                levels={"D_C": [0.5, 1.0], "legs": 1.0}, on_event=seen.append)
+    dt = 1e-4
+    events = []
+    for i in range(400):
+        on = 100 <= i < 200
+        a = [0.0, 0.0, 90 * G if on else 0.0]
+        f = [0.0, 0.0, 6e3 if on else 0.0]  # |F| on both sides: 12 kN
+        events += m.update(i * dt, {"chest": {"acceleration": a}},
+                           {"ankle_l": {"force_on_parent": f, "force_on_child": f}})
+    assert events == seen
+    assert [(e.kind, e.id, e.level) for e in events] == [("measure", "D_C", 0.5), ("measure", "D_C", 1.0),
+                                                         ("region", "legs", 1.0)]
+    half, full, legs = events
+    # 0.5 IARV = 30 g mean over 3 ms: the 90 g step ramp must have covered 1 ms of the window.
+    assert half.time == pytest.approx(0.0100 + 0.0010 + 0.5 * dt, abs=1.01 * dt)
+    assert full.time == pytest.approx(0.0100 + 0.0020 + 0.5 * dt, abs=1.01 * dt)
+    assert legs.value >= 1.0 and legs.time <= 0.0100 + 0.0070 + dt
+    final = m.state()
+    assert final.value[m.ids.index("D_C")] == pytest.approx(1.5, rel=1e-12)
+    # 100 samples at 12 kN: a 9.9 ms plateau and two ramps of half a step, in a 10 ms window.
+    assert final.regions["legs"] == pytest.approx(12 * 0.00995 / 0.010 / 8, rel=1e-12)
+
+
+def test_memory_is_bounded_by_the_longest_window_not_the_episode():
+    m = Monitor({"head": {}, "chest": {}})
+    rng = np.random.default_rng(0)
+    for i in range(3000):
+        m.update(i * 1e-4, {"head": {"acceleration": rng.normal(size=3)},
+                            "chest": {"acceleration": rng.normal(size=3)}})
+    # HIC15 at 10 kHz needs 151 samples: the ring holds the next power of two.
+    assert m.ring.capacity == 256
+
+
+def test_bad_input_is_one_clear_error():
+    m = Monitor({"chest": {}})
+    m.update(0.0, {"chest": {"acceleration": [0, 0, 1.0]}})
+    with pytest.raises(InputArrayError, match="not strictly increasing"):
+        m.update(0.0, {"chest": {"acceleration": [0, 0, 1.0]}})
+    with pytest.raises(InputArrayError, match=r"segments.chest.acceleration.*expected shape \(3,\)"):
+        m.update(1.0, {"chest": {"acceleration": [0, 1.0]}})
+    with pytest.raises(InputArrayError, match="segments.head: not declared"):
+        m.update(1.0, {"head": {"acceleration": [0, 0, 1.0]}})
+    with pytest.raises(InputArrayError, match="channels differ"):
+        m.update(1.0, {"chest": {"acceleration": [0, 0, 1.0], "orientation": [1.0, 0, 0, 0]}})
+    with pytest.raises(InjuryError, match="at least 2 samples"):
+        Monitor({"chest": {}}).report()
+    with pytest.raises(InputArrayError, match="not finite"):
+        m.update(2.0, {"chest": {"acceleration": [0, np.nan, 1.0]}})
