@@ -183,3 +183,8 @@ def test_bad_input_is_one_clear_error():
         Monitor({"chest": {}}).report()
     with pytest.raises(InputArrayError, match="not finite"):
         m.update(2.0, {"chest": {"acceleration": [0, np.nan, 1.0]}})
+
+
+def test_filtered_criteria_are_refused_online():
+    with pytest.raises(InjuryError, match="criteria.D_C.filter: CFC filtering cannot be applied online"):
+        Monitor({"chest": {}}, criteria={"D_C": {"filter": 180}})

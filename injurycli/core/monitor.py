@@ -174,6 +174,10 @@ class Monitor:
         self.quaternion, self.hic, self.aggregate = quaternion, hic, aggregate
         self.table = apply_overrides(criteria)
         self.ids = tuple(c.id for c in self.table)
+        filtered = [c.id for c in self.table if c.enabled and c.filter is not None]
+        if filtered:  # a two-pass (zero-phase) filter needs the samples after each one
+            raise InjuryError("CFC filtering cannot be applied online (it is zero-phase, two-pass); "
+                              "the monitor scores raw signals", key=f"criteria.{filtered[0]}.filter")
         self.segments = {role: segment_constants(role, as_segment(s)) for role, s in segments.items()
                          if known_role(role, SEGMENT_ROLES, "segment") is None}
         self.joints = {role: joint_constants(role, as_joint(j), JointArrays(None, None).axis)
