@@ -59,7 +59,10 @@ def errors(result) -> list[str]:
 
 # The engine and plotting tests skip where an extra is not installed, but CI
 # installs every extra (`.[all]`): there a missing one must fail, not skip.
-OPTIONAL = ("mujoco", "pybullet", "matplotlib")
+OPTIONAL = ("mujoco", "pybullet", "matplotlib", "selenium")
+BROWSER = ("chromium", "chromedriver")
+"""The programs of the browser test (Debian's chromium and chromium-driver; tools/setup-tests.sh
+installs them), required under CI like the extras."""
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
@@ -70,3 +73,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         missing = [m for m in OPTIONAL if importlib.util.find_spec(m) is None]
         if missing:
             raise pytest.UsageError(f"CI needs the extras installed; missing: {', '.join(missing)}")
+        import shutil
+        absent = [p for p in BROWSER if shutil.which(p) is None]
+        if absent:
+            raise pytest.UsageError(f"CI needs the browser test's programs; missing: {', '.join(absent)} "
+                                    "(tools/setup-tests.sh installs them)")
