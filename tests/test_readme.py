@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
 import pytest
 
 from injurycli.files.schema import parse_schema
-from logmaker import hand_checked_log, write_h5
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 
@@ -26,13 +26,22 @@ def test_schema_example_is_valid():
     assert schema.hic == "standard" and schema.criteria["D_WL"] == {"enabled": False}
 
 
-def test_library_example_runs(tmp_path, monkeypatch, capsys):
-    write_h5(tmp_path / "fall.h5", hand_checked_log())
-    monkeypatch.chdir(tmp_path)
+def test_library_example_runs_where_it_stands(monkeypatch, capsys):
+    """From the clone's root, as written; the numbers checked against the report's measures."""
+    import injurycli
+
+    monkeypatch.chdir(Path(__file__).resolve().parent.parent)
     exec(block("python", "score_file"), {})
-    first, second = capsys.readouterr().out.splitlines()
-    assert float(first.split()[0]) == pytest.approx((5 / 3.9 + 1 + 0.8) / 3)
+    first, second, third = capsys.readouterr().out.splitlines()
+    report = injurycli.score_file("samples/head_first.h5")
+    values = sorted((m.value for m in report.measures.values() if m.available), reverse=True)
+    top3, head, peak = map(float, first.split())
+    assert top3 == pytest.approx(sum(values[:3]) / 3, rel=1e-12)   # the mean of the three largest
+    assert head == report.measures["D_H"].value and peak == pytest.approx(700 * head)   # D_H = HIC / 700
     assert float(second) == pytest.approx(0.5)
+    assert third == "samples/no_such_log.h5: no such file"
+    for name in re.findall(r"`(\w+Error)`", README):
+        assert issubclass(getattr(injurycli, name), injurycli.InjuryError), name
 
 
 def test_readme_lists_every_cli_option():
@@ -77,3 +86,77 @@ def test_json_example_is_what_the_sample_gives():
     record["file"] = example["file"]
     record["measures"] = {k: record["measures"][k] for k in example["measures"]}
     assert json.loads(json.dumps(record)) == example  # the README shows real output
+
+
+# -- the console blocks, run as a new user would ----------------------------------------
+
+PROMPT = "$ "
+MARK = "@@@README-COMMAND-{}@@@"
+
+
+def console_blocks() -> list[list[tuple[str, str]]]:
+    """Each console block of the README as (command, expected output) pairs."""
+    out = []
+    for text in re.findall(r"```console\n(.*?)```", README, flags=re.S):
+        pairs: list[tuple[str, list[str]]] = []
+        for line in text.splitlines():
+            if line.startswith(PROMPT):
+                pairs.append((line[len(PROMPT):], []))
+            else:
+                assert pairs, f"output before the first command in a console block: {line!r}"
+                pairs[-1][1].append(line)
+        out.append([(cmd, "\n".join(lines).rstrip("\n")) for cmd, lines in pairs])
+    return out
+
+
+def run_block(pairs: list[tuple[str, str]], root: Path) -> list[str]:
+    """Run a block's commands in one shell at ``root`` (stdout and stderr merged, as on a
+    terminal); return each command's output."""
+    import subprocess
+
+    script = "".join(f"printf '%s\\n' '{MARK.format(k)}'\n{{ {cmd}\n}} 2>&1\n" for k, (cmd, _) in enumerate(pairs))
+    env = {k: v for k, v in os.environ.items() if k not in ("NO_COLOR", "VIRTUAL_ENV")}
+    env.update(PYTHONUNBUFFERED="1", PATH="/usr/bin:/bin")   # injury-score only from the venv
+    result = subprocess.run(["bash", "-c", script], cwd=root, env=env, capture_output=True, text=True,
+                            timeout=300)
+    parts = re.split(r"@@@README-COMMAND-\d+@@@\n", result.stdout)[1:]
+    assert len(parts) == len(pairs), result.stdout + result.stderr
+    return [part.rstrip("\n") for part in parts]
+
+
+@pytest.fixture
+def fresh_clone(tmp_path: Path) -> Path:
+    """What a new user has after the README's first command: the repository and its .venv."""
+    import shutil
+    import sys
+
+    repo = Path(__file__).resolve().parent.parent
+    shutil.copytree(repo / "samples", tmp_path / "samples")
+    (tmp_path / ".venv").symlink_to(Path(sys.prefix))
+    return tmp_path
+
+
+def test_readme_starts_by_activating_the_venv():
+    first_block = console_blocks()[0]
+    assert first_block[0][0] == ". .venv/bin/activate"
+
+
+@pytest.mark.parametrize("index", range(len(console_blocks())))
+def test_console_block_runs_as_written_and_prints_what_it_shows(index, fresh_clone):
+    blocks = console_blocks()
+    pairs = [(". .venv/bin/activate", "")] * (index > 0) + blocks[index]   # the venv, as the README says
+    outputs = run_block(pairs, fresh_clone)
+    for (cmd, expected), actual in zip(pairs, outputs):
+        assert actual == expected, f"$ {cmd}"
+
+
+def test_every_install_in_the_readme_is_from_what_exists():
+    """injurycli is not on PyPI: every pip install names the clone, a path or a git URL."""
+    installs = re.findall(r"pip install ([^`\n&]+)", README)
+    assert len(installs) >= 4
+    for args in installs:
+        if "git+" in args:
+            assert re.fullmatch(r'"injurycli @ git\+https://\S+"', args.strip()), args
+            continue
+        targets = [a.strip("'\"") for a in args.split() if not a.startswith("-")]
+        assert targets and all(t.startswith(".") for t in targets), args
