@@ -287,3 +287,11 @@ def test_report_help_and_usage(run):
     result = run("report", "--help")
     assert result.exit_code == 0 and "--png" in result.stdout and "--base" in result.stdout
     assert run("report", "x.h5").exit_code == 2  # no -o
+
+
+def test_readme_shows_a_screenshot_of_a_bundled_sample():
+    readme = (ROOT / "README.md").read_text()
+    shot = ROOT / "docs" / "report-head_first.png"
+    assert "](docs/report-head_first.png)" in readme
+    width, height = _png_size(shot)
+    assert width >= 600 and height >= 400 and shot.stat().st_size < 300_000
