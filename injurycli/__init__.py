@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
         CriteriaError, InjuryError, InputArrayError, LogError, MissingDependencyError, SchemaError,
     )
     from injurycli.core.inputs import Joint, Segment
+    from injurycli.core.batch import score_batch
     from injurycli.core.monitor import Monitor
     from injurycli.core.report import MeasureResult, Report
     from injurycli.core.scoring import score_arrays
@@ -30,7 +31,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "CriteriaError", "InjuryError", "InputArrayError", "LogError", "MissingDependencyError", "SchemaError",
     "Joint", "MeasureResult", "Report", "Segment",
-    "Monitor", "check_file", "monitor", "score_arrays", "score_file", "trace_file", "__version__",
+    "Monitor", "check_file", "monitor", "score_arrays", "score_batch", "score_file", "trace_file", "__version__",
 ]
 
 _HOMES = {
@@ -41,6 +42,7 @@ _HOMES = {
     "Report": "injurycli.core.report", "score_arrays": "injurycli.core.scoring",
     "score_file": "injurycli.api", "check_file": "injurycli.api", "trace_file": "injurycli.api",
     "monitor": "injurycli.api", "Monitor": "injurycli.core.monitor",
+    "score_batch": "injurycli.core.batch",
 }
 """Where each public name lives: imported on first use, so that ``injury-score --version``
 (and anything else that needs no numbers) starts without numpy."""

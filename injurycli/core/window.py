@@ -87,12 +87,13 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     t : (N,) float, s
-    v : (N,) float
+    v : (..., N) float
+        One signal, or rows of signals sharing ``t``.
 
     Returns
     -------
-    (N,) float
-        ``C[i]`` = integral of v from ``t[0]`` to ``t[i]``; ``C[0] = 0``.
+    (..., N) float
+        ``C[..., i]`` = integral of v from ``t[0]`` to ``t[i]``; ``C[..., 0] = 0``.
 
     Examples
     --------
@@ -100,8 +101,8 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     array([0., 1., 5.])
     """
     out = np.empty_like(v, dtype=float)
-    out[0] = 0.0
-    np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t), out=out[1:])
+    out[..., 0] = 0.0
+    np.cumsum(0.5 * (v[..., 1:] + v[..., :-1]) * np.diff(t), axis=-1, out=out[..., 1:])
     return out
 
 
@@ -110,15 +111,18 @@ def integral_to(t: np.ndarray, v: np.ndarray, c: np.ndarray, x: np.ndarray) -> n
 
     Parameters
     ----------
-    t, v, c : (N,) float
-        Sample times (s), values, and :func:`cumulative_integral` of them.
+    t : (N,) float
+        Sample times (s).
+    v, c : (..., N) float
+        Values, and :func:`cumulative_integral` of them (rows share ``t``).
     x : (M,) float, s
         Times within ``[t[0], t[-1]]``.
     """
     k = np.clip(np.searchsorted(t, x, side="right") - 1, 0, t.size - 2)
     dx = x - t[k]
-    vx = v[k] + (v[k + 1] - v[k]) * (dx / (t[k + 1] - t[k]))
-    return c[k] + 0.5 * dx * (v[k] + vx)
+    vk = v[..., k]
+    vx = vk + (v[..., k + 1] - vk) * (dx / (t[k + 1] - t[k]))
+    return c[..., k] + 0.5 * dx * (vk + vx)
 
 
 def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
@@ -156,24 +160,48 @@ def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
         raise InputArrayError(f"expected shape {t.shape}, found {v.shape}", key="values")
     if not window > 0:
         raise InputArrayError(f"window must be > 0, found {window}", key="window")
+    average, t0, short = window_max_rows(t, v[None, :], window)
+    return WindowMax(float(average[0]), float(t0[0]), float(t0[0] + window), short=bool(short))
+
+
+def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """:func:`window_max` of B signals sharing checked sample times, in one pass.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+        Checked sample times (:func:`check_time`).
+    v : (B, N) float
+    window : float, s
+
+    Returns
+    -------
+    average : (B,) float
+        Each row's peak window average.
+    t0 : (B,) float, s
+        Where each row's peak window starts.
+    short : bool
+        The log is shorter than the window (then ``average`` is the whole
+        integral over ``window``).
+    """
     c = cumulative_integral(t, v)
     tol = WINDOW_RTOL * window
     if t[-1] - t[0] < window - tol:
-        return WindowMax(c[-1] / window, float(t[0]), float(t[0] + window), short=True)
+        return c[:, -1] / window, np.full(v.shape[0], t[0]), True
 
     # Windows that start at a sample.
     starts = t[t + window <= t[-1] + tol]
     ends_at = np.minimum(starts + window, t[-1])
-    ia = integral_to(t, v, c, ends_at) - c[: starts.size]
+    ia = integral_to(t, v, c, ends_at) - c[:, : starts.size]
     # Windows that end at a sample.
     first_end = np.searchsorted(t, t[0] + window - tol, side="left")
     ends = t[first_end:]
     starts_at = np.maximum(ends - window, t[0])
-    ib = c[first_end:] - integral_to(t, v, c, starts_at)
+    ib = c[:, first_end:] - integral_to(t, v, c, starts_at)
 
-    a, b = int(np.argmax(ia)), int(np.argmax(ib))
-    if ia[a] >= ib[b]:
-        t0, best = float(starts[a]), ia[a]
-    else:
-        t0, best = float(starts_at[b]), ib[b]
-    return WindowMax(float(best / window), t0, t0 + window)
+    rows = np.arange(v.shape[0])
+    a, b = np.argmax(ia, axis=1), np.argmax(ib, axis=1)
+    use_start = ia[rows, a] >= ib[rows, b]
+    best = np.where(use_start, ia[rows, a], ib[rows, b])
+    t0 = np.where(use_start, starts[a], starts_at[b])
+    return best / window, t0, False

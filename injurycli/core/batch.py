@@ -1,0 +1,199 @@
+"""Score B rollouts of one character at once: the same reports as B calls of score_arrays.
+
+Controller optimisation and reinforcement learning score many rollouts of equal
+length. :func:`score_batch` computes each measure's signal for all of them in
+one vectorised pass and its window maxima row by row in one call
+(:func:`injurycli.core.window.window_max_rows`); only the standard HIC, whose
+exact search prunes per signal, runs per rollout.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from injurycli.core.criteria import Criterion, apply_overrides, with_filter
+from injurycli.core.errors import InjuryError, InputArrayError
+from injurycli.core.hic import hic as hic_of
+from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment, as_joint, as_segment
+from injurycli.core.measures import QUANTITIES, Character, Unavailable, assumed_note, joint_notes
+from injurycli.core.report import Report
+from injurycli.core.scoring import (DISABLED, HicMode, build_report, character_arrays, check_options,
+                                    empty_result, fill_result, require_all_available, score_arrays,
+                                    short_log_warning)
+from injurycli.core.window import check_time, window_max_rows
+
+CHUNK_SAMPLES = 1 << 18
+"""Rollouts are scored in chunks of about this many samples, to bound memory."""
+
+_SERIES = ("acceleration", "orientation", "force_on_parent", "force_on_child", "axis_world")
+
+
+def score_batch(
+    time: ArrayLike,
+    segments: Mapping[str, Segment | Mapping[str, Any]],
+    joints: Mapping[str, Joint | Mapping[str, Any]] | None = None,
+    *,
+    acceleration: AccelerationKind = "proper",
+    gravity: ArrayLike = (0.0, 0.0, -9.80665),
+    quaternion: QuaternionOrder = "wxyz",
+    criteria: Mapping[str, Mapping[str, Any]] | None = None,
+    hic: HicMode = "standard",
+    filter: str | None = None,
+    aggregate: str = "mean",
+    require_all: bool = False,
+) -> list[Report]:
+    """Score B rollouts of equal length of one character.
+
+    Parameters
+    ----------
+    time : (N,) or (B, N) float, s
+        The sample times, shared by every rollout, or one row per rollout.
+    segments, joints : mapping of role -> Segment or dict
+        As for :func:`injurycli.score_arrays`, with a leading axis B on every
+        array: accelerations (B, N, 3) m/s², orientations (B, N, 4), forces
+        (B, N, 3) N. Masses and axes are the character's, shared.
+    acceleration, gravity, quaternion, criteria, hic, filter, aggregate, require_all
+        As for :func:`injurycli.score_arrays`.
+
+    Returns
+    -------
+    list of Report
+        One per rollout, equal to ``score_arrays`` on that rollout.
+
+    Raises
+    ------
+    InjuryError
+        As ``score_arrays`` would for the first rollout with bad input, its
+        message prefixed with the rollout's index.
+
+    Examples
+    --------
+    Two rollouts of a chest, 30 g and 60 g for 10 ms:
+
+    >>> t = np.arange(0, 0.05, 1e-4)
+    >>> a = np.zeros((2, t.size, 3)); a[0, 100:201, 2] = 30 * 9.80665; a[1, 100:201, 2] = 60 * 9.80665
+    >>> [round(r.measures["D_C"].value, 9) for r in score_batch(t, {"chest": {"acceleration": a}})]
+    [0.5, 1.0]
+    """
+    check_options(aggregate, hic)
+    t = np.asarray(time, dtype=float)
+    batch = _batch_size(segments, joints or {})
+    options = dict(acceleration=acceleration, gravity=gravity, quaternion=quaternion,
+                   criteria=criteria, hic=hic, filter=filter, aggregate=aggregate)
+    table = with_filter(apply_overrides(criteria), filter)
+    if t.ndim == 2 or any(c.filter is not None for c in table if c.enabled):
+        # Own times per rollout (or filters, which depend on each rollout's sampling): one by one.
+        return [_one(b, t[b] if t.ndim == 2 else t, segments, joints or {}, options, require_all)
+                for b in range(batch)]
+    t = check_time(t)
+    size = max(1, CHUNK_SAMPLES // max(1, t.size))
+    reports: list[Report] = []
+    for lo in range(0, batch, size):
+        rows = range(lo, min(batch, lo + size))
+        try:
+            character = _rows_character(t, rows, segments, joints or {}, acceleration, gravity, quaternion)
+        except InjuryError:  # find the rollout and say what score_arrays would say about it
+            for b in rows:
+                _one(b, t, segments, joints or {}, options, require_all)
+            raise
+        reports += _score_rows(character, len(rows), table, hic, aggregate)
+    if require_all:
+        for b, r in enumerate(reports):
+            _prefixed(b, require_all_available, r)
+    return reports
+
+
+def _batch_size(segments: Mapping[str, Any], joints: Mapping[str, Any]) -> int:
+    sizes = set()
+    for group, convert in ((segments, as_segment), (joints, as_joint)):
+        for item in group.values():
+            for k, v in vars(convert(item)).items():
+                if k in _SERIES and v is not None:
+                    sizes.add(np.shape(v)[0] if np.ndim(v) == 3 else -1)
+    if len(sizes) != 1 or -1 in sizes:
+        raise InputArrayError("every array needs the shape (B, N, k) with one batch size B, "
+                              f"found {sorted(sizes)}", key="batch")
+    return sizes.pop()
+
+
+def _row(group: Mapping[str, Any], index: Any, convert: Any) -> dict[str, Any]:
+    """Each role's inputs with every series indexed by ``index`` (constants kept)."""
+    out = {}
+    for role, item in group.items():
+        d = {k: v for k, v in vars(convert(item)).items() if v is not None}
+        out[role] = {k: (np.asarray(v)[index] if k in _SERIES else v) for k, v in d.items()}
+    return out
+
+
+def _prefixed(b: int, fn: Any, *args: Any, **kw: Any) -> Any:
+    try:
+        return fn(*args, **kw)
+    except InjuryError as exc:
+        exc.key = f"rollout {b}: {exc.key}" if exc.key else f"rollout {b}"
+        raise
+
+
+def _one(b: int, t: np.ndarray, segments: Mapping[str, Any], joints: Mapping[str, Any],
+         options: dict[str, Any], require_all: bool) -> Report:
+    return _prefixed(b, score_arrays, t, _row(segments, b, as_segment), _row(joints, b, as_joint),
+                     require_all=require_all, **options)
+
+
+def _rows_character(t: np.ndarray, rows: range, segments: Mapping[str, Any], joints: Mapping[str, Any],
+                    acceleration: str, gravity: ArrayLike, quaternion: str) -> Character:
+    """The rollouts ``rows`` as one character of len(rows) * N samples, rollout-major."""
+    index = slice(rows.start, rows.stop)
+    flat = lambda group, convert: {  # noqa: E731
+        role: {k: (v.reshape(-1, v.shape[-1]) if k in _SERIES else v) for k, v in item.items()}
+        for role, item in _row(group, index, convert).items()}
+    n = len(rows) * t.size
+    # The checks see a stand-in time axis; an error in them is re-raised per rollout with its times.
+    character = character_arrays(np.arange(n, dtype=float), flat(segments, as_segment),
+                                 flat(joints, as_joint), acceleration=acceleration,  # type: ignore[arg-type]
+                                 gravity=gravity, quaternion=quaternion)  # type: ignore[arg-type]
+    character.time = t
+    return character
+
+
+def _score_rows(character: Character, rows: int, table: Iterable[Criterion], hic: str,
+                aggregate: str) -> list[Report]:
+    t = character.time
+    table = tuple(table)
+    results: list[dict[str, Any]] = [{} for _ in range(rows)]
+    warnings: list[list[str]] = [[] for _ in range(rows)]
+    for c in table:
+        reason = DISABLED if not c.enabled else None
+        v = None
+        if reason is None:
+            try:
+                v = QUANTITIES[c.quantity](character, c.side).reshape(rows, t.size)
+            except Unavailable as exc:
+                reason = str(exc)
+        if v is None:
+            for b in range(rows):
+                results[b][c.id] = empty_result(c)
+                results[b][c.id].reason = reason
+            continue
+        if c.unit == "HIC" and hic == "standard":
+            found = [hic_of(t, v[b], c.window) for b in range(rows)]
+            peaks = [h.value for h in found]
+            spans = [(h.t1, h.t2) for h in found]
+            short = False
+        else:
+            average, t0, short = window_max_rows(t, v, c.window)
+            # Python floats, as the single-log path computes the fixed form's power.
+            peaks = [c.window * float(a) ** 2.5 if c.unit == "HIC" else float(a) for a in average]
+            spans = [(s, s + c.window) for s in t0]
+        notes = joint_notes(character, c.quantity, c.side)
+        for b in range(rows):
+            r = empty_result(c)
+            fill_result(r, c, float(peaks[b]), spans[b])
+            r.notes = list(notes)
+            results[b][c.id] = r
+            if short:
+                warnings[b].append(short_log_warning(c, float(t[-1] - t[0])))
+    assumed = [assumed_note(role, j) for role, j in character.joints.items() if j.assumed]
+    return [build_report(results[b], table, aggregate, warnings[b] + assumed) for b in range(rows)]
