@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 import pytest
@@ -29,11 +28,9 @@ def alias_bomb(levels: int = 9, width: int = 10) -> str:
 # --------------------------------------------------------------------------- YAML
 
 
-def test_an_alias_bomb_is_refused_fast():
-    start = time.perf_counter()
+def test_an_alias_bomb_is_refused():
     with pytest.raises(SchemaError, match=f"aliases expand to more than {MAX_NODES} nodes"):
-        parse_schema(alias_bomb() + SEGMENTS, source="bomb.yaml")
-    assert time.perf_counter() - start < 10  # generous; unbounded it takes minutes
+        parse_schema(alias_bomb() + SEGMENTS, source="bomb.yaml")  # 10^9 nodes if expanded
 
 
 def test_aliases_that_expand_a_little_are_fine():

@@ -63,7 +63,10 @@ def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
     """How many nodes ``node`` stands for once every alias is expanded (memoised per node)."""
     known = sizes.get(id(node))
     if known is not None:
+        if known < 0:
+            raise ComposerError(None, None, "an alias refers to a node that contains it", node.start_mark)
         return known
+    sizes[id(node)] = -1  # being counted: met again below it, it contains itself
     total = 1
     if isinstance(node, yaml.SequenceNode):
         total += sum(_expanded_size(child, sizes) for child in node.value)

@@ -57,7 +57,7 @@ class LogData:
         axis 0 is time. An HDF5 log reads a dataset only when it is looked up
         (so only the channels a schema maps are ever read), while the file is open:
         use the log as a context manager, or :meth:`close` it.
-    attrs : dict of str -> dict
+    attrs : mapping of str -> dict
         Attributes by group or dataset path; ``""`` is the root (``schema``,
         ``engine``, ...). In CSV they come from leading ``# path: value`` lines.
     """
@@ -65,7 +65,7 @@ class LogData:
     file: str
     format: str
     arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
-    attrs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    attrs: Mapping[str, dict[str, Any]] = field(default_factory=dict)
     closer: Callable[[], None] | None = field(default=None, repr=False, compare=False)
 
     def close(self) -> None:

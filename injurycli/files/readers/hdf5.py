@@ -46,41 +46,162 @@ def read_hdf5_bytes(data: bytes, name: str) -> LogData:
     return _read(io.BytesIO(data), name)
 
 
-def _corrupt(exc: BaseException, name: str) -> LogError:
-    reason = str(exc).split("(")[0].strip() or "unreadable"
-    return LogError(f"truncated or corrupt HDF5 file ({reason})", file=name)
+MAX_ATTRIBUTE = 1 << 20
+"""Bytes an attribute may hold to be read (1 MiB, as a schema's text)."""
+MAX_LISTED = 10_000
+"""Names listed at most (for messages) from a file with very many links."""
+
+
+def hdf5_error(exc: BaseException, name: str, key: str | None = None) -> LogError:
+    """What an HDF5 library error means for the user: a filter that is not installed,
+    a file locked by a writer, or a truncated or corrupt file."""
+    text = str(exc)
+    reason = text.split("(")[0].strip() or "unreadable"
+    lowered = text.lower()
+    if "required filter" in lowered or "not registered" in lowered or "plugin" in lowered:
+        return LogError("stored with a compression filter that is not installed here (HDF5 found no plugin "
+                        "for it); install the filter (e.g. the hdf5plugin package) or export without it",
+                        file=name, key=key)
+    if "lock" in lowered and ("errno = 11" in lowered or "temporarily unavailable" in lowered
+                              or "unable to lock" in lowered):
+        return LogError("locked by another process (a writer still has it open); wait for it to close the "
+                        "file, or read anyway with HDF5_USE_FILE_LOCKING=FALSE", file=name, key=key)
+    return LogError(f"truncated or corrupt HDF5 file ({reason})", file=name, key=key)
 
 
 class Datasets(Mapping[str, np.ndarray]):
     """The datasets of an open HDF5 log, by path, each read from the file when looked up.
 
-    Nothing is cached: a dataset is read when asked for and is the caller's to
-    keep, so a log never holds more in memory than its caller does.
+    Nothing is read until asked for, and nothing is cached: a dataset the schema does
+    not map costs nothing however large it is (or with whatever filter it is stored).
+    A path is followed link by link: hard and soft links inside the file are followed;
+    an external link or a virtual dataset (whose data live in other files, which may
+    be missing and then read as zeros) is refused with an error naming the channel, as
+    is a soft link to nothing.
     """
 
-    def __init__(self, fh: Any, paths: list[str], name: str) -> None:
-        self._fh, self._paths, self._name = fh, dict.fromkeys(paths), name
-
-    def __getitem__(self, path: str) -> np.ndarray:
-        if path not in self._paths:
-            raise KeyError(path)
-        try:
-            return np.asarray(self._fh[path][()])  # dtype kept; the log check judges it
-        except (OSError, RuntimeError, KeyError, ValueError) as exc:
-            raise _corrupt(exc, self._name) from None
-
-    def __contains__(self, path: object) -> bool:
-        return path in self._paths
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._paths)
-
-    def __len__(self) -> int:
-        return len(self._paths)
+    def __init__(self, fh: Any, name: str) -> None:
+        self._fh, self._name = fh, name
+        self._names: list[str] | None = None
 
     def dataset(self, path: str) -> Any:
-        """The h5py dataset itself, for reading a slice of it (``ds[i:j]``)."""
-        return self._fh[path]
+        """The h5py dataset at ``path`` (for reading a slice of it, ``ds[i:j]``), or None if there is none.
+
+        Raises
+        ------
+        LogError
+            The path goes through an external link or a dangling soft link, or ends at a
+            virtual dataset.
+        """
+        h5py = _h5py()
+        node, parts = self._fh, path.strip("/").split("/")
+        try:
+            for k, part in enumerate(parts):
+                here = "/".join(parts[: k + 1])
+                if not isinstance(node, h5py.Group) or not part:
+                    return None
+                link = node.get(part, getlink=True)
+                if link is None:
+                    return None
+                if isinstance(link, h5py.ExternalLink):
+                    raise LogError(f"an external link to {link.filename}:{link.path}; external links are not "
+                                   "followed (export the data into the log itself)", file=self._name, key=here)
+                target = node.get(part)
+                if target is None:
+                    raise LogError(f"a soft link to {getattr(link, 'path', '?')}, which is not in the file",
+                                   file=self._name, key=here)
+                node = target
+        except (OSError, RuntimeError, ValueError) as exc:
+            raise hdf5_error(exc, self._name, path) from None
+        if not isinstance(node, h5py.Dataset):
+            return None
+        if node.is_virtual:
+            sources = sorted({v.file_name for v in node.virtual_sources()})
+            raise LogError(f"a virtual dataset (its data are in {', '.join(sources)}); virtual datasets are not "
+                           "read, as a missing source reads as zeros (export the data into the log itself)",
+                           file=self._name, key=path)
+        return node
+
+    def __getitem__(self, path: str) -> np.ndarray:
+        node = self.dataset(path)
+        if node is None:
+            raise KeyError(path)
+        try:
+            return np.asarray(node[()])  # dtype kept; the log check judges it
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+            raise hdf5_error(exc, self._name, path) from None
+
+    def __contains__(self, path: object) -> bool:
+        return isinstance(path, str) and self.dataset(path) is not None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._listing())
+
+    def __len__(self) -> int:
+        return len(self._listing())
+
+    def _listing(self) -> list[str]:
+        """Every link name in the file (not followed into external files), for messages."""
+        if self._names is None:
+            h5py = _h5py()
+            names: list[str] = []
+
+            def visit(path: str, link: Any) -> bool | None:
+                if isinstance(link, h5py.ExternalLink) or self._fh.get(path, getclass=True) is h5py.Dataset:
+                    names.append(path)
+                return True if len(names) >= MAX_LISTED else None
+
+            try:
+                self._fh.visititems_links(visit)
+            except (OSError, RuntimeError, KeyError, ValueError):
+                pass  # a damaged part of the file: list what was found
+            self._names = names
+        return self._names
+
+
+class TooLarge:
+    """Stands for an attribute too large to read (more than :data:`MAX_ATTRIBUTE` bytes)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+
+    def __repr__(self) -> str:
+        return f"an attribute of {self.size} bytes (more than the {MAX_ATTRIBUTE} read)"
+
+
+class Attributes(Mapping[str, dict[str, Any]]):
+    """The attributes of a log's groups and datasets by path (``""`` the root), read when
+    looked up, through the same links as :class:`Datasets`."""
+
+    def __init__(self, datasets: Datasets) -> None:
+        self._datasets = datasets
+        self._cache: dict[str, dict[str, Any]] = {}
+
+    def __getitem__(self, path: str) -> dict[str, Any]:
+        if path not in self._cache:
+            try:
+                self._cache[path] = self._read(path)
+            except (OSError, RuntimeError, ValueError, KeyError, TypeError) as exc:
+                raise hdf5_error(exc, self._datasets._name, path or "/") from None
+        return self._cache[path]
+
+    def _read(self, path: str) -> dict[str, Any]:
+        fh = self._datasets._fh
+        if path == "":
+            return _attrs(fh.attrs)
+        node = self._datasets.dataset(path)  # a dataset, or None: then maybe a group
+        if node is None:
+            try:
+                node = fh.get(path)
+            except (OSError, RuntimeError, ValueError, KeyError):
+                node = None
+        return {} if node is None else _attrs(node.attrs)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(["", *self._datasets._listing()])
+
+    def __len__(self) -> int:
+        return 1 + len(self._datasets._listing())
 
 
 def _read(target: Any, name: str) -> LogData:
@@ -88,28 +209,29 @@ def _read(target: Any, name: str) -> LogData:
     try:
         fh = h5py.File(target, "r")
     except OSError as exc:
-        raise _corrupt(exc, name) from None
+        raise hdf5_error(exc, name) from None
     log = LogData(file=name, format="hdf5", closer=fh.close)
-    paths: list[str] = []
+    datasets = Datasets(fh, name)
+    log.arrays = datasets
+    log.attrs = Attributes(datasets)  # type: ignore[assignment]
     try:
-        log.attrs[""] = _attrs(fh.attrs)
-
-        def visit(path: str, obj: Any) -> None:
-            if len(obj.attrs):
-                log.attrs[path] = _attrs(obj.attrs)
-            if isinstance(obj, h5py.Dataset):
-                paths.append(path)
-
-        fh.visititems(visit)
+        log.attrs[""]
     except (OSError, RuntimeError, KeyError) as exc:
         fh.close()
-        raise _corrupt(exc, name) from None
-    log.arrays = Datasets(fh, paths, name)
+        raise hdf5_error(exc, name) from None
     return log
 
 
 def _attrs(attrs: Any) -> dict[str, Any]:
-    return {key: _attr_value(attrs[key]) for key in attrs}
+    out: dict[str, Any] = {}
+    for key in attrs:
+        size = attrs.get_id(key).get_storage_size()
+        if size > MAX_ATTRIBUTE:
+            out[key] = TooLarge(size)
+            continue
+        value = _attr_value(attrs[key])
+        out[key] = TooLarge(len(value)) if isinstance(value, str) and len(value) > MAX_ATTRIBUTE else value
+    return out
 
 
 def _attr_value(value: Any) -> Any:
