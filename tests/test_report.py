@@ -295,3 +295,13 @@ def test_readme_shows_a_screenshot_of_a_bundled_sample():
     assert "](docs/report-head_first.png)" in readme
     width, height = _png_size(shot)
     assert width >= 600 and height >= 400 and shot.stat().st_size < 300_000
+
+
+def test_scoring_options_reach_the_scores(run, tmp_path, fall):
+    from injurycli.api import score_file
+
+    _, page, _ = _report(run, tmp_path, fall, args=("--hic", "fixed", "--aggregate", "max"))
+    row = next(el for el in page.find("tr") if el.get("data-measure") == "D_H")
+    fixed = score_file(fall, hic="fixed").measures["D_H"]
+    assert f"{fixed.value:.3f}" in row["text"]
+    assert "max (chosen)" in {el["text"] for el in page.find("th")}

@@ -13,9 +13,9 @@ from typing import Sequence
 
 import click
 
-from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.errors import InjuryError
 from injurycli.cli.commands import PROG, _say_error
+from injurycli.cli.options import scoring_options
 
 EXAMPLES = """\b
 Examples:
@@ -48,13 +48,8 @@ def _parse_limits(ctx: click.Context, param: click.Parameter, values: Sequence[s
                    "percent of its base value; NAME=... tests a measure (D_NC), a region (neck), an "
                    "aggregate (max) or every measure (any). Repeatable.")
 @click.option("--format", "-f", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True)
-@click.option("--schema", "-s", metavar="NAME|PATH", help="Schema for logs (as for scoring).")
-@click.option("--aggregate", "-a", type=click.Choice(list(AGGREGATES)), default="mean", show_default=True,
-              help="The aggregate that a bare --fail-worse X tests, for logs scored here.")
-@click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None, help="HIC form for logs.")
-@click.option("--allow-coarse", is_flag=True, help="Score coarsely sampled logs (as for scoring).")
-def compare(base: str, new: str, limits: list, fmt: str, schema: str | None, aggregate: str,
-            hic: str | None, allow_coarse: bool) -> None:
+@scoring_options
+def compare(base: str, new: str, limits: list, fmt: str, scoring: dict) -> None:
     """Compare two runs: each a log, or results saved by -f json or -f ndjson.
 
     Prints the change of every measure, region and aggregate from BASE to NEW,
@@ -63,9 +58,8 @@ def compare(base: str, new: str, limits: list, fmt: str, schema: str | None, agg
     from injurycli.views.compare import comparison_record, comparison_table, differences, exceeded, pair
     from injurycli.views.results import load_records
 
-    options = dict(schema=schema, aggregate=aggregate, hic=hic, allow_coarse=allow_coarse)
     try:
-        runs = [load_records(source, **options) for source in (base, new)]
+        runs = [load_records(source, **scoring) for source in (base, new)]
     except InjuryError as exc:
         _say_error(exc)
         sys.exit(2)

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import click
 
-from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.errors import InjuryError
 from injurycli.cli.commands import PROG, _say_error
+from injurycli.cli.options import scoring_options
 
 EXAMPLES = """\b
 Examples:
@@ -38,13 +38,8 @@ Examples:
                    "(needs the plot extra).")
 @click.option("--base", type=click.Path(dir_okay=False), default=None,
               help="A second run of the one LOG: its signals drawn under the log's, its scores beside them.")
-@click.option("--schema", "-s", metavar="NAME|PATH", help="Schema for the logs (as for scoring).")
-@click.option("--aggregate", "-a", type=click.Choice(list(AGGREGATES)), default="mean", show_default=True,
-              help="The aggregate shown as each log's value.")
-@click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None, help="HIC form.")
-@click.option("--allow-coarse", is_flag=True, help="Score coarsely sampled logs (as for scoring).")
-def report(sources: tuple[str, ...], output: str, png_dir: str | None, base: str | None, schema: str | None,
-           aggregate: str, hic: str | None, allow_coarse: bool) -> None:
+@scoring_options
+def report(sources: tuple[str, ...], output: str, png_dir: str | None, base: str | None, scoring: dict) -> None:
     """Write an HTML report of one log (timelines, body map) or of several (a sortable summary).
 
     Each LOG is a log file, a directory of them, results saved with -f json or
@@ -53,14 +48,13 @@ def report(sources: tuple[str, ...], output: str, png_dir: str | None, base: str
     from injurycli.views.html import report_page
     from injurycli.views.report import load_entries
 
-    options = dict(schema=schema, aggregate=aggregate, hic=hic, allow_coarse=allow_coarse)
-    entries = load_entries(sources, **options)
+    entries = load_entries(sources, **scoring)
     if not entries:
         raise click.UsageError("no logs found in the given directories")
     if base is not None:
         if len(entries) != 1:
             raise click.UsageError("--base needs exactly one LOG")
-        entries[0].base = load_entries([base], **options)[0]
+        entries[0].base = load_entries([base], **scoring)[0]
     status = 0
     for e in [*entries, *([entries[0].base] if entries[0].base else [])]:
         if not e.ok:

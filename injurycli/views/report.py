@@ -64,30 +64,27 @@ def expand(sources: Iterable[str | os.PathLike[str]]) -> list[str]:
     return out
 
 
-def load_entries(sources: Sequence[str | os.PathLike[str]], *, schema: str | None = None,
-                 aggregate: str = "mean", hic: str | None = None,
-                 allow_coarse: bool = False) -> list[Entry]:
+def load_entries(sources: Sequence[str | os.PathLike[str]], **scoring: Any) -> list[Entry]:
     """Score every source; a source that fails becomes an entry with an ``error`` record.
 
-    A log is scored with its signals kept; a saved ``-f json``/``-f ndjson`` result
-    or a CSV of scores gives one entry per record.
+    A log is scored with its signals kept (``scoring``: keywords of
+    :func:`injurycli.api.trace_file`); a saved ``-f json``/``-f ndjson`` result or a
+    CSV of scores gives one entry per record.
     """
     entries: list[Entry] = []
     for source in expand(sources):
         try:
-            entries.extend(load_source(source, schema=schema, aggregate=aggregate, hic=hic,
-                                       allow_coarse=allow_coarse))
+            entries.extend(load_source(source, **scoring))
         except InjuryError as exc:
             entries.append(Entry({"file": display_name(source), "error": str(exc)}))
     return entries
 
 
-def load_source(source: str | os.PathLike[str], *, schema: str | None = None, aggregate: str = "mean",
-                hic: str | None = None, allow_coarse: bool = False) -> list[Entry]:
+def load_source(source: str | os.PathLike[str], **scoring: Any) -> list[Entry]:
     """The entries of one source (raises :class:`InjuryError` if it cannot be read or scored)."""
     if is_saved_result(source) or is_score_table(source):
         return [Entry(record) for record in load_records(source)]
     from injurycli.api import trace_file
 
-    trace = trace_file(source, schema=schema, aggregate=aggregate, hic=hic, allow_coarse=allow_coarse)
+    trace = trace_file(source, **scoring)
     return [Entry(trace.report.to_dict(), trace.report, trace.attributes)]

@@ -55,17 +55,16 @@ def read_results(source: str | os.PathLike[str]) -> list[Record]:
     return records
 
 
-def load_records(source: str | os.PathLike[str], *, schema: str | None = None, aggregate: str = "mean",
-                 hic: str | None = None, allow_coarse: bool = False) -> list[Record]:
-    """The scored records of ``source``: a saved result file's, or a log's once scored."""
+def load_records(source: str | os.PathLike[str], **scoring: Any) -> list[Record]:
+    """The scored records of ``source``: a saved result file's or a score table's, or a log's once
+    scored with ``scoring``, keywords of :func:`injurycli.api.score_file` (schema, aggregate, hic...)."""
     if is_saved_result(source):
         return read_results(source)
     if is_score_table(source):
         return read_score_table(source)
     from injurycli.api import score_file
 
-    return [score_file(source, schema=schema, aggregate=aggregate, hic=hic,
-                       allow_coarse=allow_coarse).to_dict()]
+    return [score_file(source, **scoring).to_dict()]
 
 
 def _ndjson_line(line: str, number: int, name: str) -> Any:

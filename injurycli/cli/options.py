@@ -1,0 +1,35 @@
+"""Options shared by the subcommands that score logs as the main command does."""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import click
+
+from injurycli.core.aggregate import AGGREGATES
+
+
+def scoring_options(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Add ``--schema``, ``--aggregate``, ``--hic``, ``--filter`` and ``--allow-coarse``, passed to
+    the command as one ``scoring`` dict of :func:`injurycli.api.score_file` keywords."""
+    options = [
+        click.option("--schema", "-s", metavar="NAME|PATH",
+                     help="Schema for the logs: a bundled name or a YAML file (default: the one a log names)."),
+        click.option("--aggregate", "-a", type=click.Choice(list(AGGREGATES)), default="mean",
+                     show_default=True, help="The aggregate that stands for each log."),
+        click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None,
+                     help="HIC form, as for scoring."),
+        click.option("--filter", "filter_", type=click.Choice(["j211", "none"]), default=None,
+                     help="CFC filtering of the inputs, as for scoring."),
+        click.option("--allow-coarse", is_flag=True, help="Score coarsely sampled logs, as for scoring."),
+    ]
+
+    def command(schema: str | None, aggregate: str, hic: str | None, filter_: str | None,
+                allow_coarse: bool, **kwargs: Any) -> Any:
+        scoring = dict(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, allow_coarse=allow_coarse)
+        return fn(scoring=scoring, **kwargs)
+
+    command.__name__, command.__doc__ = fn.__name__, fn.__doc__
+    for option in reversed(options):
+        command = option(command)
+    return command
