@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
 from injurycli.core.criteria import REGIONS, Criterion, apply_overrides, with_filter
-from injurycli.core.errors import InjuryError, InputArrayError
+from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
 from injurycli.core.filters import FilteredViews
 from injurycli.core.hic import hic as hic_of
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
@@ -21,7 +21,7 @@ from injurycli.core.measures import (QUANTITIES, Character, JointArrays, Segment
                                 Unavailable, assumed_note, joint_notes)
 from injurycli.core.report import MeasureResult, Report
 from injurycli.core.rotation import to_wxyz
-from injurycli.core.window import check_time, window_max
+from injurycli.core.window import WINDOW_RTOL, check_time, window_max
 
 HicMode = Literal["standard", "fixed"]
 
@@ -107,6 +107,7 @@ def score_arrays(
     character = character_arrays(time, segments, joints or {}, acceleration=acceleration,
                                  gravity=gravity, quaternion=quaternion)
     table = with_filter(apply_overrides(criteria), filter)
+    check_windows(criteria, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
     results = {c.id: score_measure(filtered.view(c, notes), c, hic, notes, keep_signal=keep_signals)
@@ -136,6 +137,25 @@ def check_options(aggregate: str, hic: str) -> None:
                           key="aggregate")
     if hic not in ("standard", "fixed"):
         raise InjuryError(f"unknown HIC form {hic!r} (known: standard, fixed)", key="hic")
+
+
+def check_windows(criteria: Mapping[str, Mapping[str, Any]] | None, time: np.ndarray) -> None:
+    """Raise :class:`CriteriaError` for a window set in ``criteria`` that the log cannot hold:
+    longer than the log or shorter than its typical (median) step. Such a window is
+    almost always given in the wrong unit (36 meant as ms, read as s)."""
+    duration = float(time[-1] - time[0])
+    step = float(np.median(np.diff(time)))
+    for mid, change in (criteria or {}).items():
+        window = change.get("window") if isinstance(change, Mapping) else None
+        if not isinstance(window, (int, float)) or isinstance(window, bool):
+            continue
+        hint = "; is it in the right unit? (a schema's windows are in its units.time, or write '36 ms')"
+        if window > duration * (1 + WINDOW_RTOL):
+            raise CriteriaError(f"window {window:g} s is longer than the log ({duration:.6g} s){hint}",
+                                key=f"criteria.{mid}.window")
+        if window < step * (1 - WINDOW_RTOL):
+            raise CriteriaError(f"window {window:g} s is shorter than the log's step ({step:.6g} s){hint}",
+                                key=f"criteria.{mid}.window")
 
 
 def require_all_available(report: Report) -> None:

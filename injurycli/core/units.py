@@ -39,3 +39,44 @@ def to_si(quantity: str, unit: str) -> float:
     except KeyError:
         known = ", ".join(UNITS.get(quantity, {})) or "none"
         raise KeyError(f"unknown {quantity} unit {unit!r} (known: {known})") from None
+
+
+def parse_quantity(value: object, quantity: str, default_unit: str) -> float:
+    """A number in ``default_unit``, or a string ``"<number> <unit>"``, as SI.
+
+    Parameters
+    ----------
+    value : int, float or str
+        ``36`` (taken in ``default_unit``) or ``"36 ms"``.
+    quantity : str
+        A key of :data:`UNITS` (``"time"``, ``"force"``...).
+    default_unit : str
+        The unit of a bare number.
+
+    Raises
+    ------
+    ValueError
+        With a message saying what was expected and found.
+
+    Examples
+    --------
+    >>> parse_quantity(36, "time", "ms"), parse_quantity("0.5 s", "time", "ms")
+    (0.036, 0.5)
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"must be a number or '<number> <unit>', found {value!r}")
+    if isinstance(value, (int, float)):
+        number, unit = float(value), default_unit
+    elif isinstance(value, str):
+        text, _, unit = value.strip().partition(" ")
+        unit = unit.strip()
+        try:
+            number = float(text)
+        except ValueError:
+            raise ValueError(f"must be a number or '<number> <unit>', found {value!r}") from None
+        if unit not in UNITS[quantity]:
+            raise ValueError(f"unknown {quantity} unit {unit!r} in {value!r} (known: {', '.join(UNITS[quantity])})")
+    else:
+        raise ValueError(f"must be a number or '<number> <unit>', found {value!r}")
+    factor = UNITS[quantity][unit]
+    return number / (1.0 / factor) if factor < 1 else number * factor  # 36 ms -> 0.036, not 0.036000000000000004

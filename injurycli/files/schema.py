@@ -10,7 +10,9 @@ file and the key path::
     cmu.yaml: segments.upper_leg_l.mass: must be > 0, found -7
 
 Values in the schema and in the log are in the schema's ``units``; ``gravity``
-is in ``units.acceleration``; criteria windows are always in seconds.
+is in ``units.acceleration``; a criteria ``window`` is in ``units.time`` unless it
+carries its unit (``"36 ms"``), and an ``iarv`` is in the measure's unit (g, kN)
+unless it carries one of the same quantity (``"4000 N"``).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import yaml
 from injurycli.core.criteria import MEASURE_IDS, apply_overrides
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
-from injurycli.core.units import UNITS
+from injurycli.core.units import UNITS, parse_quantity
 from injurycli.files.yamlio import MAX_TEXT, load_yaml
 
 Channel = str | tuple[str, ...]
@@ -365,12 +367,57 @@ def validate_schema_data(data: Mapping[str, Any]) -> list[str]:
         problems.extend(_describe(error))
     problems.extend(_semantic_problems(data))
     if not problems:  # the table's own check, as the scoring core will apply it
+        criteria, unit_problems = criteria_in_si(data)
+        problems.extend(unit_problems)
         try:
-            apply_overrides({k: v for k, v in _mapping(data.get("criteria")).items() if k != "hic"})
+            apply_overrides(criteria)
         except InjuryError as exc:
             problems.append(("", exc.message))
     problems = _one_per_mistake(sorted(set(problems)))
     return [f"{path}: {message}" if path else message for path, message in problems]
+
+
+_IARV_QUANTITY = {"g": "acceleration", "kN": "force"}
+
+
+def criteria_in_si(data: Mapping[str, Any]) -> tuple[dict[str, dict[str, Any]], list[tuple[str, str]]]:
+    """A parsed schema's criteria overrides (``hic`` left out) with windows in seconds and
+    IARVs in the measure's unit, and the (key path, message) of each value that cannot be read.
+
+    Examples
+    --------
+    >>> si, problems = criteria_in_si({"units": {"time": "ms"}, "criteria": {"D_H": {"window": 36},
+    ...                                "D_NC": {"iarv": "4000 N"}, "D_C": {"window": "0.003 s"}}})
+    >>> round(si["D_H"]["window"], 12), si["D_NC"], si["D_C"], problems
+    (0.036, {'iarv': 4.0}, {'window': 0.003}, [])
+    """
+    time_unit = _mapping(data.get("units")).get("time", DEFAULT_UNITS["time"])
+    units = {c.id: c.unit for c in apply_overrides(None)}
+    out: dict[str, dict[str, Any]] = {}
+    problems: list[tuple[str, str]] = []
+    for mid, change in _mapping(data.get("criteria")).items():
+        if mid == "hic" or not isinstance(change, Mapping):
+            if mid != "hic":
+                out[mid] = change
+            continue
+        fields = dict(change)
+        try:
+            if "window" in fields:
+                fields["window"] = parse_quantity(fields["window"], "time", time_unit)
+            if "iarv" in fields and isinstance(fields["iarv"], str):
+                fields["iarv"] = _iarv_in(fields["iarv"], units.get(mid))
+        except ValueError as exc:
+            key = "window" if "window" in str(exc) or "time" in str(exc) else "iarv"
+            problems.append((f"criteria.{mid}.{key}", str(exc)))
+        out[mid] = fields
+    return out, problems
+
+
+def _iarv_in(text: str, unit: str | None) -> float:
+    quantity = _IARV_QUANTITY.get(unit or "")
+    if quantity is None:
+        raise ValueError(f"iarv of a {unit} measure is a plain number, found {text!r}")
+    return parse_quantity(text, quantity, unit or "") / UNITS[quantity][unit or ""]
 
 
 def _one_per_mistake(problems: list[tuple[str, str]]) -> list[tuple[str, str]]:
@@ -415,7 +462,14 @@ def _describe(error: Any) -> list[tuple[str, str]]:
     if kind in ("minItems", "maxItems") and schema.get("minItems") == schema.get("maxItems"):
         return [(path, f"must be a list of {schema['minItems']} numbers, found {len(instance)}")]
     if kind == "oneOf":
+        typed = [e for e in error.context or () if e.validator != "type"]
+        if len(typed) == 1:  # the value has one branch's type and breaks that branch's rule
+            return _describe(typed[0])
+        if "window" in path or "iarv" in path:
+            return [(path, f"must be a number > 0 or '<number> <unit>', found {instance!r}")]
         return [(path, f"must be a path or a list of 3 or 4 names, found {instance!r}")]
+    if kind == "pattern" and path.rpartition(".")[2] in ("window", "iarv"):
+        return [(path, f"must be a number > 0 or '<number> <unit>', found {instance!r}")]
     if kind == "minLength":
         return [(path, "must not be empty")]
     return [(path, error.message)]
@@ -555,8 +609,8 @@ def _build(data: Mapping[str, Any], source: str, default_name: str | None, text:
         )
         for role, j in sorted((data.get("joints") or {}).items(), key=lambda kv: list(JOINT_ROLES).index(kv[0]))
     }
-    criteria = dict(data.get("criteria") or {})
-    hic = criteria.pop("hic", None)
+    criteria, _ = criteria_in_si(data)
+    hic = _mapping(data.get("criteria")).get("hic")
     channels = dict(DEFAULT_CHANNELS)
     channels.update({k: _channel(v) for k, v in (data.get("channels") or {}).items()})
     return Schema(
