@@ -57,6 +57,7 @@ import numpy as np
 from injurycli.core.errors import InjuryError, MissingDependencyError
 from injurycli.core.inputs import JOINT_ROLES
 from injurycli.engines.loading import SchemaLike, load_recorder_schema, raise_problems
+from injurycli.core.rotation import cross
 from injurycli.engines.recorder import Recorder, Recording, gravity_problems
 from injurycli.files.schema import JointSpec
 
@@ -69,6 +70,19 @@ def _import_mujoco() -> Any:
     except ImportError:
         raise MissingDependencyError("mujoco", "mujoco", "Recording a MuJoCo simulation") from None
     return mujoco
+
+
+def _step_fills_cacc(mj: Any, model: Any) -> bool:
+    """Whether ``mj_step`` runs ``mj_rnePostConstraint`` itself (before integrating).
+
+    It does when the model has a sensor of the acceleration stage that needs
+    ``cacc`` or ``cfrc_int``: accelerometer, force, torque, frame linear or
+    angular acceleration.
+    """
+    s = mj.mjtSensor
+    wanted = {int(s.mjSENS_ACCELEROMETER), int(s.mjSENS_FORCE), int(s.mjSENS_TORQUE),
+              int(s.mjSENS_FRAMELINACC), int(s.mjSENS_FRAMEANGACC)}
+    return any(int(k) in wanted for k in np.asarray(model.sensor_type))
 
 
 @dataclass(frozen=True)
@@ -149,6 +163,8 @@ class MujocoRecorder(Recorder):
         self.schema_text = self.schema.text
         self._resolve(problems)
         self._n = 0
+        self._last: float | None = None
+        self._step_fills_cacc: bool | None = None
         self._allocate(max(int(capacity), 1))
 
     # -- set-up -------------------------------------------------------------------
@@ -183,6 +199,8 @@ class MujocoRecorder(Recorder):
         self._root_ids = np.asarray(self.model.body_rootid)[self._body_ids]
         self._child_ids = np.array([c.child_body for c in self.joint_chains.values()], dtype=int)
         self._first_ids = np.array([c.first_body for c in self.joint_chains.values()], dtype=int)
+        self.body_index = {b: i for i, b in enumerate(self.body_names)}
+        self.joint_index = {j: i for i, j in enumerate(self.joint_names)}
 
     def _chain(self, role: str, spec: JointSpec, problems: list[tuple[str, str]]) -> JointChain | None:
         """The body chain of one joint role, or None after adding its problems."""
@@ -237,8 +255,11 @@ class MujocoRecorder(Recorder):
         return self._n
 
     def clear(self) -> None:
-        """Drop all samples (e.g. after ``mj_resetData``)."""
+        """Drop all samples (e.g. after ``mj_resetData``); an attached monitor starts over."""
         self._n = 0
+        self._last = None
+        if self._monitor is not None:
+            self._monitor.reset()
 
     def record(self) -> None:
         """Record one sample of the state ``data`` holds now, at ``data.time``.
@@ -262,19 +283,26 @@ class MujocoRecorder(Recorder):
         ``mj_step`` uses, so the trajectory is unchanged) and then runs
         ``mj_rnePostConstraint`` for ``cacc`` and ``cfrc_int``. This costs
         about one extra forward pass per sample and holds for every
-        integrator; the alternative of splitting ``mj_step1``/``mj_step2``
-        leaves no point where a consistent state can be read before
-        ``mj_step2`` integrates.
+        integrator. :meth:`step` needs no extra pass: it reads the same
+        quantities from the forward pass inside ``mj_step``.
         """
         mj, m, d = self._mj, self.model, self.data
         t = float(d.time)
-        if self._n and t <= self._time[self._n - 1]:
-            raise InjuryError(
-                f"time must increase between samples: {t!r} after {self._time[self._n - 1]!r}"
-                " (call clear() after resetting the simulation)"
-            )
+        self._check_time(t)
         mj.mj_forward(m, d)
         mj.mj_rnePostConstraint(m, d)
+        self._read(t)
+
+    def _check_time(self, t: float) -> None:
+        if self._last is not None and t <= self._last:
+            raise InjuryError(
+                f"time must increase between samples: {t!r} after {self._last!r}"
+                " (call clear() after resetting the simulation)"
+            )
+
+    def _read(self, t: float) -> None:
+        """Store the sample at ``t`` from the forward-pass quantities ``data`` holds now."""
+        d = self.data
         if self._n == len(self._time):
             self._grow()
         k = self._n
@@ -287,16 +315,21 @@ class MujocoRecorder(Recorder):
         # cacc already includes -gravity, so this is the proper acceleration.
         offset = d.xipos[ids] - d.subtree_com[self._root_ids]
         w = cvel[:, :3]
-        v = cvel[:, 3:] + np.cross(w, offset)
-        self._acc[k] = cacc[:, 3:] + np.cross(cacc[:, :3], offset) + np.cross(w, v)
+        v = cvel[:, 3:] + cross(w, offset)
+        acc = self._acc[k]
+        np.add(cacc[:, 3:], cross(cacc[:, :3], offset), out=acc)
+        acc += cross(w, v)
         self._quat[k] = d.xquat[ids]
         self._angvel[k] = w
         # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force
         # part does not depend on the reference point.
         self._f_child[k] = d.cfrc_int[self._child_ids, 3:]
-        self._f_parent[k] = -d.cfrc_int[self._first_ids, 3:]
+        np.negative(d.cfrc_int[self._first_ids, 3:], out=self._f_parent[k])
         self._time[k] = t
-        self._n = k + 1
+        self._last = t
+        if self._monitor is not None:
+            self._feed(t, self._acc[k], self._quat[k], self._f_parent[k], self._f_child[k])
+        self._n = k + 1 if self._keep else 0
 
     def step(self, n: int = 1) -> None:
         """Record the current state, then ``mj_step``; ``n`` times.
@@ -310,11 +343,51 @@ class MujocoRecorder(Recorder):
         ----------
         n : int
             Number of steps.
+
+        Notes
+        -----
+        ``mj_step`` runs the forward pass at ``t_k`` before it integrates, and
+        integration changes only ``qpos``, ``qvel``, ``act`` and ``time``: so
+        with the Euler and implicit integrators the sample is read from what
+        ``mj_step`` computed. ``cacc`` and ``cfrc_int`` come from
+        ``mj_rnePostConstraint``, which ``mj_step`` runs itself (before
+        integrating) when the model has acceleration or force sensors;
+        otherwise it is run after the step with ``qvel`` set back to ``t_k``
+        for the call (it reads ``qvel``), the only extra work. RK4 leaves an intermediate stage behind; there each
+        sample runs its own forward pass first, as :meth:`record` does.
+
+        With joint damping (or ``dampratio`` actuators) the Euler and implicit
+        integrators treat damping implicitly: the logged accelerations and
+        forces are those of the forward pass, in which damping is the explicit
+        ``-b qvel``; the velocity the step arrives at includes the implicit
+        correction, about ``b dt / m`` of the damping force. The log is what
+        MuJoCo's own sensors read; a finite difference of the velocities
+        differs by that correction.
         """
         mj, m, d = self._mj, self.model, self.data
+        if int(m.opt.integrator) == int(mj.mjtIntegrator.mjINT_RK4):
+            for _ in range(n):
+                self.record()
+                mj.mj_step(m, d)
+            return
+        if self._step_fills_cacc is None:
+            self._step_fills_cacc = _step_fills_cacc(mj, m)
+        qvel = d.qvel
         for _ in range(n):
-            self.record()
-            mj.mj_step(m, d)
+            t = float(d.time)
+            self._check_time(t)
+            if self._step_fills_cacc:
+                mj.mj_step(m, d)
+            else:
+                # mj_rnePostConstraint reads qvel, which the step has moved on to t + dt:
+                # run it on the velocities of t, then put the new ones back.
+                before = qvel.copy()
+                mj.mj_step(m, d)
+                after = qvel.copy()
+                qvel[:] = before
+                mj.mj_rnePostConstraint(m, d)
+                qvel[:] = after
+            self._read(t)
 
     # -- results ------------------------------------------------------------------
 

@@ -276,10 +276,15 @@ class PyBulletRecorder(Recorder):
         self._links = sorted({i for i in self._plan.bodies.values() if i >= 0}
                              | set(self._plan.joints.values()))
         self._time = float(start_time)
+        self.body_index = {b: b for b in self._plan.bodies}
+        self.joint_index = {j: j for j in self._plan.joints}
         self.clear()
 
     def clear(self) -> None:
-        """Drop every sample; the next one's acceleration is taken from the velocities now."""
+        """Drop every sample; the next one's acceleration is taken from the velocities now.
+        An attached monitor starts over."""
+        if self._monitor is not None:
+            self._monitor.reset()
         self._times: list[float] = []
         self._steps: list[float] = []
         self._gravity: list[np.ndarray] = []
@@ -338,6 +343,20 @@ class PyBulletRecorder(Recorder):
         self._times.append(self._time)
         self._steps.append(dt)
         self._gravity.append(g)
+        if self._monitor is not None:
+            self._feed_last()
+
+    def _feed_last(self) -> None:
+        """Give the sample just recorded to the attached monitor; drop it unless kept."""
+        names = self._plan.bodies
+        force = {j: self._force[j][-1] for j in self._plan.joints}
+        self._feed(self._times[-1], {b: self._acc[b][-1] for b in names},
+                   {b: self._orn[b][-1][XYZW_TO_WXYZ] for b in names},
+                   {j: -f for j, f in force.items()}, force)
+        if not self._keep:
+            for series in (self._times, self._steps, self._gravity, *self._acc.values(),
+                           *self._orn.values(), *self._omega.values(), *self._force.values()):
+                series.pop()
 
     def step(self, n: int = 1) -> None:
         """Advance the simulation ``n`` steps, sampling after each."""

@@ -34,13 +34,14 @@ from __future__ import annotations
 
 import os
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Mapping
 
 import numpy as np
 
 from injurycli.core.inputs import Joint, Segment
+from injurycli.core.monitor import Monitor
 from injurycli.engines.writer import gravity_problem, write_log
 from injurycli.files.schema import Schema
 
@@ -82,6 +83,62 @@ class Recorder(ABC):
 
     schema: Schema
     schema_text: str
+    _monitor: Monitor | None = None
+    _keep: bool = True
+
+    def attach(self, monitor: Monitor | None = None, *, keep: bool = True, **options: Any) -> Monitor:
+        """Feed every sample to an online monitor as it is recorded.
+
+        Parameters
+        ----------
+        monitor : Monitor, optional
+            A single-character monitor whose roles are the schema's; default: a
+            new one from :meth:`new_monitor` with ``options``.
+        keep : bool
+            Also keep the samples (for :meth:`arrays` and :meth:`save`). With
+            False nothing accumulates: the monitor's ring buffers are all the
+            memory a long run needs.
+
+        Returns
+        -------
+        Monitor
+            The attached monitor; :meth:`clear` resets it.
+        """
+        self._monitor = self.new_monitor(**options) if monitor is None else monitor
+        self._keep = keep
+        body = {role: spec.body for role, spec in self.schema.segments.items()}
+        joint = {role: spec.joint for role, spec in self.schema.joints.items()}
+        self._feed_plan = (body, joint)
+        return self._monitor
+
+    def new_monitor(self, **options: Any) -> Monitor:
+        """A :class:`~injurycli.Monitor` for this character: the schema's roles, masses
+        (else the engine's), axes and criteria; ``options`` as for
+        :func:`injurycli.api.monitor` (``levels``, ``on_event``, ``hic``, ``aggregate``)."""
+        from injurycli.api import monitor
+
+        masses = self.arrays().masses
+        kg = self.schema.factor("mass")
+        segments = {role: replace(spec, mass=(masses[spec.body] / kg if spec.mass is None else spec.mass))
+                    for role, spec in self.schema.segments.items()}
+        # The engine's samples are SI, proper and wxyz whatever the schema says of its logs.
+        return monitor(replace(self.schema, segments=segments, acceleration="proper", quaternion="wxyz"),
+                       **options)
+
+    def _feed(self, t: float, acc: Mapping[str, np.ndarray] | np.ndarray, quat: Any,
+              f_parent: Any, f_child: Any) -> None:
+        """Give one sample to the attached monitor: per-body rows and per-joint rows, indexed
+        by the names in :attr:`body_index` and :attr:`joint_index`."""
+        body, joint = self._feed_plan
+        bi, ji = self.body_index, self.joint_index
+        assert self._monitor is not None
+        self._monitor.update(
+            t, {role: {"acceleration": acc[bi[b]], "orientation": quat[bi[b]]} for role, b in body.items()},
+            {role: {"force_on_parent": f_parent[ji[j]], "force_on_child": f_child[ji[j]]}
+             for role, j in joint.items()})
+
+    body_index: Mapping[str, Any] = {}
+    joint_index: Mapping[str, Any] = {}
 
     @abstractmethod
     def record(self) -> None:
