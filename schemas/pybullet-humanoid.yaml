@@ -1,5 +1,5 @@
 # Character schema for the humanoid shipped with PyBullet (pybullet_data/humanoid/humanoid.urdf),
-# as logged by injurycli.recorders.pybullet.PyBulletRecorder.
+# as logged by injurycli.engines.pybullet.PyBulletRecorder.
 #
 # Link -> role: the URDF names its links after the joint above them. "neck" is the sphere
 # above the neck joint, i.e. the head; "*_hip" are the thighs, "*_knee" the shanks,
@@ -21,7 +21,7 @@
 name: pybullet-humanoid
 description: >-
   PyBullet's pybullet_data humanoid (humanoid/humanoid.urdf), 45 kg, recorded with
-  injurycli.recorders.pybullet. All 13 segment roles and 5 joint roles are mapped: the
+  injurycli.engines.pybullet. All 13 segment roles and 5 joint roles are mapped: the
   head is the link named "neck", hands and feet are the "*_wrist" spheres and
   "*_ankle" boxes, the wrists are fixed joints. The model has no separate neck
   segment and no toes; forearms, hands and feet are coarse (one sphere or box each).

@@ -5,8 +5,10 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -173,7 +175,7 @@ def test_list_schemas(run):
     assert result.exit_code == 0
     assert result.stdout.startswith("canonical  ")
     _, recs = run.json("--list-schemas")
-    assert {"name": "canonical", "description": recs[0]["description"]} in recs
+    assert {"name", "description", "path"} == set(recs[0]) and recs[0]["name"] == "canonical"
 
 
 def test_criteria_table_with_sources(run, tmp_path):
@@ -201,7 +203,7 @@ def test_version_help_and_usage(run):
     for option in ("--schema", "--aggregate", "--format", "--fail-above", "--hic", "--filter", "--require-all",
                    "--check", "--list-schemas", "--criteria", "--allow-coarse", "--version"):
         assert option in help_text
-    assert "Examples:" in help_text and "injury-score fall.h5" in help_text
+    assert "Examples" in help_text and "injury-score samples/head_first.h5" in help_text
     result = run()
     assert result.exit_code == 2 and "give at least one LOG" in result.stderr
     assert run("--format", "xml", "x.h5").exit_code == 2
@@ -289,3 +291,66 @@ def test_an_output_format_added_from_outside_is_one_class_and_one_line(run, logs
     assert result.stdout.splitlines() == ["file\tvalue", *(f"{r['file']}\t{r['aggregate']['value']!r}"
                                                            for r in scored), "# several"]
     assert "tsv" in run("--help").stdout
+
+
+def test_list_schemas_piped_shows_whole_descriptions_and_paths(run):
+    from injurycli.files.schema import bundled_schemas
+
+    _, records = run.json("--list-schemas")
+    lines = run("--list-schemas").stdout.splitlines()   # not a terminal: nothing cut
+    assert [r["name"] for r in records] == list(bundled_schemas())
+    for record, line in zip(records, lines):
+        assert Path(record["path"]).is_file() and Path(record["path"]).stem == record["name"]
+        assert line.split()[:2] == [record["name"], record["path"]]
+        assert line.endswith(record["description"]) and "..." not in line
+
+
+def test_schema_show_prints_a_bundled_schema_to_start_from(run, tmp_path, logs):
+    from injurycli.files.schema import bundled_schemas, load_schema
+
+    for name, path in bundled_schemas().items():
+        result = run("schema", "show", name)
+        assert result.exit_code == 0
+        first, rest = result.stdout.split("\n", 1)
+        json_schema = Path(first.removeprefix("# yaml-language-server: $schema="))
+        assert json_schema.is_file() and json_schema.name == "character.schema.json"
+        stored = path.read_text()
+        assert rest == (stored.split("\n", 1)[1] if stored.startswith("# yaml-language-server") else stored)
+        copy = tmp_path / f"{name}.yaml"
+        copy.write_text(result.stdout)
+        same = {k: v for k, v in vars(load_schema(copy)).items() if k not in ("source", "text")}
+        assert same == {k: v for k, v in vars(load_schema(name)).items() if k not in ("source", "text")}
+    _, bundled = run.json("--schema", "canonical", logs["small"])
+    _, copied = run.json("--schema", tmp_path / "canonical.yaml", logs["small"])
+    assert copied["measures"] == bundled["measures"]
+    result = run("schema", "show", "cmu_humanoid")
+    assert result.exit_code == 2 and result.stdout == ""
+    assert result.stderr.splitlines() == ["injury-score: cmu_humanoid: not a bundled schema (did you mean "
+                                          "'cmu-humanoid'?); bundled: " + ", ".join(bundled_schemas())]
+
+
+def test_schema_completion_offers_bundled_names(monkeypatch):
+    """`_INJURY_SCORE_COMPLETE=bash_complete` (what the sourced script calls) completes --schema."""
+    import subprocess
+    import sys
+
+    exe = Path(sys.executable).with_name("injury-score")
+    env = {**os.environ, "_INJURY_SCORE_COMPLETE": "bash_complete", "COMP_WORDS": "injury-score --schema cm",
+           "COMP_CWORD": "2"}
+    out = subprocess.run([exe], env=env, capture_output=True, text=True, check=True).stdout.splitlines()
+    assert "plain,cmu-humanoid" in out and "file,cm" in out
+    env.update(COMP_WORDS="injury-score --schema ", COMP_CWORD="2")
+    out = subprocess.run([exe], env=env, capture_output=True, text=True, check=True).stdout.splitlines()
+    from injurycli.files.schema import bundled_schemas
+    assert [line.split(",", 1)[1] for line in out if line.startswith("plain,")] == list(bundled_schemas())
+    def complete(words: str, cword: int) -> list[str]:
+        env.update(COMP_WORDS=words, COMP_CWORD=str(cword))
+        return subprocess.run([exe], env=env, capture_output=True, text=True, check=True).stdout.splitlines()
+
+    assert complete("injury-score sch", 1) == ["plain,schema", "file,sch"]    # a subcommand, or a file
+    assert complete("injury-score a.h5 sch", 2) == ["file,sch"]               # a log after a log
+    assert complete("injury-score schema show cmu", 3) == ["plain,cmu-humanoid"]
+    assert "plain,show" in complete("injury-score schema ", 2)
+    source = subprocess.run([exe], env={**os.environ, "_INJURY_SCORE_COMPLETE": "bash_source"},
+                            capture_output=True, text=True, check=True).stdout
+    assert "complete -o nosort -F _injury_score_completion injury-score" in source

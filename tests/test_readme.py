@@ -132,6 +132,7 @@ def fresh_clone(tmp_path: Path) -> Path:
 
     repo = Path(__file__).resolve().parent.parent
     shutil.copytree(repo / "samples", tmp_path / "samples")
+    shutil.copytree(repo / "schemas", tmp_path / "schemas")
     (tmp_path / ".venv").symlink_to(Path(sys.prefix))
     return tmp_path
 
@@ -160,3 +161,29 @@ def test_every_install_in_the_readme_is_from_what_exists():
             continue
         targets = [a.strip("'\"") for a in args.split() if not a.startswith("-")]
         assert targets and all(t.startswith(".") for t in targets), args
+
+
+def help_examples(*args: str) -> list[str]:
+    """The example commands of ``injury-score ARGS --help`` (descriptions cut off)."""
+    from click.testing import CliRunner
+
+    from injurycli.cli import main
+
+    text = CliRunner().invoke(main, [*args, "--help"]).stdout
+    section = text.split("Examples", 1)[1].split("\n\n", 1)[0]
+    commands = [re.split(r"\s{2,}", line.strip())[0] for line in section.splitlines()[1:]]
+    return [c for c in commands if c.startswith("injury-score") or "| injury-score" in c]
+
+
+@pytest.mark.parametrize("args", [(), ("schema",)])
+def test_help_examples_run_in_a_clone(args, fresh_clone):
+    """Every example of --help runs as shown (files that exist; exit 1 only for --fail-above)."""
+    if args == ("schema",):
+        pytest.importorskip("mujoco")   # its example regenerates the CMU schema
+    examples = help_examples(*args)
+    assert len(examples) >= 3
+    pairs = [(". .venv/bin/activate", "")] + [(f"{cmd}; echo \"exit $?\"", "") for cmd in examples]
+    for cmd, output in zip(examples, run_block(pairs, fresh_clone)[1:]):
+        status = int(output.rsplit("exit ", 1)[1])
+        assert status in ((0, 1) if "--fail-above" in cmd else (0,)), (cmd, output)
+        assert "no such file" not in output and "command not found" not in output, cmd

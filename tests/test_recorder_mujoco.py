@@ -627,3 +627,27 @@ def test_schema_problems_name_the_file_and_key_path(tmp_path):
     with pytest.raises(SchemaError, match=r"^<schema mapping>: joints\.neck\.axis_frame: must be one of"):
         MujocoRecorder(model, data, {"segments": {"head": {"body": "box"}, "chest": {"body": "box"}},
                                      "joints": {"neck": {"joint": "n", "axis_frame": "up"}}})
+
+
+def test_cmu_schema_command_writes_the_bundled_file(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from injurycli.cli import main
+
+    runner = CliRunner()
+    monkeypatch.chdir(tmp_path)
+    helped = runner.invoke(main, ["schema", "cmu", "--help"])
+    assert helped.exit_code == 0 and "-o, --output FILE" in helped.stdout and "--model FILE" in helped.stdout
+    assert list(tmp_path.iterdir()) == []   # --help writes nothing (no file named --help)
+    bundled = (SCHEMAS / "cmu-humanoid.yaml").read_text()
+    written = runner.invoke(main, ["schema", "cmu", "-o", "out.yaml"])
+    assert written.exit_code == 0 and written.stdout == "" and (tmp_path / "out.yaml").read_text() == bundled
+    assert runner.invoke(main, ["schema", "cmu"]).stdout == bundled
+    (tmp_path / "box.xml").write_text(BOX_XML.format(z=1))
+    other = runner.invoke(main, ["schema", "cmu", "--model", "box.xml"])
+    assert other.exit_code == 2
+    assert other.stderr.strip() == "injury-score: no body 'head' in the model (not the CMU humanoid)"
+    (tmp_path / "bad.xml").write_text("<mujoco><nonsense/></mujoco>")
+    broken = runner.invoke(main, ["schema", "cmu", "--model", "bad.xml"])
+    assert broken.exit_code == 2 and broken.stderr.startswith("injury-score: bad.xml: not a MuJoCo model: ")
+    assert len(broken.stderr.splitlines()) == 1

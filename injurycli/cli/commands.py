@@ -33,15 +33,17 @@ from injurycli.cli import render
 PROG = "injury-score"
 
 EXAMPLES = """\b
-Examples:
-  injury-score fall.h5                     table of measures, regions, aggregate
-  injury-score --schema cmu.yaml run.csv   read an engine's export through a schema
-  injury-score -f json runs/*.h5 > scores.json
-  injury-score -f csv runs/*.h5.gz         one row per log
-  cat fall.csv | injury-score -            read CSV from standard input
-  injury-score --fail-above 1 fall.h5      exit 1 if the mean is above 1 (for CI)
-  injury-score --fail-above D_H=0.8 --fail-above neck=1 fall.h5
-  injury-score --check --schema cmu.yaml run.csv
+Examples (in a clone of the repository, which bundles these samples and schemas):
+  injury-score samples/head_first.h5       table of measures, regions, aggregate
+  injury-score --schema schemas/cmu-humanoid.yaml samples/feet_first.csv.gz
+                                           read a log through a schema (a name or a file)
+  injury-score -f json samples/*.h5 > scores.json
+  injury-score -f csv samples/*.h5 samples/*.csv.gz     one row per log
+  gzip -dc samples/feet_first.csv.gz | injury-score -   read CSV from standard input
+  injury-score --fail-above 1 samples/head_first.h5     exit 1 if the mean is above 1 (for CI)
+  injury-score --fail-above D_H=0.8 --fail-above neck=1 samples/head_first.h5
+  injury-score --check --schema cmu-humanoid samples/feet_first.h5
+  injury-score schema show cmu-humanoid > my-humanoid.yaml   a schema to start from
   injury-score --list-schemas
   injury-score --criteria
 
@@ -179,6 +181,31 @@ def _say_error(exc: InjuryError) -> None:
         say(line)
 
 
+def complete_bundled_schema(ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
+    """Shell completion: the bundled schema names that start with what was typed."""
+    from click.shell_completion import CompletionItem
+
+    from injurycli.files.schema import bundled_schemas
+
+    return [CompletionItem(name) for name in bundled_schemas() if name.startswith(incomplete)]
+
+
+def _complete_schema(ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
+    """Shell completion for ``--schema``: bundled names, then YAML files."""
+    from click.shell_completion import CompletionItem
+
+    return [*complete_bundled_schema(ctx, param, incomplete), CompletionItem(incomplete, type="file")]
+
+
+def _complete_log(ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
+    """Shell completion for LOG: a subcommand's name as the first word, and files."""
+    from click.shell_completion import CompletionItem
+
+    first = not ctx.params.get("logs")
+    names = [CompletionItem(n) for n in SUBCOMMANDS if first and n.startswith(incomplete)]
+    return [*names, CompletionItem(incomplete, type="file")]
+
+
 class FormatChoice(click.Choice):
     """``--format``: the names of :data:`injurycli.cli.render.RENDERERS`, read when asked."""
 
@@ -196,6 +223,7 @@ class FormatChoice(click.Choice):
 
 SUBCOMMANDS: dict[str, str] = {
     "compare": "injurycli.cli.compare:compare",
+    "schema": "injurycli.cli.schema:schema",
     "report": "injurycli.cli.report:report",
 }
 """Subcommands of ``injury-score``: name -> ``module:attribute`` of a click command, imported only
@@ -223,6 +251,19 @@ class ScoreCommand(click.Command):
             return super().main(args, prog_name=prog_name, standalone_mode=False, **extra)
         sys.exit(guarded(lambda: super(ScoreCommand, self).main(args, prog_name=prog_name,
                                                                 standalone_mode=False, **extra)))
+
+    def _main_shell_completion(self, ctx_args: Any, prog_name: str, complete_var: str | None = None) -> None:
+        """Completion after a subcommand's name is that subcommand's (its words shifted by one)."""
+        words = os.environ.get("COMP_WORDS", "").split()
+        cword = os.environ.get("COMP_CWORD", "")
+        past_name = int(cword) >= 2 if cword.isdigit() else len(words) > 2 or (len(words) == 2 and not cword)
+        if len(words) >= 2 and words[1] in SUBCOMMANDS and past_name:
+            os.environ["COMP_WORDS"] = " ".join(words[:1] + words[2:])
+            if cword.isdigit():
+                os.environ["COMP_CWORD"] = str(int(cword) - 1)
+            var = complete_var or f"_{prog_name.replace('-', '_').replace('.', '_')}_COMPLETE".upper()
+            return _load(SUBCOMMANDS[words[1]])._main_shell_completion(ctx_args, prog_name, var)
+        return super()._main_shell_completion(ctx_args, prog_name, complete_var)
 
     def format_epilog(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         if SUBCOMMANDS:
@@ -277,8 +318,8 @@ def _silence_stdout() -> None:
 
 @click.command(cls=ScoreCommand, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
                epilog=EXAMPLES)
-@click.argument("logs", nargs=-1, metavar="LOG...")  # each checked by the reader: a bad one is that log's error
-@click.option("--schema", "-s", metavar="NAME|PATH",
+@click.argument("logs", nargs=-1, metavar="LOG...", shell_complete=_complete_log)  # each checked by the reader: a bad one is that log's error
+@click.option("--schema", "-s", metavar="NAME|PATH", shell_complete=_complete_schema,
               help="Character schema: a bundled name (see --list-schemas) or a YAML file. "
                    "Default: the one the log names, else canonical.")
 @click.option("--aggregate", "-a", type=click.Choice(list(AGGREGATES)), default="mean", show_default=True,
@@ -439,17 +480,20 @@ def _echo(text: str | None, out: render.Renderer) -> None:
 
 
 def _list_schemas(fmt: str) -> int:
+    import shutil
+
     from injurycli.files.schema import bundled_schemas, load_schema
 
     items = []
     try:
-        for name in bundled_schemas():
-            items.append((name, load_schema(name).description))
+        for name, path in bundled_schemas().items():
+            items.append((name, load_schema(name).description, str(path)))
     except InjuryError as exc:
         _say_error(exc)
         return 2
-    records = [{"name": n, "description": d} for n, d in items]
-    click.echo(render.listing(records, fmt, render.schemas_table(items)))
+    records = [{"name": n, "description": d, "path": p} for n, d, p in items]
+    width = shutil.get_terminal_size().columns if sys.stdout.isatty() else None
+    click.echo(render.listing(records, fmt, render.schemas_table(items, width)))
     return 0
 
 

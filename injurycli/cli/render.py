@@ -287,20 +287,36 @@ def criteria_table(table_: Iterable[Criterion]) -> str:
     return "\n".join("  ".join(cell.ljust(widths[i]) for i, cell in enumerate(r)).rstrip() for r in rows)
 
 
-def schemas_table(schemas: Iterable[tuple[str, str]]) -> str:
-    """Bundled schemas, name and description.
+def schemas_table(schemas: Iterable[tuple[str, str, str]], width: int | None = None) -> str:
+    """Bundled schemas: name, file and description.
 
-    Long descriptions are cut to 72 characters (``--format json`` has them whole).
+    Parameters
+    ----------
+    schemas : iterable of (name, description, path)
+    width : int, optional
+        Cut descriptions so that each line fits in ``width`` characters (a terminal); None
+        (piped) shows them whole.
 
     Examples
     --------
-    >>> print(schemas_table([("canonical", "Canonical layout"), ("x", "word " * 20)]))
-    canonical  Canonical layout
-    x          word word word word word word word word word word word word word word...
+    >>> rows = [("canonical", "Canonical layout", "/s/canonical.yaml"), ("x", "word " * 8, "/s/x.yaml")]
+    >>> print(schemas_table(rows))
+    canonical  /s/canonical.yaml  Canonical layout
+    x          /s/x.yaml          word word word word word word word word
+    >>> print(schemas_table(rows, width=50))
+    canonical  /s/canonical.yaml  Canonical layout
+    x          /s/x.yaml          word word word wo...
     """
-    items = [(n, d if len(d) <= 72 else d[:69].rstrip() + "...") for n, d in schemas]
-    width = max((len(n) for n, _ in items), default=0)
-    return "\n".join(f"{n.ljust(width)}  {d}".rstrip() for n, d in items)
+    items = [(escape(n), escape(d), escape(p)) for n, d, p in schemas]
+    name_w = max((len(n) for n, _, _ in items), default=0)
+    path_w = max((len(p) for _, _, p in items), default=0)
+    room = None if width is None else max(width - name_w - path_w - 4, 20)
+    lines = []
+    for n, d, p in items:
+        if room is not None and len(d) > room:
+            d = d[:room - 3].rstrip() + "..."
+        lines.append(f"{n.ljust(name_w)}  {p.ljust(path_w)}  {d}".rstrip())
+    return "\n".join(lines)
 
 
 class Renderer:
