@@ -15,7 +15,8 @@ from injurycli.core.criteria import default_criteria
 from injurycli.views.decimate import minmax_decimate
 from injurycli.views.figures import score_colour
 from injurycli.views.html import PIXELS
-from logmaker import EXPECTED, G, IDENTITY, const, hand_checked_log, small_log, write_h5
+from conftest import errors
+from logmaker import EXPECTED, G, const, hand_checked_log, small_log, write_h5
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "docs" / "study" / "trials.csv"
@@ -305,3 +306,20 @@ def test_scoring_options_reach_the_scores(run, tmp_path, fall):
     fixed = score_file(fall, hic="fixed").measures["D_H"]
     assert f"{fixed.value:.3f}" in row["text"]
     assert "max (chosen)" in {el["text"] for el in page.find("th")}
+
+
+def test_names_from_the_user_are_escaped(run, tmp_path):
+    hostile = tmp_path / '<img src=x onerror="alert(1)">.h5'
+    write_h5(hostile, small_log())
+    other = write_h5(tmp_path / "plain.h5", small_log())
+    result, page, text = _report(run, tmp_path, hostile, other)
+    assert result.exit_code == 0, result.stderr
+    assert not page.find("img") and "<img" not in text
+    assert [el["data-file"] for el in page.find("section")][0] == str(hostile)  # the parser unescapes
+
+
+def test_an_unwritable_output_is_one_line_and_status_2(run, tmp_path, fall):
+    target = tmp_path / "missing" / "report.html"
+    result = run("report", fall, "-o", target)
+    assert result.exit_code == 2
+    assert errors(result) == [f"injury-score: {target}: cannot write: No such file or directory"]
