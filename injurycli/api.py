@@ -9,19 +9,19 @@ report's warnings say so.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, BinaryIO, Callable
 
 from injurycli.files.assemble import Assembled, assemble
 from injurycli.core.criteria import apply_overrides
 from injurycli.core.errors import InjuryError, LogError, SchemaError
 from injurycli.files.logcheck import check_sampling
-from injurycli.core.inputs import JOINT_ROLES
 from injurycli.files.readers import LogData, display_name, read_log
 from injurycli.core.monitor import Event, Levels, Monitor
 from injurycli.core.report import Report
 from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
-from injurycli.core.scoring import DISABLED, require_all_available, score_arrays
+from injurycli.core.reasons import DISABLED
+from injurycli.core.scoring import require_all_available, score_arrays
 
 DEFAULT_SCHEMA = "canonical"
 
@@ -221,7 +221,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
         raise exc.with_file(name)
     _blame_log(report, data.absent)
     if not report.available():
-        first = next((m for m in report.measures.values() if m.reason != DISABLED), None)
+        first = next((m for m in report.measures.values() if m.why != DISABLED), None)
         if first is None:
             raise SchemaError([f"{chosen.source or chosen.name}: criteria: every measure is disabled, "
                                "so there is nothing to score"])
@@ -233,17 +233,17 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
                               allow_coarse=allow_coarse)
     report.warnings.extend(sampling.warnings)
     for mid, note in sampling.notes.items():
-        report.measures[mid].notes.append(note)
+        report.measures[mid].remarks.append(note)
     return log, chosen, data, report
 
 
 def _blame_log(report: Report, absent: list[str]) -> None:
     """Say "in the log", not "in schema", for roles the schema maps but the log lacks."""
-    for role in absent:
-        kind = "joint" if role in JOINT_ROLES else "segment"
-        for m in report.measures.values():
-            if m.reason == f"no {kind} {role} in schema":
-                m.reason = f"no {kind} {role} in the log"
+    lacking = set(absent)
+    for m in report.measures.values():
+        why = m.why
+        if why is not None and why.code in ("missing-segment", "missing-joint") and why.role in lacking:
+            m.why = replace(why, where="log")
 
 
 def monitor(schema: Schema | Source, *, batch: int | None = None, hic: str | None = None,

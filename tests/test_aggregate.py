@@ -55,7 +55,8 @@ def test_unavailable_measures_are_left_out_of_every_aggregate():
     assert d["aggregate"] == {"method": "top3", "value": pytest.approx(0.7, rel=1e-9)}
     assert set(d["aggregates"]) == {"mean", "top3", "quadratic", "max"}
     assert d["measures"]["D_H"] == {"value": None, "region": "head", "available": False,
-                                    "reason": "no segment head in schema"}
+                                    "reason": "no segment head in schema",
+                                    "reason_code": "missing-segment"}
     m = d["measures"]["D_C"]
     assert m["unit"] == "g" and m["iarv"] == 60 and m["available"] is True
     assert m["peak"] == pytest.approx(30.0) and m["window"][1] - m["window"][0] == pytest.approx(0.003)

@@ -102,10 +102,10 @@ def test_a_nan_mass_is_the_schemas_fault(run, logs, tmp_path):
 
 
 def test_a_schema_that_disables_every_measure_is_the_schemas_error(run, logs, tmp_path):
-    from injurycli.core.criteria import MEASURE_IDS
+    from injurycli.core import catalogue
 
     schema = tmp_path / "off.yaml"
-    off = ", ".join(f"{m}: {{enabled: false}}" for m in MEASURE_IDS)
+    off = ", ".join(f"{m}: {{enabled: false}}" for m in catalogue.ids())
     schema.write_text(f"missing_roles: unavailable\n{SEGMENTS}criteria: {{{off}}}\n")
     result = run("--schema", schema, logs["small"])
     assert result.exit_code == 2

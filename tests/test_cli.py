@@ -15,7 +15,7 @@ import pytest
 
 from conftest import errors, stderr_lines
 from injurycli import __version__
-from injurycli.core.criteria import MEASURE_IDS
+from injurycli.core import catalogue
 from logmaker import G, IDENTITY, const, small_log, write_h5
 
 MEAN = 0.5589720678  # tests/test_end_to_end.py derives it by hand
@@ -80,7 +80,7 @@ def test_csv_one_row_per_log(run, logs):
     assert float(rows[0]["D_C"]) == pytest.approx(1.0)
     assert rows[1]["D_NC"] == "" and float(rows[1]["D_C"]) == pytest.approx(0.5)
     assert list(rows[0])[:4] == ["file", "schema", "method", "value"]
-    assert set(MEASURE_IDS) <= set(rows[0])
+    assert set(catalogue.ids()) <= set(rows[0])
     one = list(csv.DictReader(io.StringIO(run("-f", "csv", logs["small"]).stdout)))
     assert len(one) == 1
 
@@ -183,10 +183,10 @@ def test_criteria_table_with_sources(run, tmp_path):
     assert result.exit_code == 0
     lines = result.stdout.splitlines()
     assert lines[0].split() == ["id", "region", "unit", "window", "(s)", "iarv", "CFC", "source"]
-    assert len([line for line in lines if line.startswith("D_")]) == 17
+    assert [line.split()[0] for line in lines[1:len(catalogue.ids()) + 1]] == list(catalogue.ids())
     assert "Mertz" in result.stdout and "0.01*" in result.stdout
     _, recs = run.json("--criteria")
-    assert [r["id"] for r in recs] == list(MEASURE_IDS)
+    assert [r["id"] for r in recs] == list(catalogue.ids())
     schema = tmp_path / "s.yaml"
     schema.write_text("segments: {head: {body: h}}\ncriteria: {D_C: {iarv: 75}}\n")
     _, recs = run.json("--criteria", "--schema", schema)

@@ -13,7 +13,7 @@ REGION_OF = {"D_H": "head", "D_NC": "neck", "D_NT": "neck", "D_C": "chest", "D_P
 # By hand: the values of EXPECTED are (rounded) 0.37881, 0.5, 0.66667, 1, 0.2, 0.5, 0.75,
 # 0.5, 0.3, 1.28205, 0.3, 0.5, 0.8, 0.5, 0.625, 0.5, 0.2.
 HAND_MEAN = (0.015 * 50 ** 2.5 / 700 + 0.5 + 2.2 / 3.3 + 1 + 0.2 + 0.5 + 0.75 + 0.5 + 0.3
-             + 5 / 3.9 + 0.3 + 0.5 + 0.8 + 0.5 + 0.625 + 0.5 + 0.2) / 17
+             + 5 / 3.9 + 0.3 + 0.5 + 0.8 + 0.5 + 0.625 + 0.5 + 0.2) / len(EXPECTED)
 HAND_TOP = (5 / 3.9, 1.0, 0.8)  # D_FPL, D_C, D_TR
 HAND = {
     "mean": HAND_MEAN,
@@ -26,7 +26,7 @@ HAND = {
 def test_hand_values_are_what_the_comments_say():
     assert EXPECTED["D_H"] == pytest.approx(0.378807, abs=1e-6)
     assert EXPECTED["D_FPL"] == pytest.approx(1.282051, abs=1e-6)
-    assert HAND_MEAN == pytest.approx(9.502525 / 17, abs=1e-6)
+    assert HAND_MEAN == pytest.approx(9.502525 / len(EXPECTED), abs=1e-6)
 
 
 @pytest.mark.parametrize("method", ["mean", "top3", "quadratic", "max"])
@@ -69,7 +69,7 @@ def test_table_shows_measures_regions_and_aggregate(run, logs):
     assert result.exit_code == 0
     out = result.stdout
     lines = {line.split()[0]: line for line in out.splitlines()[2:] if line.strip().startswith("D_")}
-    assert len(lines) == 17
+    assert set(lines) == set(EXPECTED)  # every measure of the log, each available
     assert "1.000*" in lines["D_C"] and "60.000" in lines["D_C"]
     assert "1.282*" in lines["D_FPL"]
     assert "*" not in lines["D_TR"]  # 0.8 is below the IARV

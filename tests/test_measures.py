@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from injurycli import InjuryError, score_arrays
-from injurycli.core.criteria import MEASURE_IDS
+from injurycli.core import catalogue
 from injurycli.core.errors import InputArrayError
 from injurycli.core.window import window_max
 
@@ -301,5 +301,5 @@ def test_bad_arrays_name_the_field(time):
 
 def test_every_measure_in_the_report_in_table_order(time):
     r = score_arrays(time, {})
-    assert list(r.measures) == list(MEASURE_IDS)
+    assert list(r.measures) == list(catalogue.ids())
     assert r.value is None and all(v is None for v in r.regions.values())

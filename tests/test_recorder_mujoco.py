@@ -14,6 +14,7 @@ mujoco = pytest.importorskip("mujoco")
 import h5py  # noqa: E402
 import yaml  # noqa: E402
 
+from injurycli.core import catalogue  # noqa: E402
 from injurycli.core.errors import InjuryError, MissingDependencyError, SchemaError  # noqa: E402
 from injurycli.engines.loading import load_recorder_schema  # noqa: E402
 from injurycli.engines.mujoco import MujocoRecorder  # noqa: E402
@@ -585,7 +586,7 @@ def test_cmu_recording_scores_all_seventeen_measures(cmu):
     time, segments, joints = rec.inputs()
     report = score_arrays(time, segments, joints)
     values = report.available()
-    assert len(values) == 17, report.to_dict()
+    assert list(values) == list(catalogue.ids()), report.to_dict()  # every measure available
     assert all(np.isfinite(v) and v >= 0 for v in values.values())
     assert not [w for w in report.warnings if "assumed" in w]  # both joint sides were logged
 

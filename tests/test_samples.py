@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from injurycli import score_file
-from injurycli.core.criteria import MEASURE_IDS
+from injurycli.core import catalogue
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 
@@ -22,7 +22,7 @@ def test_samples_carry_their_schema_and_every_measure_is_available(reports):
     for name, r in reports.items():
         assert r.schema == "cmu-humanoid", name
         assert not any("assuming" in w for w in r.warnings), (name, r.warnings)
-        assert [m for m in MEASURE_IDS if not r.measures[m].available] == [], name
+        assert [m for m in catalogue.ids() if not r.measures[m].available] == [], name
 
 
 def test_hdf5_and_csv_of_the_same_fall_score_the_same(reports):

@@ -10,7 +10,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from injurycli.core.criteria import MEASURE_IDS  # noqa: E402
+from injurycli.core import catalogue  # noqa: E402
 from injurycli.apps.study import Fall, FallSimulator, draw_falls, run_study, write_plots, write_tables  # noqa: E402
 
 # In the T-pose the CMU humanoid faces world -y with its left hand towards +x, so
@@ -60,8 +60,8 @@ def test_facing_directions_of_the_t_pose():
 
 def test_every_measure_is_available_on_a_cmu_fall(falls):
     r = falls["head3"]
-    assert all(r.measures[m].available for m in MEASURE_IDS), {
-        m: r.measures[m].reason for m in MEASURE_IDS if not r.measures[m].available}
+    assert all(r.measures[m].available for m in catalogue.ids()), {
+        m: r.measures[m].reason for m in catalogue.ids() if not r.measures[m].available}
 
 
 def test_head_first_makes_neck_compression_the_largest_measure(falls):
@@ -89,7 +89,7 @@ def test_study_writes_logs_tables_and_plots(tmp_path):
     rows = list(csv.DictReader(trials_csv.open()))
     assert [float(r["height_m"]) for r in rows] == pytest.approx([f.height for f in falls], rel=1e-5)
     for row in rows:
-        values = [float(row[m]) for m in MEASURE_IDS if row[m]]
+        values = [float(row[m]) for m in catalogue.ids() if row[m]]
         assert float(row["D_AVG"]) == pytest.approx(np.mean(values), rel=1e-5)
         assert float(row["max"]) == pytest.approx(max(values), rel=1e-5)
     summary = {r["measure"]: r for r in csv.DictReader(summary_csv.open())}

@@ -39,7 +39,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from injurycli.core.criteria import MEASURE_IDS
+from injurycli.core import catalogue
 from injurycli.core.errors import InjuryError, MissingDependencyError
 from injurycli.core.report import Report
 
@@ -93,8 +93,8 @@ class StudyResult:
     trials: list[Trial] = field(default_factory=list)
 
     def measure_table(self) -> np.ndarray:
-        """(n_trials, 17) array of measure values (NaN where unavailable)."""
-        return np.array([[_nan(t.report.measures[m].value) for m in MEASURE_IDS]
+        """(n_trials, n_measures) array of measure values (NaN where unavailable)."""
+        return np.array([[_nan(t.report.measures[m].value) for m in catalogue.ids()]
                          for t in self.trials], dtype=float)
 
     def davg(self) -> np.ndarray:
@@ -110,7 +110,7 @@ class StudyResult:
         where it is available, or None where it never is."""
         table = self.measure_table()
         out: dict[str, tuple[float, float, float, float, int] | None] = {}
-        for k, mid in enumerate([*MEASURE_IDS, "D_AVG"]):
+        for k, mid in enumerate([*catalogue.ids(), "D_AVG"]):
             col = self.davg() if mid == "D_AVG" else table[:, k]
             col = col[np.isfinite(col)]
             sd = float(col.std(ddof=1)) if col.size > 1 else 0.0
@@ -293,13 +293,13 @@ def write_tables(result: StudyResult, out: Path) -> tuple[Path, Path]:
     with trials_path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["trial", "height_m", "rot_x_deg", "rot_z_deg", "D_AVG", "top3", "quadratic",
-                    "max", *MEASURE_IDS])
+                    "max", *catalogue.ids()])
         for t in result.trials:
             agg = t.report.aggregates
             w.writerow([t.index, _fmt(t.fall.height), _fmt(math.degrees(t.fall.rot_x)),
                         _fmt(math.degrees(t.fall.rot_z)), _fmt(agg["mean"]), _fmt(agg["top3"]),
                         _fmt(agg["quadratic"]), _fmt(agg["max"]),
-                        *(_fmt(t.report.measures[m].value) for m in MEASURE_IDS)])
+                        *(_fmt(t.report.measures[m].value) for m in catalogue.ids())])
     with summary_path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["measure", "mean", "std", "min", "max", "n"])
@@ -337,13 +337,13 @@ def write_plots(result: StudyResult, out: Path) -> list[Path]:
 
     stats = result.stats()
     fig, ax = plt.subplots(figsize=(8, 4), dpi=110)
-    x = np.arange(len(MEASURE_IDS))
-    mean = [stats[m][0] if stats[m] else 0.0 for m in MEASURE_IDS]
-    std = [stats[m][1] if stats[m] else 0.0 for m in MEASURE_IDS]
+    x = np.arange(len(catalogue.ids()))
+    mean = [stats[m][0] if stats[m] else 0.0 for m in catalogue.ids()]
+    std = [stats[m][1] if stats[m] else 0.0 for m in catalogue.ids()]
     below = np.minimum(std, mean)  # measures are >= 0: keep the bars' spread above zero
     ax.bar(x, mean, yerr=[below, std], capsize=3, color="#4a7ab5")
     ax.axhline(1.0, color="#b33", lw=1, ls="--", label="IARV (1.0)")
-    ax.set_xticks(x, MEASURE_IDS, rotation=60)
+    ax.set_xticks(x, catalogue.ids(), rotation=60)
     ax.set_ylabel("mean measure (± 1 s.d.)")
     ax.set_title(f"Mean of each measure over {len(result.trials)} falls")
     ax.legend()

@@ -25,7 +25,8 @@ import click
 
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core.criteria import MEASURE_IDS, REGIONS, apply_overrides, default_criteria
+from injurycli.core import catalogue
+from injurycli.core.criteria import apply_overrides, default_criteria
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.files.readers import display_name
 from injurycli.cli import render
@@ -75,7 +76,7 @@ class Threshold:
 
 def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequence[str]) -> list[Threshold]:
     out = []
-    known = [*MEASURE_IDS, *REGIONS, *AGGREGATES, "any"]
+    known = [*catalogue.ids(), *catalogue.regions(), *AGGREGATES, "any"]
     for text in values:
         target, sep, number = text.rpartition("=")
         target = target.strip() if sep else None
@@ -125,7 +126,7 @@ def _tested(record: dict[str, Any], th: Threshold) -> tuple[str | None, float]:
         if value is None:
             raise Unevaluable(f"the {method} aggregate has no value (no measure is available)")
         return None, value
-    if th.target in REGIONS:
+    if th.target in catalogue.regions():
         value = record["regions"].get(th.target)
         if value is None:
             in_region = [mid for mid, m in measures.items() if m.get("region") == th.target]

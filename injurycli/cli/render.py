@@ -16,7 +16,8 @@ import json
 from typing import Any, Iterable, Mapping, Sequence
 
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core.criteria import MEASURE_IDS, REGIONS, Criterion
+from injurycli.core import catalogue
+from injurycli.core.criteria import Criterion
 
 Record = Mapping[str, Any]
 
@@ -95,7 +96,7 @@ def csv_header(check: bool = False) -> list[str]:
     """
     if check:
         return ["file", "schema", "ok", "samples", "duration", "max_step", "warnings", "error"]
-    return (["file", "schema", "method", "value", *AGGREGATES, *REGIONS, *MEASURE_IDS]
+    return (["file", "schema", "method", "value", *AGGREGATES, *catalogue.regions(), *catalogue.ids()]
             + ["warnings", "error"])
 
 
@@ -121,8 +122,8 @@ def csv_row(record: Record, check: bool = False) -> list[str]:
         regions = record.get("regions") or {}
         measures = record.get("measures") or {}
         cells = [record.get("file"), record.get("schema"), agg.get("method"), agg.get("value"),
-                 *(aggregates.get(a) for a in AGGREGATES), *(regions.get(r) for r in REGIONS),
-                 *((measures.get(m) or {}).get("value") for m in MEASURE_IDS)]
+                 *(aggregates.get(a) for a in AGGREGATES), *(regions.get(r) for r in catalogue.regions()),
+                 *((measures.get(m) or {}).get("value") for m in catalogue.ids())]
     cells += ["; ".join(record.get("warnings") or []), record.get("error")]
     return [_cell(c) for c in cells]
 

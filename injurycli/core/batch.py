@@ -14,15 +14,18 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core import catalogue
+from injurycli.core.catalogue import Measure
+from injurycli.core.character import Character
 from injurycli.core.criteria import Criterion, apply_overrides, with_filter
 from injurycli.core.errors import InjuryError, InputArrayError
-from injurycli.core.hic import hic as hic_of
 from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment, as_joint, as_segment
-from injurycli.core.measures import QUANTITIES, Character, Unavailable, assumed_note, joint_notes
-from injurycli.core.report import Report
-from injurycli.core.scoring import (DISABLED, HicMode, build_report, character_arrays, check_options,
-                                    empty_result, fill_result, require_all_available, score_arrays,
-                                    short_log_warning)
+from injurycli.core.reasons import DISABLED
+from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode, Options
+from injurycli.core.report import MeasureResult, Report
+from injurycli.core.scoring import (build_report, character_arrays, check_options, empty_result,
+                                    fill_result, one_sided_notes, one_sided_warnings,
+                                    require_all_available, score_arrays, short_log_warning)
 from injurycli.core.window import check_time, window_max_rows
 
 CHUNK_SAMPLES = 1 << 18
@@ -162,38 +165,42 @@ def _score_rows(character: Character, rows: int, table: Iterable[Criterion], hic
                 aggregate: str) -> list[Report]:
     t = character.time
     table = tuple(table)
-    results: list[dict[str, Any]] = [{} for _ in range(rows)]
+    results: list[dict[str, MeasureResult]] = [{} for _ in range(rows)]
     warnings: list[list[str]] = [[] for _ in range(rows)]
     for c in table:
-        reason = DISABLED if not c.enabled else None
-        v = None
-        if reason is None:
-            try:
-                v = QUANTITIES[c.quantity](character, c.side).reshape(rows, t.size)
-            except Unavailable as exc:
-                reason = str(exc)
-        if v is None:
+        measure = catalogue.get(c.id)
+        why = DISABLED if not c.enabled else measure.needs.missing(character)
+        if why is not None:
             for b in range(rows):
                 results[b][c.id] = empty_result(c)
-                results[b][c.id].reason = reason
+                results[b][c.id].why = why
             continue
-        if c.unit == "HIC" and hic == "standard":
-            found = [hic_of(t, v[b], c.window) for b in range(rows)]
-            peaks = [h.value for h in found]
-            spans = [(h.t1, h.t2) for h in found]
-            short = False
-        else:
-            average, t0, short = window_max_rows(t, v, c.window)
-            # Python floats, as the single-log path computes the fixed form's power.
-            peaks = [c.window * float(a) ** 2.5 if c.unit == "HIC" else float(a) for a in average]
-            spans = [(s, s + c.window) for s in t0]
-        notes = joint_notes(character, c.quantity, c.side)
+        v = measure.signal(character).reshape(rows, t.size)
+        peaks, spans, short = _reduce_rows(measure, c, t, v, Options(hic=hic))  # type: ignore[arg-type]
+        notes = one_sided_notes(character, measure)
         for b in range(rows):
             r = empty_result(c)
             fill_result(r, c, float(peaks[b]), spans[b])
-            r.notes = list(notes)
+            r.remarks = list(notes)
             results[b][c.id] = r
-            if short:
+            if short[b]:
                 warnings[b].append(short_log_warning(c, float(t[-1] - t[0])))
-    assumed = [assumed_note(role, j) for role, j in character.joints.items() if j.assumed]
+    assumed = one_sided_warnings(character)
     return [build_report(results[b], table, aggregate, warnings[b] + assumed) for b in range(rows)]
+
+
+def _reduce_rows(measure: Measure, c: Criterion, t: np.ndarray, v: np.ndarray, options: Options
+                 ) -> tuple[list[float], list[tuple[float, float]], list[bool]]:
+    """Each rollout's peak (in the measure's unit), its window and whether the log is short.
+
+    The windowed average and the fixed HIC take all rows in one pass; any other
+    reduction (the standard HIC, whose exact search prunes per signal) runs per row.
+    """
+    rows = v.shape[0]
+    if measure.reduction is WINDOW_AVERAGE or (measure.reduction is HIC and options.hic == "fixed"):
+        average, t0, short = window_max_rows(t, v, c.window)
+        # Python floats, as the single-log path computes the fixed form's power.
+        peaks = [c.window * float(a) ** 2.5 if measure.reduction is HIC else float(a) for a in average]
+        return peaks, [(s, s + c.window) for s in t0], [short] * rows
+    found = [measure.reduction(t, v[b], c.window, options) for b in range(rows)]
+    return [p.value for p in found], [(p.t0, p.t1) for p in found], [p.short for p in found]

@@ -1,6 +1,6 @@
-"""The criteria table: each measure's region, quantity, unit, window, IARV and source.
+"""The criteria in force: each measure's window, IARV and whether it is enabled.
 
-The default table ships as ``injurycli/data/criteria.toml`` and is read once.
+The defaults come from the measure catalogue (:mod:`injurycli.core.catalogue`).
 A schema (or a caller) may override ``window`` and ``iarv`` per measure, or set
 ``enabled: false`` to leave a measure out.
 """
@@ -8,40 +8,35 @@ A schema (or a caller) may override ``window`` and ``iarv`` per measure, or set
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from importlib import resources
 from typing import Any, Mapping
 
+from injurycli.core import catalogue
 from injurycli.core.errors import CriteriaError
-
-REGIONS: tuple[str, ...] = ("head", "neck", "chest", "pelvis", "arms", "legs", "feet")
-"""The body regions of paper Table 1, in report order."""
 
 
 @dataclass(frozen=True)
 class Criterion:
-    """One injury measure of the table.
+    """One measure's criteria in force.
 
     Attributes
     ----------
     id : str
-        The paper's measure id, e.g. ``"D_NC"``.
+        The measure id, e.g. ``"D_NC"``.
     region : str
-        One of :data:`REGIONS`.
-    quantity : str
-        Name of the function in :mod:`injurycli.core.measures` giving v(t).
-    side : str or None
-        ``"l"`` or ``"r"`` for paired measures.
+        The measure's region (see :func:`injurycli.core.catalogue.regions`).
     unit : str
-        Unit of v(t) and of ``iarv``: ``"g"``, ``"kN"`` or ``"HIC"``.
+        Unit of the peak and of ``iarv``: ``"g"``, ``"kN"`` or ``"HIC"``.
     window : float, s
         Window length w (for ``D_H`` the HIC's longest window).
     iarv : float
         The injury assessment reference value c, in ``unit``.
     enabled : bool
         False when a schema or caller disabled the measure.
+    window_estimated : bool
+        The default window was estimated (paper Table 1, ``*``).
+    description, source : str
     cfc : float or None, Hz
         The channel frequency class of the measure's inputs (SAE J211-1).
     filter : float or None, Hz
@@ -51,11 +46,9 @@ class Criterion:
 
     id: str
     region: str
-    quantity: str
     unit: str
     window: float
     iarv: float
-    side: str | None = None
     enabled: bool = True
     window_estimated: bool = False
     description: str = ""
@@ -64,23 +57,37 @@ class Criterion:
     filter: float | None = None
 
 
-@lru_cache(maxsize=1)
 def default_criteria() -> tuple[Criterion, ...]:
-    """Return the default criteria table (paper Table 1), read once from package data.
+    """Return the default criteria of every measure of the catalogue, in report order.
 
     Examples
     --------
     >>> table = default_criteria()
-    >>> len(table), table[0].id, table[0].iarv
-    (17, 'D_H', 700.0)
+    >>> table[0].id, table[0].iarv, len(table) == len(catalogue.ids())
+    ('D_H', 700.0, True)
     """
-    text = resources.files("injurycli").joinpath("data/criteria.toml").read_text("utf-8")
-    rows = tomllib.loads(text)["measure"]
-    return tuple(Criterion(**row) for row in rows)
+    return _defaults(catalogue.version())
 
 
-MEASURE_IDS: tuple[str, ...] = tuple(c.id for c in default_criteria())
-"""All measure ids in table order."""
+@lru_cache(maxsize=4)
+def _defaults(version: int) -> tuple[Criterion, ...]:
+    out = []
+    for m in catalogue.measures():
+        d = m.defaults
+        out.append(Criterion(m.id, m.region, m.unit, float(d.window), float(d.iarv),
+                             window_estimated=d.window_estimated, description=d.description,
+                             source=d.source, cfc=None if d.cfc is None else float(d.cfc)))
+    return tuple(out)
+
+
+def __getattr__(name: str) -> Any:
+    """``MEASURE_IDS`` and ``REGIONS``, derived from the catalogue when asked for."""
+    if name == "MEASURE_IDS":
+        return catalogue.ids()
+    if name == "REGIONS":
+        return catalogue.regions()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 OVERRIDE_KEYS = ("window", "iarv", "enabled", "filter")
 

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 
 from injurycli.core.criteria import Criterion
 from injurycli.core.errors import InputArrayError
-from injurycli.core.measures import Character
+from injurycli.core.character import Character
 
 J211_FACTOR = 2.0775
 """wd = 2 pi CFC J211_FACTOR (SAE J211-1 Appendix C)."""

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from injurycli.core.errors import InputArrayError
-from injurycli.core.window import WINDOW_RTOL, check_time, cumulative_integral, window_max
+from injurycli.core.window import WINDOW_RTOL, check_time, cumulative_integral, window_max_checked
 
 HIC15 = 0.015
 """Longest window of HIC15, s (FMVSS 208; IARV 700)."""
@@ -101,11 +101,18 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
         raise InputArrayError("resultant acceleration must be finite and >= 0", key="acceleration")
     if not window > 0:
         raise InputArrayError(f"window must be > 0, found {window}", key="window")
-    if mode == "fixed":
-        r = window_max(t, a, window)
-        return HicResult(window * r.average ** 2.5, r.t0, r.t1, r.short)
-    if mode != "standard":
+    if mode not in ("standard", "fixed"):
         raise InputArrayError(f"unknown HIC mode {mode!r} (known: standard, fixed)", key="hic")
+    return hic_checked(t, a, window, mode)
+
+
+def hic_checked(t: np.ndarray, a: np.ndarray, window: float,
+                mode: Literal["standard", "fixed"] = "standard") -> HicResult:
+    """:func:`hic` of inputs already checked: ``t`` (N,) float s, finite and strictly
+    increasing; ``a`` (N,) float g, finite and >= 0; ``window`` > 0 s; ``mode`` known."""
+    if mode == "fixed":
+        r = window_max_checked(t, a, window)
+        return HicResult(window * r.average ** 2.5, r.t0, r.t1, r.short)
     return _hic_standard(t, a, window)
 
 

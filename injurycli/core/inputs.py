@@ -13,22 +13,7 @@ from typing import Any, Literal, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-SEGMENT_ROLES: tuple[str, ...] = (
-    "head", "chest", "pelvis",
-    "lower_arm_l", "lower_arm_r", "hand_l", "hand_r",
-    "upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r",
-    "foot_l", "foot_r",
-)
-"""The segment roles of the model (SPEC §4)."""
-
-JOINT_ROLES: dict[str, tuple[str, str]] = {
-    "neck": ("chest", "head"),
-    "wrist_l": ("lower_arm_l", "hand_l"),
-    "wrist_r": ("lower_arm_r", "hand_r"),
-    "ankle_l": ("lower_leg_l", "foot_l"),
-    "ankle_r": ("lower_leg_r", "foot_r"),
-}
-"""The joint roles of the model, each with its (parent, child) segment roles."""
+from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES  # noqa: F401  (re-exported)
 
 AccelerationKind = Literal["proper", "kinematic"]
 QuaternionOrder = Literal["wxyz", "xyzw"]

@@ -9,8 +9,9 @@ the episode. A batch of B characters (a leading axis on every input) is
 scored in one vectorised update, which is how vector environments and
 controller optimisers use it.
 
-The signals are the measures' own quantities (:data:`injurycli.core.measures.QUANTITIES`),
-so every measure means here exactly what it means offline.
+The signals are the measures' own (:mod:`injurycli.core.catalogue`), and so are
+their needs and reasons, so every measure means here exactly what it means offline.
+Of the reductions, the two built in (the windowed average and the HIC) run online.
 """
 
 from __future__ import annotations
@@ -21,19 +22,22 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core import catalogue
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core.criteria import REGIONS, Criterion, apply_overrides
+from injurycli.core.catalogue import Measure, axis_frame_segment
+from injurycli.core.character import Character, JointArrays, SegmentArrays
+from injurycli.core.criteria import Criterion, apply_overrides
 from injurycli.core.errors import InjuryError, InputArrayError
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
                                    QuaternionOrder, Segment, as_joint, as_segment)
-from injurycli.core.measures import (QUANTITIES, Character, JointArrays, SegmentArrays,
-                                     Unavailable, assumed_note, joint_notes)
 from injurycli.core.online import Ring, RunningHic, RunningWindows
+from injurycli.core.reasons import DISABLED, Reason
+from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode
 from injurycli.core.report import Report
 from injurycli.core.rotation import to_wxyz
-from injurycli.core.scoring import (DISABLED, HicMode, build_report, check_options, empty_result,
-                                    fill_result, joint_constants, known_role, segment_constants,
-                                    short_log_warning, unit_rows)
+from injurycli.core.scoring import (build_report, check_options, empty_result, fill_result,
+                                    joint_constants, known_role, one_sided_notes, one_sided_warnings,
+                                    segment_constants, short_log_warning, unit_rows)
 
 SEGMENT_CHANNELS = ("acceleration", "orientation")
 JOINT_CHANNELS = ("force_on_parent", "force_on_child", "axis_world")
@@ -184,7 +188,14 @@ class Monitor:
                        for role, j in (joints or {}).items()
                        if known_role(role, JOINT_ROLES, "joint") is None}
         self.on_event = on_event
-        self._levels = _levels(levels, self.ids, REGIONS)
+        online = (WINDOW_AVERAGE, HIC)
+        offline = [c.id for c in self.table if c.enabled and catalogue.get(c.id).reduction not in online]
+        if offline:
+            raise InjuryError(f"measure {offline[0]}'s reduction "
+                              f"{catalogue.get(offline[0]).reduction.name!r} cannot run online",
+                              key=f"criteria.{offline[0]}")
+        self.regions = catalogue.regions()
+        self._levels = _levels(levels, self.ids, self.regions)
         self._started = False
         self._cache: tuple[np.ndarray, ...] | None = None
 
@@ -192,25 +203,22 @@ class Monitor:
 
     def _start(self, fed: frozenset[tuple[str, str]], character: Character) -> None:
         self._fed = fed
-        self._reasons: dict[str, str] = {}
-        reads = _Reads(character.time, character.segments, character.joints)
+        self._reasons: dict[str, Reason] = {}
         live: list[Criterion] = []
         for c in self.table:
-            if not c.enabled:
-                self._reasons[c.id] = DISABLED
-                continue
-            try:
-                QUANTITIES[c.quantity](reads, c.side)
-            except Unavailable as exc:
-                self._reasons[c.id] = str(exc)
-                continue
-            live.append(c)
+            why = DISABLED if not c.enabled else catalogue.get(c.id).needs.missing(character)
+            if why is not None:
+                self._reasons[c.id] = why
+            else:
+                live.append(c)
         self._live = live
-        self._reads = reads.reads  # the channels the live measures read: convert only those
-        self._notes = {c.id: joint_notes(character, c.quantity, c.side) for c in live}
-        self._warn_assumed = [assumed_note(role, j) for role, j in character.joints.items() if j.assumed]
+        self._measures = [catalogue.get(c.id) for c in live]
+        # The channels the live measures read: convert only those.
+        self._reads = {r for m in self._measures for r in _reads(m, character)}
+        self._notes = {c.id: one_sided_notes(character, m) for c, m in zip(live, self._measures)}
+        self._warn_assumed = one_sided_warnings(character)
         self.ring = Ring(self.batch, max(1, len(live)))
-        hic_std = [k for k, c in enumerate(live) if c.unit == "HIC" and self.hic == "standard"]
+        hic_std = [k for k, m in enumerate(self._measures) if m.reduction is HIC and self.hic == "standard"]
         windowed = [k for k in range(len(live)) if k not in hic_std]
         self._windowed = np.array(windowed, dtype=np.int64)
         self._windows = RunningWindows(self.ring, self._windowed,
@@ -219,10 +227,10 @@ class Monitor:
         self._cols = np.array([self.ids.index(c.id) for c in live], dtype=np.int64)
         self._length = np.array([c.window for c in live])
         self._iarv = np.array([c.iarv for c in live])
-        self._fixed_hic = np.array([live[k].unit == "HIC" for k in windowed], dtype=bool)
-        self._member = np.array([[c.region == r for c in live] for r in REGIONS], dtype=bool)
+        self._fixed_hic = np.array([self._measures[k].reduction is HIC for k in windowed], dtype=bool)
+        self._member = np.array([[c.region == r for c in live] for r in self.regions], dtype=bool)
         self._crossed_m = np.zeros((self.batch, len(self.ids), self._levels[0].shape[1]), dtype=bool)
-        self._crossed_r = np.zeros((self.batch, len(REGIONS), self._levels[0].shape[1]), dtype=bool)
+        self._crossed_r = np.zeros((self.batch, len(self.regions), self._levels[0].shape[1]), dtype=bool)
         self._started = True
 
     def reset(self, mask: ArrayLike | None = None) -> None:
@@ -278,7 +286,7 @@ class Monitor:
             raise InputArrayError(f"channels differ from the first update's: expected "
                                   f"{_listing(self._fed)}, found {_listing(fed)}", key="update")
         if self._live:
-            values = np.stack([QUANTITIES[c.quantity](character, c.side) for c in self._live],
+            values = np.stack([m.signal(character) for m in self._measures],
                               axis=-1).reshape(self.batch, n, len(self._live))
         else:
             values = np.zeros((self.batch, n, 1))
@@ -399,8 +407,8 @@ class Monitor:
         """Every character's measures, regions and aggregates on its samples so far."""
         value, peak, window, short = self._current()
         live = [self.ids.index(c.id) for c in self._live] if self._started else []
-        by_region = self._regions(value) if self._started else np.full((self.batch, len(REGIONS)), np.nan)
-        regions = {r: by_region[:, k] for k, r in enumerate(REGIONS)}
+        by_region = self._regions(value) if self._started else np.full((self.batch, len(self.regions)), np.nan)
+        regions = {r: by_region[:, k] for k, r in enumerate(self.regions)}
         aggs = {name: (fn(value[:, live]) if live else np.full(self.batch, np.nan))
                 for name, fn in AGGREGATES.items()}
         samples = self.ring.count() if self._started else np.zeros(self.batch, dtype=np.int64)
@@ -431,12 +439,12 @@ class Monitor:
         for i, c in enumerate(self.table):
             r = empty_result(c)
             if c.id in self._reasons:
-                r.reason = self._reasons[c.id]
+                r.why = self._reasons[c.id]
             else:
                 if short[character, i]:
                     warnings.append(short_log_warning(c, duration))
                 fill_result(r, c, float(peak[character, i]), tuple(window[character, i]))
-                r.notes = list(self._notes[c.id])
+                r.remarks = list(self._notes[c.id])
             results[c.id] = r
         return build_report(results, self.table, self.aggregate, warnings + self._warn_assumed,
                             file, schema)
@@ -448,7 +456,7 @@ class Monitor:
         by_region = self._regions(value)
         for kind, names, vals, crossed, table in (
                 ("measure", self.ids, value, self._crossed_m, levels[0]),
-                ("region", REGIONS, by_region, self._crossed_r, levels[1])):
+                ("region", self.regions, by_region, self._crossed_r, levels[1])):
             hit = (vals[:, :, None] >= table[None, :, :]) & ~crossed
             if not hit.any():
                 continue
@@ -462,24 +470,17 @@ class Monitor:
         return events
 
 
-class _Reads(Character):
-    """A character that notes which channels the measures read."""
-
-    def __init__(self, *args: Any) -> None:
-        super().__init__(*args)
-        self.reads: set[tuple[str, str]] = set()
-
-    def acceleration(self, role: str) -> np.ndarray:
-        self.reads.add((role, "acceleration"))
-        return super().acceleration(role)
-
-    def orientation(self, role: str) -> np.ndarray:
-        self.reads.add((role, "orientation"))
-        return super().orientation(role)
-
-    def joint(self, role: str) -> JointArrays:
-        self.reads.add((role, "joint"))
-        return super().joint(role)
+def _reads(measure: Measure, character: Character) -> set[tuple[str, str]]:
+    """The (role, channel) pairs a measure whose needs ``character`` meets reads."""
+    needs = measure.needs
+    out = {(role, "acceleration") for role in needs.acceleration}
+    out |= {(role, "orientation") for role in needs.orientation}
+    out |= {(role, "joint") for role in needs.joints + needs.joint_axis}
+    for role in needs.joint_axis:
+        joint = character.joints[role]
+        if joint.axis_world is None:
+            out.add((axis_frame_segment(role, joint.axis_frame), "orientation"))
+    return out
 
 
 def _levels(levels: Levels, ids: Sequence[str], regions: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:

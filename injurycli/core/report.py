@@ -9,6 +9,7 @@ import numpy as np
 
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.hic import hic_mean
+from injurycli.core.reasons import Note, Reason
 
 
 @dataclass
@@ -20,7 +21,7 @@ class MeasureResult:
     id, region : str
         The measure id (``"D_NC"``) and its region (``"neck"``).
     available : bool
-        False when the character lacks what the measure needs (``reason`` says
+        False when the character lacks what the measure needs (``why`` says
         what) or the measure was disabled.
     value : float or None
         The normalised measure D (1.0 is the IARV).
@@ -33,8 +34,11 @@ class MeasureResult:
         Where the peak is: ``(t0, t0 + w)``, or HIC's ``(t1, t2)``.
     iarv, window_length : float
         The IARV c and the window length w (s) used.
-    notes : list of str
-        Remarks on this measure (assumed forces, coarse sampling).
+    why : Reason or None
+        Why the measure is not available (its code and fields); ``reason`` is its text.
+    remarks : list of Note
+        Remarks on this measure (assumed forces, coarse sampling): their codes
+        and fields; ``notes`` is their text.
     signal : (N,) float or None
         The measure's quantity v(t) in ``unit`` (|a_head| in g for ``D_H``), at the
         report's ``time``; kept only when scoring was asked to keep signals. Not
@@ -50,8 +54,8 @@ class MeasureResult:
     value: float | None = None
     peak: float | None = None
     window: tuple[float, float] | None = None
-    reason: str | None = None
-    notes: list[str] = field(default_factory=list)
+    why: Reason | None = None
+    remarks: list[Note] = field(default_factory=list)
     signal: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def window_average(self) -> float | None:
@@ -78,10 +82,22 @@ class MeasureResult:
         assert self.window is not None
         return hic_mean(value, self.window[1] - self.window[0])
 
+    @property
+    def notes(self) -> list[str]:
+        """The remarks as people read them (a new list: add a remark to ``remarks``)."""
+        return [n.message() for n in self.remarks]
+
+    @property
+    def reason(self) -> str | None:
+        """Why the measure is not available, as people read it (None if it is)."""
+        return None if self.why is None else self.why.message()
+
     def to_dict(self) -> dict[str, Any]:
-        """Return the JSON form of SPEC §8."""
+        """Return the JSON form of docs/model.md, "Output": ``reason`` for people,
+        ``reason_code`` (and ``note_codes``) for programs."""
         if not self.available:
-            return {"value": None, "region": self.region, "available": False, "reason": self.reason}
+            return {"value": None, "region": self.region, "available": False, "reason": self.reason,
+                    "reason_code": None if self.why is None else self.why.code}
         out: dict[str, Any] = {
             "value": self.value,
             "region": self.region,
@@ -92,8 +108,9 @@ class MeasureResult:
             "iarv": self.iarv,
             "available": True,
         }
-        if self.notes:
+        if self.remarks:
             out["notes"] = list(self.notes)
+            out["note_codes"] = [n.code for n in self.remarks]
         return out
 
 

@@ -5,25 +5,25 @@ No files, no click, no h5py: this module and those it imports are pure numpy.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Literal, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core import catalogue
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
-from injurycli.core.criteria import REGIONS, Criterion, apply_overrides, with_filter
+from injurycli.core.catalogue import Measure
+from injurycli.core.character import Character, JointArrays, SegmentArrays
+from injurycli.core.criteria import Criterion, apply_overrides, with_filter
 from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
 from injurycli.core.filters import FilteredViews
-from injurycli.core.hic import hic as hic_of
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
-                              QuaternionOrder, Segment, as_joint, as_segment, as_series)
-from injurycli.core.measures import (QUANTITIES, Character, JointArrays, SegmentArrays,
-                                Unavailable, assumed_note, joint_notes)
+                                   QuaternionOrder, Segment, as_joint, as_segment, as_series)
+from injurycli.core.reasons import DISABLED, Note
+from injurycli.core.reduction import HIC_MODES, HicMode, Options
 from injurycli.core.report import MeasureResult, Report
 from injurycli.core.rotation import to_wxyz
-from injurycli.core.window import WINDOW_RTOL, check_time, window_max
-
-HicMode = Literal["standard", "fixed"]
+from injurycli.core.window import WINDOW_RTOL, check_time
 
 
 def score_arrays(
@@ -110,9 +110,10 @@ def score_arrays(
     check_windows(criteria, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
-    results = {c.id: score_measure(filtered.view(c, notes), c, hic, notes, keep_signal=keep_signals)
-               for c in table}
-    notes.extend(assumed_note(role, j) for role, j in character.joints.items() if j.assumed)
+    options = Options(hic=hic)
+    results = {c.id: score_measure(filtered.view(c, notes), catalogue.get(c.id), c, options, notes,
+                                   keep_signal=keep_signals) for c in table}
+    notes.extend(one_sided_warnings(character))
     report = build_report(results, table, aggregate, notes, file, schema)
     if keep_signals:
         report.time = character.time
@@ -126,8 +127,20 @@ def build_report(results: Mapping[str, MeasureResult], table: Iterable[Criterion
     """A :class:`Report` from its measures: regions and aggregates over the available ones."""
     values = {k: m.value for k, m in results.items() if m.available}
     region_of = {c.id: c.region for c in table}
-    return Report(dict(results), regions(values, region_of, REGIONS), aggregates(values.values()),
-                  aggregate, warnings, file, schema)
+    return Report(dict(results), regions(values, region_of, catalogue.regions()),
+                  aggregates(values.values()), aggregate, warnings, file, schema)
+
+
+def one_sided_warnings(character: Character) -> list[str]:
+    """The report's warnings for joints given with one force side (the other assumed)."""
+    return [Note("one-sided-joint", role, side=j.assumed).message()
+            for role, j in character.joints.items() if j.assumed]
+
+
+def one_sided_notes(character: Character, measure: Measure) -> list[Note]:
+    """The notes of a measure that reads a joint given with one force side."""
+    return [Note("one-sided-joint", role, side=character.joints[role].assumed)
+            for role in measure.needs.joints if character.joints[role].assumed]
 
 
 def check_options(aggregate: str, hic: str) -> None:
@@ -135,8 +148,8 @@ def check_options(aggregate: str, hic: str) -> None:
     if aggregate not in AGGREGATES:
         raise InjuryError(f"unknown aggregate {aggregate!r} (known: {', '.join(AGGREGATES)})",
                           key="aggregate")
-    if hic not in ("standard", "fixed"):
-        raise InjuryError(f"unknown HIC form {hic!r} (known: standard, fixed)", key="hic")
+    if hic not in HIC_MODES:
+        raise InjuryError(f"unknown HIC form {hic!r} (known: {', '.join(HIC_MODES)})", key="hic")
 
 
 def check_windows(criteria: Mapping[str, Mapping[str, Any]] | None, time: np.ndarray) -> None:
@@ -160,49 +173,36 @@ def check_windows(criteria: Mapping[str, Mapping[str, Any]] | None, time: np.nda
 
 def require_all_available(report: Report) -> None:
     """Raise :class:`InjuryError` if a measure that is not disabled is unavailable."""
-    missing = [m for m in report.measures.values() if not m.available and m.reason != DISABLED]
+    missing = [m for m in report.measures.values() if not m.available and m.why != DISABLED]
     if missing:
         more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
         raise InjuryError(f"measure {missing[0].id} is not available: {missing[0].reason}{more}",
                           file=report.file)
 
 
-DISABLED = "disabled in criteria"
-
-
-def score_measure(character: Character, criterion: Criterion, hic: HicMode,
+def score_measure(character: Character, measure: Measure, criterion: Criterion, options: Options,
                   warnings: list[str], *, keep_signal: bool = False) -> MeasureResult:
-    """Compute one measure of the table for a checked character.
+    """Compute one measure for a checked character, with the criteria in force.
 
     Short-log warnings are appended to ``warnings``; with ``keep_signal`` the
     quantity v(t) is kept as ``MeasureResult.signal``.
     """
     result = empty_result(criterion)
-    if not criterion.enabled:
-        result.reason = DISABLED
-        return result
-    try:
-        v = QUANTITIES[criterion.quantity](character, criterion.side)
-    except Unavailable as exc:
-        result.reason = str(exc)
+    result.why = DISABLED if not criterion.enabled else measure.needs.missing(character)
+    if result.why is not None:
         return result
     t = character.time
-    if criterion.unit == "HIC":
-        h = hic_of(t, v, criterion.window, hic)
-        peak, window, short = h.value, (h.t1, h.t2), h.short
-    else:
-        w = window_max(t, v, criterion.window)
-        peak, window, short = w.average, (w.t0, w.t1), w.short
-    if short:
+    v = measure.signal(character)
+    peak = measure.reduction(t, v, criterion.window, options)
+    if peak.short:
         warnings.append(short_log_warning(criterion, float(t[-1] - t[0])))
-    fill_result(result, criterion, float(peak), window)
-    result.notes = joint_notes(character, criterion.quantity, criterion.side)
+    fill_result(result, criterion, peak.value, (peak.t0, peak.t1))
+    result.remarks = one_sided_notes(character, measure)
     if keep_signal:
         result.signal = v
     if criterion.filter is not None:
-        result.notes.append(f"inputs filtered with CFC {criterion.filter:g} (SAE J211-1)"
-                            if character.filtered == criterion.filter else
-                            f"not filtered: the sampling is too coarse for CFC {criterion.filter:g}")
+        code = "filtered" if character.filtered == criterion.filter else "not-filtered"
+        result.remarks.append(Note(code, cfc=criterion.filter))
     return result
 
 

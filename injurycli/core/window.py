@@ -160,6 +160,12 @@ def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
         raise InputArrayError(f"expected shape {t.shape}, found {v.shape}", key="values")
     if not window > 0:
         raise InputArrayError(f"window must be > 0, found {window}", key="window")
+    return window_max_checked(t, v, window)
+
+
+def window_max_checked(t: np.ndarray, v: np.ndarray, window: float) -> WindowMax:
+    """:func:`window_max` of inputs already checked: ``t`` (N,) float s, finite and
+    strictly increasing, ``v`` (N,) float, ``window`` > 0 s (the scoring core's case)."""
     average, t0, short = window_max_rows(t, v[None, :], window)
     return WindowMax(float(average[0]), float(t0[0]), float(t0[0] + window), short=bool(short))
 

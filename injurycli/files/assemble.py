@@ -6,9 +6,10 @@ converts them to SI and builds :class:`~injurycli.core.inputs.Segment` and
 :class:`~injurycli.core.inputs.Joint` objects.
 
 Which channels a mapped role needs: a segment its ``acceleration`` always;
-its ``orientation`` when it is an upper or lower leg (femur and tibia measures)
-or, when the log has the neck, the segment that carries the neck axis (unless
-the schema names an ``axis_channel``), and otherwise only if the log has it. A joint needs
+its ``orientation`` when a measure of the catalogue reads it (the femur and tibia
+measures read the legs') or, when the log has a joint whose axis a measure reads
+(the neck), the segment that carries that axis (unless the schema names an
+``axis_channel``), and otherwise only if the log has it. A joint needs
 ``force_on_parent`` or ``force_on_child``, or both. A mapped role that the log
 lacks entirely is an error, or, with ``missing_roles: unavailable`` (the
 ``canonical`` schema), leaves its measures not available with a warning.
@@ -25,16 +26,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from injurycli.core import catalogue
+from injurycli.core.catalogue import axis_frame_segment
 from injurycli.core.errors import InputArrayError, LogError, SchemaError
 from injurycli.core.plausible import check_plausible
-from injurycli.core.inputs import JOINT_ROLES, Joint, Segment
+from injurycli.core.inputs import Joint, Segment
 from injurycli.files.logcheck import check_quaternions, check_series, check_time
 from injurycli.files.readers import LogData
 from injurycli.files.schema import Channel, Schema, is_number
 
 VECTOR = ("x", "y", "z")
-ORIENTED_ROLES = ("upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r")
-"""Segments whose orientation the femur and tibia measures need."""
 
 MAX_LISTED = 12
 
@@ -165,7 +166,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
 
     absent: list[str] = []
     segments: dict[str, Segment] = {}
-    neck_frame = _neck_frame_segment(schema)
+    oriented = catalogue.oriented_segments()
     for role, spec in schema.segments.items():
         acc_channel = schema.segment_channel(role, "acceleration")
         ori_channel = schema.segment_channel(role, "orientation")
@@ -177,7 +178,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
                 absent.append(role)
                 continue
             raise missing(log, acc_channel)
-        if ori is None and role in ORIENTED_ROLES:
+        if ori is None and role in oriented:
             raise missing(log, ori_channel)
         if ori is not None:
             check_quaternions(ori, time, file=file, key=ori_key)
@@ -225,9 +226,9 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
             axis_world=axis_world,
         )
 
-    if neck_frame is not None and "neck" in joints and segments.get(neck_frame) is not None \
-            and segments[neck_frame].orientation is None:
-        raise missing(log, schema.segment_channel(neck_frame, "orientation"))
+    for frame in _axis_frames(schema, joints):
+        if frame in segments and segments[frame].orientation is None:
+            raise missing(log, schema.segment_channel(frame, "orientation"))
     if not segments and not joints:
         raise LogError(f"none of the roles of schema '{schema.name}' is in the log "
                        f"(the log has: {_listing(log)})", file=file)
@@ -267,12 +268,15 @@ def _in_si(checked: np.ndarray, factor: float) -> np.ndarray:
     return checked
 
 
-def _neck_frame_segment(schema: Schema) -> str | None:
-    spec = schema.joints.get("neck")
-    if spec is None or spec.axis_channel is not None:
-        return None
-    parent, child = JOINT_ROLES["neck"]
-    return child if spec.axis_frame == "child" else parent
+def _axis_frames(schema: Schema, joints: dict[str, Joint]) -> list[str]:
+    """Segments whose orientation carries the axis of a joint in the log that a measure needs
+    (a joint whose schema names an ``axis_channel`` needs none)."""
+    out = []
+    for role in catalogue.axis_joints():
+        spec = schema.joints.get(role)
+        if spec is not None and spec.axis_channel is None and role in joints:
+            out.append(axis_frame_segment(role, spec.axis_frame))
+    return out
 
 
 def _attr_mass(log: LogData, group: str) -> float | None:

@@ -16,6 +16,7 @@ import numpy as np
 
 from injurycli.core.criteria import Criterion
 from injurycli.core.errors import InputArrayError, LogError
+from injurycli.core.reasons import Note
 from injurycli.core.window import check_time as core_check_time
 
 QUATERNION_TOLERANCE = 0.01
@@ -150,13 +151,13 @@ class Sampling:
         The longest step between samples.
     warnings : list of str
         For the report (coarse sampling allowed).
-    notes : dict of measure id -> note
+    notes : dict of measure id -> Note
         For each measure whose window is shorter than twice the longest step.
     """
 
     max_step: float
     warnings: list[str] = field(default_factory=list)
-    notes: dict[str, str] = field(default_factory=dict)
+    notes: dict[str, Note] = field(default_factory=dict)
 
 
 def check_sampling(time: np.ndarray, criteria: Iterable[Criterion], *, file: str, key: str = "time",
@@ -209,6 +210,5 @@ def check_sampling(time: np.ndarray, criteria: Iterable[Criterion], *, file: str
     result.warnings.append(f"sampling coarser than half the window of {ids}: longest step {max_step:.6g} s "
                            f"at {where}; those measures are unreliable")
     for c in coarse:
-        result.notes[c.id] = (f"sampled coarsely: longest step {max_step:.6g} s is more than half "
-                              f"the {c.window:g} s window")
+        result.notes[c.id] = Note("coarse-sampling", max_step=max_step, window=c.window)
     return result

@@ -31,7 +31,8 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from injurycli.core.criteria import MEASURE_IDS, apply_overrides
+from injurycli.core import catalogue
+from injurycli.core.criteria import apply_overrides
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.core.units import UNITS, parse_quantity
@@ -181,11 +182,35 @@ def _fill(channel: Channel, placeholder: str, name: str) -> Channel:
 # --------------------------------------------------------------------------- loading
 
 
-@lru_cache(maxsize=1)
 def json_schema() -> dict[str, Any]:
-    """The JSON Schema (draft 2020-12) of character schema files, from package data."""
-    text = resources.files("injurycli").joinpath("data/character.schema.json").read_text("utf-8")
-    return json.loads(text)
+    """The JSON Schema (draft 2020-12) of character schema files.
+
+    The package data ``injurycli/data/character.schema.json`` (which accepts any
+    measure id under ``criteria``), with exactly one ``criteria`` key per measure
+    of the catalogue (so a measure registered from outside the package can be
+    overridden in a schema, and a misspelt id is reported).
+
+    Examples
+    --------
+    >>> criteria = json_schema()["properties"]["criteria"]["properties"]
+    >>> list(criteria)[:3], criteria["D_NC"]
+    (['hic', 'D_H', 'D_NC'], {'$ref': '#/$defs/criterion'})
+    """
+    return _json_schema(catalogue.version())
+
+
+@lru_cache(maxsize=1)
+def _json_schema_data() -> str:
+    return resources.files("injurycli").joinpath("data/character.schema.json").read_text("utf-8")
+
+
+@lru_cache(maxsize=4)
+def _json_schema(version: int) -> dict[str, Any]:
+    data = json.loads(_json_schema_data())
+    criteria = data["properties"]["criteria"]
+    criteria["properties"].update({mid: criteria["additionalProperties"] for mid in catalogue.ids()})
+    criteria["additionalProperties"] = False
+    return data
 
 
 def _schemas_dir() -> Path:
@@ -634,5 +659,4 @@ def _build(data: Mapping[str, Any], source: str, default_name: str | None, text:
 __all__ = [
     "Channel", "DEFAULT_CHANNELS", "JointSpec", "Schema", "SegmentSpec", "bundled_schemas",
     "did_you_mean", "json_schema", "load_schema", "parse_schema", "read_schema_text", "validate_schema_data",
-    "MEASURE_IDS",
 ]

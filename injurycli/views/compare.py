@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core.criteria import MEASURE_IDS, REGIONS
+from injurycli.core import catalogue
 
 SECTIONS = ("measures", "regions", "aggregates")
 """The parts of a record compared, in the order they are shown."""
@@ -116,7 +116,7 @@ def parse_limit(text: str) -> WorseLimit:
         limit = math.nan
     if not (math.isfinite(limit) and limit >= 0):
         raise ValueError(f"{text!r}: expected X, X% or NAME=X / NAME=X% with X a number >= 0")
-    known = [*MEASURE_IDS, *REGIONS, *AGGREGATES, "any"]
+    known = [*catalogue.ids(), *catalogue.regions(), *AGGREGATES, "any"]
     if name is not None and name not in known:
         raise ValueError(f"{text!r}: unknown {name!r}; use a measure id, a region, an aggregate or 'any'")
     return WorseLimit(name, limit / 100 if relative else limit, relative)

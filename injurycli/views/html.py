@@ -16,7 +16,7 @@ import numpy as np
 
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core.criteria import MEASURE_IDS, REGIONS
+from injurycli.core import catalogue
 from injurycli.views import svg
 from injurycli.views.figures import score_colour, timeline
 from injurycli.views.report import Entry
@@ -224,7 +224,7 @@ def warnings(rec: Mapping[str, Any]) -> str:
 def summary_table(entries: Sequence[Entry]) -> str:
     """One sortable row per log: its chosen aggregate, every aggregate and region; the name links
     to its section."""
-    heads = ["#", "log", "value", *AGGREGATES, *REGIONS]
+    heads = ["#", "log", "value", *AGGREGATES, *catalogue.regions()]
     rows = []
     for k, e in enumerate(entries, 1):
         link = f'<td class="text"><a href="#log-{k}">{escape(e.name)}</a></td>'
@@ -234,7 +234,7 @@ def summary_table(entries: Sequence[Entry]) -> str:
             continue
         r = e.record
         cells = _cell(r["aggregate"]["value"]) + "".join(_cell(r["aggregates"].get(a)) for a in AGGREGATES)
-        cells += "".join(_cell(r["regions"].get(reg)) for reg in REGIONS)
+        cells += "".join(_cell(r["regions"].get(reg)) for reg in catalogue.regions())
         rows.append(f'<tr><td data-sort="{k}">{k}</td>{link}{cells}</tr>')
     head = "".join(f'<th{" class=text" if h == "log" else ""}>{h}</th>' for h in heads)
     return (f'<h2>Summary</h2><p class="na">Click a column to sort; a name links to its log.</p>'
@@ -245,7 +245,7 @@ def summary_table(entries: Sequence[Entry]) -> str:
 def distributions(entries: Sequence[Entry]) -> str:
     """Each measure over the batch: a dot per log, with its mean, minimum and maximum."""
     rows = []
-    for mid in MEASURE_IDS:
+    for mid in catalogue.ids():
         values = [(e.name, e.record["measures"][mid]["value"]) for e in entries
                   if e.ok and mid in e.record["measures"] and e.record["measures"][mid].get("value") is not None]
         finite = [v for _, v in values if math.isfinite(v)]

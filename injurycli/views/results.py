@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
-from injurycli.core.criteria import MEASURE_IDS, REGIONS, default_criteria
+from injurycli.core import catalogue
+from injurycli.core.criteria import default_criteria
 from injurycli.core.errors import LogError
 from injurycli.files.readers import display_name
 
@@ -102,7 +103,7 @@ def is_score_table(source: str | os.PathLike[str]) -> bool:
     """Whether ``source`` is a CSV of scores (a column per measure id, no ``time`` column):
     the ``-f csv`` output, or the fall study's ``trials.csv``."""
     header = _csv_header(source)
-    return header is not None and "time" not in header and bool(set(header) & set(MEASURE_IDS))
+    return header is not None and "time" not in header and bool(set(header) & set(catalogue.ids()))
 
 
 def read_score_table(source: str | os.PathLike[str]) -> list[Record]:
@@ -129,7 +130,7 @@ def read_score_table(source: str | os.PathLike[str]) -> list[Record]:
         if cells.get("error"):
             records.append({"file": cells.get("file", f"row {k}"), "error": cells["error"]})
             continue
-        values = {mid: _cell_number(cells[mid], name, k, mid) for mid in MEASURE_IDS if mid in cells}
+        values = {mid: _cell_number(cells[mid], name, k, mid) for mid in catalogue.ids() if mid in cells}
         present = {mid: v for mid, v in values.items() if v is not None}
         label = cells["file"] if "file" in cells else f"{header[0]} {row[0]}"
         method = cells.get("method") or "mean"
@@ -137,7 +138,7 @@ def read_score_table(source: str | os.PathLike[str]) -> list[Record]:
         records.append({
             "file": label, "schema": cells.get("schema") or None,
             "aggregate": {"method": method, "value": aggs.get(method)}, "aggregates": aggs,
-            "regions": regions(present, region_of, REGIONS),
+            "regions": regions(present, region_of, catalogue.regions()),
             "measures": {mid: {"value": v, "region": region_of[mid], "available": v is not None,
                                **({} if v is not None else {"reason": "not in the table"})}
                          for mid, v in values.items()},
@@ -148,7 +149,7 @@ def read_score_table(source: str | os.PathLike[str]) -> list[Record]:
 
 
 _SCORE_COLUMNS = {"file", "schema", "method", "value", "warnings", "error", "D_AVG", *AGGREGATES,
-                  *REGIONS, *MEASURE_IDS}
+                  *catalogue.regions(), *catalogue.ids()}
 
 
 def _csv_header(source: str | os.PathLike[str]) -> list[str] | None:

@@ -1,0 +1,308 @@
+"""The measure catalogue: every injury measure declares itself here, once.
+
+A :class:`Measure` says what it needs from a character (:class:`Needs`), how
+its signal v(t) is computed (``signal``), how the signal is reduced to a peak
+(``reduction``, a :class:`~injurycli.core.reduction.Reduction`), its region,
+unit and default criteria (window, IARV, source). Everything else is derived
+from the catalogue: the measure ids and their order, the regions, the JSON
+Schema's ``criteria`` keys, availability and its reasons, the segments whose
+orientation a log must carry, the criteria listing, the report's columns.
+
+The seventeen measures of paper Table 1 are declared in
+:mod:`injurycli.core.measures`; their default criteria are the bundled data
+``injurycli/data/criteria.toml`` (read once, when first needed). Code outside
+the package adds a measure with :func:`register`::
+
+    from injurycli.core.catalogue import Defaults, Measure, Needs, register
+    register(Measure("D_X", region="chest", unit="g", signal=my_signal,
+                     needs=Needs(acceleration=("chest",)),
+                     criteria=Defaults(window=0.003, iarv=60.0)))
+
+after which it is scored, may be overridden in a schema's ``criteria``, is
+listed by ``injury-score --criteria`` and appears in every output.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from functools import lru_cache
+from importlib import resources
+from typing import TYPE_CHECKING, Callable
+
+from injurycli.core.errors import CriteriaError
+from injurycli.core.roles import JOINT_ROLES
+from injurycli.core.reasons import Reason
+from injurycli.core.reduction import WINDOW_AVERAGE, Reduction
+
+if TYPE_CHECKING:  # the catalogue imports without numpy; the measures import it when first used
+    import numpy as np
+
+    from injurycli.core.character import Character
+
+Signal = Callable[["Character"], "np.ndarray"]
+"""v(t): a function of a character whose needs are met, returning (N,) in the measure's unit."""
+
+
+@dataclass(frozen=True)
+class Needs:
+    """What a measure reads from a character (role names of docs/model.md, "Roles").
+
+    Attributes
+    ----------
+    acceleration, orientation, mass, long_axis : tuple of segment roles
+        Segments whose acceleration, orientation, mass or long axis the signal reads.
+    joints : tuple of joint roles
+        Joints whose forces the signal reads (a one-sided joint gets a note).
+    joint_axis : tuple of joint roles
+        Joints whose Y axis the signal needs in the world frame: either the
+        joint's ``axis_world`` or the orientation of its ``axis_frame`` segment.
+    """
+
+    acceleration: tuple[str, ...] = ()
+    orientation: tuple[str, ...] = ()
+    mass: tuple[str, ...] = ()
+    long_axis: tuple[str, ...] = ()
+    joints: tuple[str, ...] = ()
+    joint_axis: tuple[str, ...] = ()
+
+    @property
+    def segments(self) -> tuple[str, ...]:
+        """Every segment role read, in order of first mention."""
+        return tuple(dict.fromkeys(self.mass + self.long_axis + self.acceleration + self.orientation))
+
+    def missing(self, ch: "Character") -> Reason | None:
+        """The first thing ``ch`` lacks for these needs, or None if it has all.
+
+        Checked in this order: each joint (its two segments, then the joint),
+        each segment, then masses, long axes, accelerations, orientations, and
+        last the segment that carries a joint's axis.
+        """
+        for role in dict.fromkeys(self.joints + self.joint_axis):
+            if role not in ch.joints:
+                lacking = [s for s in JOINT_ROLES.get(role, ()) if s not in ch.segments]
+                return Reason("missing-segment", lacking[0]) if lacking else Reason("missing-joint", role)
+        for role in self.segments:
+            if role not in ch.segments:
+                return Reason("missing-segment", role)
+        for code, attr in (("no-mass", "mass"), ("no-long-axis", "long_axis"),
+                           ("no-acceleration", "acceleration"), ("no-orientation", "orientation")):
+            for role in getattr(self, attr):
+                if getattr(ch.segments[role], attr) is None:
+                    return Reason(code, role)
+        for role in self.joint_axis:
+            joint = ch.joints[role]
+            if joint.axis_world is None:
+                frame = axis_frame_segment(role, joint.axis_frame)
+                if frame not in ch.segments:
+                    return Reason("missing-segment", frame, axis_of=role)
+                if ch.segments[frame].orientation is None:
+                    return Reason("no-orientation", frame, axis_of=role)
+        return None
+
+
+def axis_frame_segment(joint: str, axis_frame: str) -> str:
+    """The segment whose orientation carries ``joint``'s axis (``axis_frame`` child or parent)."""
+    parent, child = JOINT_ROLES[joint]
+    return child if axis_frame == "child" else parent
+
+
+@dataclass(frozen=True)
+class Defaults:
+    """A measure's default criteria (a schema or caller may override window and iarv).
+
+    Attributes
+    ----------
+    window : float, s
+        Window length w (for a HIC, its longest window W).
+    iarv : float
+        The injury assessment reference value c, in the measure's unit.
+    window_estimated : bool
+        The window was estimated (paper Table 1, ``*``).
+    description, source : str
+        What the measure is, and where its IARV comes from.
+    cfc : float or None, Hz
+        The channel frequency class of its inputs (SAE J211-1), used when
+        filtering is asked for (docs/filtering.md).
+    """
+
+    window: float
+    iarv: float
+    window_estimated: bool = False
+    description: str = ""
+    source: str = ""
+    cfc: float | None = None
+
+
+@dataclass(frozen=True)
+class Measure:
+    """One injury measure, declared once.
+
+    Parameters
+    ----------
+    id : str
+        The measure id (``"D_NC"``): the key in reports, schemas and options.
+    region : str
+        The body region it counts towards (regions are reported in order of
+        first declaration).
+    unit : str
+        Unit of the signal, the peak and the IARV (``"g"``, ``"kN"``, ``"HIC"``).
+    signal : callable (Character) -> (N,) float
+        v(t), called only when ``needs`` are met.
+    needs : Needs
+        What the signal reads; decides availability and its reason.
+    reduction : Reduction
+        How v(t) becomes the peak; default the windowed average (paper eq. 1).
+    criteria : Defaults, optional
+        Default window and IARV; omitted for the bundled measures, whose
+        defaults are the rows of ``injurycli/data/criteria.toml``.
+    """
+
+    id: str
+    region: str
+    unit: str
+    signal: Signal
+    needs: Needs
+    reduction: Reduction = WINDOW_AVERAGE
+    criteria: Defaults | None = None
+
+    @property
+    def defaults(self) -> Defaults:
+        """The default criteria: the declared ones, else the bundled data's row."""
+        if self.criteria is not None:
+            return self.criteria
+        bundled = bundled_criteria()
+        if self.id not in bundled:
+            raise CriteriaError(f"measure {self.id} has no default criteria (give criteria=Defaults(...))")
+        return bundled[self.id]
+
+
+_MEASURES: dict[str, Measure] = {}
+_state = {"loaded": False, "version": 0}
+
+
+def _catalogue() -> dict[str, Measure]:
+    if not _state["loaded"]:
+        _state["loaded"] = True
+        from injurycli.core.measures import BUILTIN  # declares the measures of paper Table 1
+
+        for m in BUILTIN:
+            _MEASURES[m.id] = m
+    return _MEASURES
+
+
+def register(measure: Measure, *, replace: bool = False) -> Measure:
+    """Add a measure to the catalogue (after those already there), or replace one.
+
+    Parameters
+    ----------
+    measure : Measure
+    replace : bool
+        Allow replacing a measure of the same id (kept in its place).
+
+    Returns
+    -------
+    Measure
+        ``measure``, so that the call can be used as an expression.
+
+    Raises
+    ------
+    CriteriaError
+        The id is taken (and ``replace`` is false) or the declaration is incomplete.
+    """
+    table = _catalogue()
+    _check_declaration(measure)
+    if measure.id in table and not replace:
+        raise CriteriaError(f"measure {measure.id} is already in the catalogue")
+    table[measure.id] = measure
+    _state["version"] += 1
+    return measure
+
+
+def unregister(measure_id: str) -> None:
+    """Remove a measure from the catalogue (KeyError if there is none of that id)."""
+    del _catalogue()[measure_id]
+    _state["version"] += 1
+
+
+def _check_declaration(m: Measure) -> None:
+    if not (isinstance(m.id, str) and m.id and m.id.isidentifier()):
+        raise CriteriaError(f"measure id must be a name (letters, digits, _), found {m.id!r}")
+    if not (isinstance(m.region, str) and m.region):
+        raise CriteriaError(f"measure {m.id}: region must be a non-empty string, found {m.region!r}")
+    if not callable(m.signal) or not isinstance(m.needs, Needs) or not isinstance(m.reduction, Reduction):
+        raise CriteriaError(f"measure {m.id}: needs a callable signal, a Needs and a Reduction")
+    d = m.defaults
+    for name in ("window", "iarv"):
+        value = getattr(d, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                value > 0 and math.isfinite(value)):
+            raise CriteriaError(f"measure {m.id}: default {name} must be a finite number > 0, found {value!r}")
+
+
+def version() -> int:
+    """A number that changes whenever the catalogue does (for caches derived from it)."""
+    _catalogue()
+    return _state["version"]
+
+
+def measures() -> tuple[Measure, ...]:
+    """Every measure, in report order (paper Table 1 first, then registered ones).
+
+    Examples
+    --------
+    >>> [m.id for m in measures()][:3]
+    ['D_H', 'D_NC', 'D_NT']
+    """
+    return tuple(_catalogue().values())
+
+
+def get(measure_id: str) -> Measure:
+    """The measure of that id (KeyError if unknown)."""
+    return _catalogue()[measure_id]
+
+
+def ids() -> tuple[str, ...]:
+    """Every measure id, in report order."""
+    return tuple(_catalogue())
+
+
+def regions() -> tuple[str, ...]:
+    """The body regions, in order of their first measure.
+
+    Examples
+    --------
+    >>> regions()[:7]
+    ('head', 'neck', 'chest', 'pelvis', 'arms', 'legs', 'feet')
+    """
+    return tuple(dict.fromkeys(m.region for m in _catalogue().values()))
+
+
+def oriented_segments() -> tuple[str, ...]:
+    """Segments whose orientation some measure reads (a log mapping one must carry it)."""
+    return tuple(dict.fromkeys(r for m in _catalogue().values() for r in m.needs.orientation))
+
+
+def axis_joints() -> tuple[str, ...]:
+    """Joints whose world-frame axis some measure reads."""
+    return tuple(dict.fromkeys(r for m in _catalogue().values() for r in m.needs.joint_axis))
+
+
+@lru_cache(maxsize=1)
+def bundled_criteria() -> dict[str, Defaults]:
+    """The default criteria of the bundled measures, from ``injurycli/data/criteria.toml``.
+
+    Read on first use, once.
+    """
+    text = resources.files("injurycli").joinpath("data/criteria.toml").read_text("utf-8")
+    known = {f.name for f in fields(Defaults)}
+    out: dict[str, Defaults] = {}
+    for row in tomllib.loads(text)["measure"]:
+        row = dict(row)
+        mid = row.pop("id")
+        unknown = set(row) - known
+        if unknown:
+            raise CriteriaError(f"criteria.toml: {mid}: unknown keys {sorted(unknown)}")
+        out[mid] = Defaults(**row)
+    return out

@@ -1,0 +1,106 @@
+"""Reductions: how a measure's signal v(t) becomes its one peak value.
+
+A :class:`Reduction` is a value a measure declares (docs/model.md, "Windows" and
+"HIC"). It is called with the checked time (N,) s, the signal (N,) in the
+measure's unit, the window length w (s) and the scoring :class:`Options`, and
+returns a :class:`Peak` in the measure's unit. Two are built in:
+:data:`WINDOW_AVERAGE` (paper eq. 1) and :data:`HIC` (standard or fixed form,
+as ``Options.hic`` says). A new reduction (a clip, a filtered average) is one
+function wrapped in :class:`Reduction`; nothing else needs to know about it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable, Literal
+
+if TYPE_CHECKING:  # numpy is imported with the kernels, when a reduction first runs
+    import numpy as np
+
+HicMode = Literal["standard", "fixed"]
+HIC_MODES: tuple[str, ...] = ("standard", "fixed")
+
+
+@dataclass(frozen=True)
+class Options:
+    """Scoring options a reduction may read.
+
+    Attributes
+    ----------
+    hic : {"standard", "fixed"}
+        The HIC form (docs/model.md, "HIC").
+    """
+
+    hic: HicMode = "standard"
+
+
+@dataclass(frozen=True)
+class Peak:
+    """A reduced signal.
+
+    Attributes
+    ----------
+    value : float
+        The peak in the measure's unit (a window average, a HIC value, ...).
+    t0, t1 : float, s
+        Where it is: the window, or HIC's (t1, t2).
+    short : bool
+        The log is shorter than the window; the missing time counted as zero.
+    """
+
+    value: float
+    t0: float
+    t1: float
+    short: bool = False
+
+
+ReduceFn = Callable[["np.ndarray", "np.ndarray", float, Options], Peak]
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """A named reduction.
+
+    Parameters
+    ----------
+    name : str
+        Shown in the criteria listing (``"window-average"``, ``"hic"``).
+    reduce : callable (time (N,) s, signal (N,), window s, Options) -> Peak
+        Time is checked (finite, strictly increasing); the signal is finite.
+
+    Examples
+    --------
+    The peak sample, ignoring the window (a made-up reduction):
+
+    >>> import numpy as np
+    >>> peak = Reduction("peak", lambda t, v, w, o: Peak(float(v.max()), float(t[0]), float(t[-1])))
+    >>> peak(np.array([0.0, 1.0]), np.array([2.0, 3.0]), 0.5, Options()).value
+    3.0
+    """
+
+    name: str
+    reduce: ReduceFn
+
+    def __call__(self, time: np.ndarray, signal: np.ndarray, window: float, options: Options) -> Peak:
+        return self.reduce(time, signal, window, options)
+
+
+def _window_average(t: np.ndarray, v: np.ndarray, window: float, options: Options) -> Peak:
+    from injurycli.core.window import window_max_checked
+
+    w = window_max_checked(t, v, window)
+    return Peak(w.average, w.t0, w.t1, w.short)
+
+
+def _hic(t: np.ndarray, v: np.ndarray, window: float, options: Options) -> Peak:
+    from injurycli.core.hic import hic_checked
+
+    h = hic_checked(t, v, window, options.hic)
+    return Peak(h.value, h.t1, h.t2, h.short)
+
+
+WINDOW_AVERAGE = Reduction("window-average", _window_average)
+"""The largest average of v over a window of length w (paper eq. 1)."""
+
+HIC = Reduction("hic", _hic)
+"""The Head Injury Criterion of v in g with longest (or fixed) window w (paper eq. 2)."""
