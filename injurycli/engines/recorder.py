@@ -217,25 +217,13 @@ class Recorder(ABC):
         ----------
         path : str or path
             The file to write (overwritten).
-        dtype : {"float64", "float32"}
-            Dtype of the channel datasets; ``/time`` is always float64, so that it stays
-            strictly increasing over long runs.
-        compression : {"gzip", None}
-            HDF5 filter for every dataset.
-        compression_level : int
-            gzip level, 0-9.
+        dtype, compression, compression_level
+            As :func:`injurycli.engines.writer.write_log`: float64 or float32 channels
+            (``/time`` always float64), gzip (level 0-9) or None.
 
-        Returns
-        -------
-        pathlib.Path
-            ``path``.
-
-        Raises
-        ------
-        InjuryError
-            Nothing was recorded, or ``dtype`` or ``compression`` is not one of those above.
-        SchemaError
-            A kinematic schema whose gravity is not the engine's.
+        Returns and raises as :func:`~injurycli.engines.writer.write_log`: the path written;
+        InjuryError for an empty recording or an unknown ``dtype`` or ``compression``,
+        SchemaError for a kinematic schema whose gravity is not the engine's.
         """
         rec = self.arrays()
         attrs = {"recorder": type(self).__module__, **self.attributes()}
