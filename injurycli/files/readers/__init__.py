@@ -35,6 +35,7 @@ GZIP_SIGNATURE = b"\x1f\x8b"
 
 READERS: list[str] = [
     "injurycli.files.readers.hdf5:READER",
+    "injurycli.files.readers.isomme:READER",
     "injurycli.files.readers.csv:READER",
 ]
 """The log formats, as ``module:attribute`` of a :class:`Reader`, tried in this order. The
@@ -112,6 +113,9 @@ class Reader:
     suffixes : tuple of str
         File name suffixes (lower case, with the dot) that claim this format: such a file
         the format does not recognise is an error, not read as another format.
+    find_in_dir : callable ``(folder: Path) -> Path | None``, optional
+        For a format whose log is a folder (ISO-MME): the file in ``folder`` to read with
+        ``read_path``, or None if the folder is not such a log.
     """
 
     name: str
@@ -119,6 +123,7 @@ class Reader:
     sniff: Callable[[BinaryIO, int], bool] | None = None
     read_path: Callable[[Path, str], LogData] | None = None
     suffixes: tuple[str, ...] = ()
+    find_in_dir: Callable[[Path], Path | None] | None = None
 
 
 @cache
@@ -158,6 +163,8 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
         stream = stdin if stdin is not None else sys.stdin.buffer
         return read_bytes(stream.read(), name)
     path = Path(source)
+    if path.is_dir():
+        return _read_dir(path, name)
     try:
         size = path.stat().st_size
         with path.open("rb") as fh:
@@ -173,6 +180,19 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
     if reader is not None and reader.read_path is not None:
         return reader.read_path(path, name)
     return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
+
+
+def _read_dir(folder: Path, name: str) -> LogData:
+    """A folder is a log if a reader with ``find_in_dir`` finds its file in it."""
+    for reader in readers():
+        if reader.find_in_dir is not None and reader.read_path is not None:
+            try:
+                found = reader.find_in_dir(folder)
+            except OSError as exc:
+                raise LogError(f"cannot read: {exc.strerror or exc}", file=name) from None
+            if found is not None:
+                return reader.read_path(found, name)
+    raise LogError("is a directory, not a log file (nor a test folder of a known format)", file=name)
 
 
 def read_bytes(data: bytes, name: str, *, suffix: str = "") -> LogData:
