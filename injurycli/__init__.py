@@ -20,7 +20,8 @@ from injurycli._version import __version__
 if TYPE_CHECKING:  # pragma: no cover
     from injurycli.api import check_file, monitor, score_file, trace_file
     from injurycli.core.errors import (
-        CriteriaError, InjuryError, InputArrayError, LogError, MissingDependencyError, SchemaError,
+        CriteriaError, InjuryError, InjuryWarning, InputArrayError, LogError, MissingDependencyError,
+        SchemaError,
     )
     from injurycli.core.inputs import Joint, Segment
     from injurycli.core.batch import score_batch
@@ -29,14 +30,14 @@ if TYPE_CHECKING:  # pragma: no cover
     from injurycli.core.scoring import score_arrays
 
 __all__ = [
-    "CriteriaError", "InjuryError", "InputArrayError", "LogError", "MissingDependencyError", "SchemaError",
-    "Joint", "MeasureResult", "Report", "Segment",
+    "CriteriaError", "InjuryError", "InjuryWarning", "InputArrayError", "LogError", "MissingDependencyError",
+    "SchemaError", "Joint", "MeasureResult", "Report", "Segment",
     "Monitor", "check_file", "monitor", "score_arrays", "score_batch", "score_file", "trace_file", "__version__",
 ]
 
 _HOMES = {
-    **dict.fromkeys(["CriteriaError", "InjuryError", "InputArrayError", "LogError", "MissingDependencyError",
-                     "SchemaError"], "injurycli.core.errors"),
+    **dict.fromkeys(["CriteriaError", "InjuryError", "InjuryWarning", "InputArrayError", "LogError",
+                     "MissingDependencyError", "SchemaError"], "injurycli.core.errors"),
     "Joint": "injurycli.core.inputs",
     "Segment": "injurycli.core.inputs", "MeasureResult": "injurycli.core.report",
     "Report": "injurycli.core.report", "score_arrays": "injurycli.core.scoring",

@@ -9,12 +9,13 @@ report's warnings say so.
 from __future__ import annotations
 
 import os
+import warnings as warnings_module
 from dataclasses import dataclass, field, replace
 from typing import Any, BinaryIO, Callable
 
-from injurycli.files.assemble import Assembled, assemble
+from injurycli.files.assemble import Assembled, assemble, fit_warnings
 from injurycli.core.criteria import apply_overrides
-from injurycli.core.errors import InjuryError, LogError, SchemaError
+from injurycli.core.errors import InjuryError, InjuryWarning, LogError, SchemaError
 from injurycli.files.logcheck import check_sampling
 from injurycli.files.readers import LogData, display_name, read_log
 from injurycli.core.monitor import Event, Levels, Monitor
@@ -91,7 +92,11 @@ def _read(path: Source, schema: Schema | Source | None, stdin: BinaryIO | None
           ) -> tuple[LogData, Schema, Assembled, list[str]]:
     with read_log(path, stdin=stdin) as log:  # an HDF5 log reads only the datasets the schema maps
         chosen, warnings = resolve_schema(log, schema)
-        return log, chosen, assemble(log, chosen), warnings
+        data = assemble(log, chosen)
+        fit = fit_warnings(log, chosen, explicit=schema is not None)
+        for warning in fit:  # loud in a program too, not only in the report
+            warnings_module.warn(f"{display_name(path)}: {warning}", InjuryWarning, stacklevel=4)
+        return log, chosen, data, warnings + fit
 
 
 def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,

@@ -52,7 +52,7 @@ def test_unavailable_measures_are_left_out_of_every_aggregate():
     assert r.regions["feet"] == pytest.approx(0.1, rel=1e-9)
     assert r.regions["head"] is None
     d = json.loads(json.dumps(r.to_dict()))
-    assert d["aggregate"] == {"method": "top3", "value": pytest.approx(0.7, rel=1e-9)}
+    assert d["aggregate"] == {"method": "top3", "value": pytest.approx(0.7, rel=1e-9), "covers": 3, "of": 17}
     assert set(d["aggregates"]) == {"mean", "top3", "quadratic", "max"}
     assert d["measures"]["D_H"] == {"value": None, "region": "head", "available": False,
                                     "reason": "no segment head in schema",

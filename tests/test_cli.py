@@ -25,7 +25,8 @@ def test_table_one_log(run, logs):
     result = run("--schema", "canonical", logs["h5"])
     assert result.exit_code == 0
     assert result.stdout.splitlines()[0] == f"{logs['h5']}  (schema canonical)"
-    assert "aggregate mean: 0.559  (mean 0.559, top3 1.027, quadratic 3.284, max 1.282)" in result.stdout
+    assert ("aggregate mean: 0.559  (mean 0.559, top3 1.027, quadratic 3.284, max 1.282; over 17 of 17 measures)"
+            in result.stdout)
     assert "\x1b[" not in result.stdout  # not a terminal
     # diagnostics only on stderr
     assert all(line.startswith("injury-score: warning: ") for line in stderr_lines(result))

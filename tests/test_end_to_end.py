@@ -43,7 +43,8 @@ def test_seventeen_measures_regions_and_aggregates(run, logs, method):
             assert measures[mid]["region"] == REGION_OF[mid]
         else:
             assert measures[mid]["region"] == "legs"
-    assert rec["aggregate"] == {"method": method, "value": pytest.approx(HAND[method], rel=1e-9)}
+    assert rec["aggregate"] == {"method": method, "value": pytest.approx(HAND[method], rel=1e-9),
+                                "covers": 17, "of": 17}  # the hand-checked log supplies all seventeen
     assert rec["aggregates"] == pytest.approx(HAND, rel=1e-9)
     assert rec["regions"] == pytest.approx({
         "head": EXPECTED["D_H"], "neck": 2.2 / 3.3, "chest": 1.0, "pelvis": 0.2,

@@ -96,7 +96,8 @@ def csv_header(check: bool = False) -> list[str]:
     """
     if check:
         return ["file", "schema", "ok", "samples", "duration", "max_step", "warnings", "error"]
-    return (["file", "schema", "method", "value", *AGGREGATES, *catalogue.regions(), *catalogue.ids()]
+    return (["file", "schema", "method", "value", *AGGREGATES, "covers", "of", *catalogue.regions(),
+             *catalogue.ids()]
             + ["warnings", "error"])
 
 
@@ -122,7 +123,8 @@ def csv_row(record: Record, check: bool = False) -> list[str]:
         regions = record.get("regions") or {}
         measures = record.get("measures") or {}
         cells = [record.get("file"), record.get("schema"), agg.get("method"), agg.get("value"),
-                 *(aggregates.get(a) for a in AGGREGATES), *(regions.get(r) for r in catalogue.regions()),
+                 *(aggregates.get(a) for a in AGGREGATES), agg.get("covers"), agg.get("of"),
+                 *(regions.get(r) for r in catalogue.regions()),
                  *((measures.get(m) or {}).get("value") for m in catalogue.ids())]
     cells += ["; ".join(record.get("warnings") or []), record.get("error")]
     return [_cell(c) for c in cells]
@@ -235,7 +237,8 @@ def table(record: Record, *, color: bool = False) -> str:
     agg = record.get("aggregate") or {}
     others = ", ".join(f"{k} {_num(v)}" for k, v in (record.get("aggregates") or {}).items())
     value = agg.get("value")
-    lines.append(f"  aggregate {agg.get('method')}: {_mark(_num(value), value, color).rstrip()}  ({others})")
+    over = f"; over {agg['covers']} of {agg['of']} measures" if "covers" in agg else ""
+    lines.append(f"  aggregate {agg.get('method')}: {_mark(_num(value), value, color).rstrip()}  ({others}{over})")
     return "\n".join(lines)
 
 

@@ -45,6 +45,11 @@ class InjuryError(Exception):
         return self
 
 
+class InjuryWarning(UserWarning):
+    """Something a caller should know about a log or schema that still scored (the same text
+    is in the report's ``warnings``), e.g. a schema that reads few of a log's channels."""
+
+
 class InputArrayError(InjuryError):
     """Arrays given to the scoring functions have the wrong shape, dtype or values."""
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.hic import hic_mean
-from injurycli.core.reasons import Note, Reason
+from injurycli.core.reasons import DISABLED, Note, Reason
 
 
 @dataclass
@@ -150,6 +150,16 @@ class Report:
         """The chosen aggregate's value (None if no measure is available)."""
         return self.aggregates[self.method]
 
+    @property
+    def covers(self) -> int:
+        """How many measures the aggregates are over (the available ones)."""
+        return sum(1 for m in self.measures.values() if m.available)
+
+    @property
+    def of(self) -> int:
+        """How many measures the criteria enable: what :attr:`covers` is out of."""
+        return sum(1 for m in self.measures.values() if m.available or m.why != DISABLED)
+
     def available(self) -> dict[str, float]:
         """Return ``{id: value}`` of the available measures."""
         return {k: m.value for k, m in self.measures.items() if m.available and m.value is not None}
@@ -166,7 +176,7 @@ class Report:
         return {
             "file": self.file,
             "schema": self.schema,
-            "aggregate": {"method": self.method, "value": self.value},
+            "aggregate": {"method": self.method, "value": self.value, "covers": self.covers, "of": self.of},
             "aggregates": dict(self.aggregates),
             "regions": dict(self.regions),
             "measures": {k: m.to_dict() for k, m in self.measures.items()},

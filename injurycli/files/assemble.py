@@ -21,6 +21,7 @@ and ``long_axis`` of the body's group (``channels.body``, by default
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass, field
 
@@ -80,8 +81,81 @@ def _listing(log: LogData) -> str:
 
 
 def missing(log: LogData, channel: Channel) -> LogError:
-    """The error for a channel the schema maps but the log lacks."""
-    return LogError(f"missing channel (the log has: {_listing(log)})", file=log.file, key=_label(channel))
+    """The error for a channel the schema maps but the log lacks, with the closest name the log has."""
+    hint = _closest_name(_label(channel), log.names())
+    return LogError(f"missing channel{hint or f' (the log has: {_listing(log)})'}", file=log.file,
+                    key=_label(channel))
+
+
+def _role_channel(schema: Schema, role: str) -> Channel:
+    """The channel that tells whether a role is in a log: a segment's acceleration, a joint's force."""
+    if role in schema.segments:
+        return schema.segment_channel(role, "acceleration")
+    return schema.joint_channel(role, "force_on_child")
+
+
+def _closest_name(channel: str, names: list[str]) -> str:
+    """``" (did you mean 'x'?)"`` for the log name that differs from ``channel`` in one
+    ``/``-part only (a body or joint name, mostly) and closely there, else ``""``.
+
+    Examples
+    --------
+    >>> _closest_name("bodies/thorx/acceleration", ["bodies/thorax/acceleration", "bodies/head/acceleration"])
+    " (did you mean 'bodies/thorax/acceleration'?)"
+    >>> _closest_name("bodies/torso/acceleration", ["bodies/chest/acceleration"])
+    ''
+    """
+    parts = channel.split("/")
+    best, score = "", 0.0
+    for name in names:
+        other = name.split("/")
+        differ = [i for i, (a, b) in enumerate(zip(parts, other)) if a != b]
+        if len(other) != len(parts) or len(differ) != 1:
+            continue
+        a, b = parts[differ[0]].lower(), other[differ[0]].lower()
+        ratio = 1.0 if a == b else difflib.SequenceMatcher(None, a, b).ratio()
+        if ratio >= 0.75 and ratio > score:
+            best, score = name, ratio
+    return f" (did you mean '{best}'?)" if best else ""
+
+
+def mapped_channels(schema: Schema) -> set[str]:
+    """Every log name the schema reads (paths, and each name of a per-component channel)."""
+    channels: list[Channel] = [schema.channels["time"]]
+    for role in schema.segments:
+        channels += [schema.segment_channel(role, kind) for kind in ("acceleration", "orientation",
+                                                                    "angular_velocity")]
+    for role in schema.joints:
+        channels += [schema.joint_channel(role, kind) for kind in ("force_on_parent", "force_on_child")]
+        axis = schema.axis_channel(role)
+        channels += [axis] if axis is not None else []
+    return {name for c in channels for name in ([c] if isinstance(c, str) else c)}
+
+
+def fit_warnings(log: LogData, schema: Schema, *, explicit: bool) -> list[str]:
+    """Warnings that a schema may not be this log's: two roles on one body; and, for a schema
+    the caller chose, most of the log's channels left unread."""
+    out = []
+    by_channel: dict[Channel, list[str]] = {}
+    for role in schema.segments:
+        by_channel.setdefault(schema.segment_channel(role, "acceleration"), []).append(role)
+    for channel, roles in by_channel.items():
+        if len(roles) > 1:
+            out.append(f"segments {' and '.join(roles)} are one body ({_label(channel)}): one body "
+                       "cannot play two roles, so one of them is mapped wrongly")
+    if explicit:
+        names = [n for n in log.names() if n != schema.channels["time"]]
+        used = mapped_channels(schema)
+        unused = [n for n in names if n not in used]
+        if names and len(unused) > len(names) / 2:
+            named = log.attr("", "schema")
+            own = (f"; the log names schema '{named.strip()}', which the schema given overrides"
+                   if isinstance(named, str) and named.strip() and "\n" not in named.strip() else
+                   "; the log carries its own schema, which the schema given overrides"
+                   if isinstance(named, str) and named.strip() else "")
+            out.append(f"schema '{schema.name}' reads {len(names) - len(unused)} of the log's {len(names)} "
+                       f"channels (is it this log's schema?){own}")
+    return out
 
 
 def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[np.ndarray | None, str]:
@@ -234,7 +308,9 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
                        f"(the log has: {_listing(log)})", file=file)
     warnings: list[str] = []
     if absent:
-        warnings.append(f"not in the log, so their measures are not available: {', '.join(absent)}")
+        names = log.names()
+        hints = [f"{role}{_closest_name(_label(_role_channel(schema, role)), names)}" for role in absent]
+        warnings.append(f"not in the log, so their measures are not available: {', '.join(hints)}")
     return Assembled(
         time=time,
         segments=segments,
