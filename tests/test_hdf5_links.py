@@ -180,3 +180,4 @@ def test_many_links_cost_little(run, tmp_path):
         for k in range(3000):
             f[f"junk/l{k}"] = h5py.SoftLink(f"/junk/l{(k + 1) % 3000}")  # a ring of soft links
     assert run(path).exit_code == 0  # the ring is not walked (unbounded, this would not return)
+    assert "not in the log" in run(path).stderr  # listing the log's names for a hint skips the ring

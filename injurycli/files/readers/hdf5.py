@@ -147,13 +147,16 @@ class Datasets(Mapping[str, np.ndarray]):
             names: list[str] = []
 
             def visit(path: str, link: Any) -> bool | None:
-                if isinstance(link, h5py.ExternalLink) or self._fh.get(path, getclass=True) is h5py.Dataset:
-                    names.append(path)
+                try:
+                    if isinstance(link, h5py.ExternalLink) or self._fh.get(path, getclass=True) is h5py.Dataset:
+                        names.append(path)
+                except (OSError, RuntimeError, KeyError, ValueError):
+                    pass  # a dangling or looping soft link: not a channel
                 return True if len(names) >= MAX_LISTED else None
 
             try:
                 self._fh.visititems_links(visit)
-            except (OSError, RuntimeError, KeyError, ValueError):
+            except (OSError, RuntimeError, KeyError, ValueError, SystemError):
                 pass  # a damaged part of the file: list what was found
             self._names = names
         return self._names
