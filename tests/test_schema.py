@@ -229,3 +229,29 @@ def test_channel_placeholders_take_no_format_spec():
         parse_schema("segments: {head: {body: h}}\nchannels: {acceleration: 'b/{body!r}/a'}", source="x.yaml")
     assert exc.value.problems == [
         "x.yaml: channels.acceleration: a placeholder takes no format or conversion, found 'b/{body!r}/a'"]
+
+
+def test_schema_text_is_parsed_and_validated_once_per_text(monkeypatch):
+    from injurycli.files import schema as schema_module
+
+    calls = []
+    original = schema_module.load_yaml
+    monkeypatch.setattr(schema_module, "load_yaml", lambda text: calls.append(text) or original(text))
+    text = "name: once\nsegments: {head: {body: skull}}\n"
+    first = parse_schema(text, source="once.yaml")
+    assert parse_schema(text, source="once.yaml") is first
+    assert calls == [text]
+    with pytest.raises(SchemaError):  # errors are not cached away: each call reports them
+        parse_schema("segments: {hed: {body: skull}}", source="bad.yaml")
+    with pytest.raises(SchemaError):
+        parse_schema("segments: {hed: {body: skull}}", source="bad.yaml")
+
+
+def test_scoring_with_a_bundled_schema_does_not_import_jsonschema(logs):
+    import subprocess
+    import sys
+    code = ("import sys\n"
+            "from injurycli.api import score_file\n"
+            f"score_file({str(logs['small_csv'])!r}, schema='canonical')\n"
+            "assert 'jsonschema' not in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], check=True)

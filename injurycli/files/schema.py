@@ -284,7 +284,8 @@ def load_schema(spec: "Schema | str | os.PathLike[str]", *, source: str | None =
     if isinstance(spec, Schema):
         return spec
     text, name, default_name = read_schema_text(spec, source=source)
-    return parse_schema(text, source=name, default_name=default_name)
+    shipped = isinstance(spec, str) and spec in bundled_schemas()
+    return _parse(text, name, default_name, shipped=shipped, measures=catalogue.version())
 
 
 def read_schema_text(spec: "str | os.PathLike[str]", *, source: str | None = None) -> tuple[str, str, str | None]:
@@ -351,6 +352,9 @@ def _read_schema_file(path: Path) -> str:
 def parse_schema(text: str, *, source: str = "<schema text>", default_name: str | None = None) -> Schema:
     """Parse and validate YAML schema text; ``source`` names it in messages.
 
+    The result is cached per text (and name): a batch of logs that name one
+    schema parses and validates it once.
+
     Examples
     --------
     >>> parse_schema("segments: {head: {body: h, mass: 0}}\\nunits: {force: kn}", source="x.yaml")
@@ -359,6 +363,15 @@ def parse_schema(text: str, *, source: str = "<schema text>", default_name: str 
     injurycli.core.errors.SchemaError: x.yaml: segments.head.mass: must be > 0, found 0
     x.yaml: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)
     """
+    return _parse(text, source, default_name, shipped=False, measures=catalogue.version())
+
+
+@lru_cache(maxsize=128)
+def _parse(text: str, source: str, default_name: str | None, *, shipped: bool, measures: int) -> Schema:
+    """:func:`parse_schema`, cached (``measures``, the catalogue's version, is part of the key:
+    a measure registered later makes the same text mean something else). A ``shipped`` schema (bundled with the package, and checked
+    against the JSON Schema by the package's tests) skips the JSON Schema pass, and with it
+    the import of jsonschema; its semantic checks still run."""
     try:
         data = load_yaml(text)
     except yaml.YAMLError as exc:
@@ -369,14 +382,16 @@ def parse_schema(text: str, *, source: str = "<schema text>", default_name: str 
     if not isinstance(data, dict):
         found = "an empty document" if data is None else f"a {type(data).__name__}"
         raise SchemaError([f"{source}: a schema must be a YAML mapping, found {found}"])
-    problems = [f"{source}: {p}" for p in validate_schema_data(data)]
+    problems = [f"{source}: {p}" for p in validate_schema_data(data, structure=not shipped)]
     if problems:
         raise SchemaError(problems)
     return _build(data, source, default_name, text)
 
 
-def validate_schema_data(data: Mapping[str, Any]) -> list[str]:
+def validate_schema_data(data: Mapping[str, Any], *, structure: bool = True) -> list[str]:
     """Every problem of a parsed schema, each as ``key.path: message``, sorted by path.
+
+    ``structure=False`` leaves out the JSON Schema pass (for schemas known to pass it).
 
     Examples
     --------
@@ -384,12 +399,12 @@ def validate_schema_data(data: Mapping[str, Any]) -> list[str]:
     ...                       "joints": {"neck": {"joint": "n"}}})
     ['joints.neck: needs segment chest, which the schema does not map', 'segments.head.long_axis: must not be zero']
     """
-    import jsonschema  # imported here: only schema validation needs it
-
-    validator = jsonschema.Draft202012Validator(json_schema())
     problems: list[tuple[str, str]] = []
-    for error in validator.iter_errors(data):
-        problems.extend(_describe(error))
+    if structure:
+        import jsonschema  # imported here: only schema validation needs it
+
+        for error in _validator(jsonschema, catalogue.version()).iter_errors(data):
+            problems.extend(_describe(error))
     problems.extend(_semantic_problems(data))
     if not problems:  # the table's own check, as the scoring core will apply it
         criteria, unit_problems = criteria_in_si(data)
@@ -443,6 +458,12 @@ def _iarv_in(text: str, unit: str | None) -> float:
     if quantity is None:
         raise ValueError(f"iarv of a {unit} measure is a plain number, found {text!r}")
     return parse_quantity(text, quantity, unit or "") / UNITS[quantity][unit or ""]
+
+
+@lru_cache(maxsize=4)
+def _validator(jsonschema: Any, measures: int) -> Any:
+    """The JSON Schema validator for the catalogue at version ``measures``."""
+    return jsonschema.Draft202012Validator(json_schema())
 
 
 def _one_per_mistake(problems: list[tuple[str, str]]) -> list[tuple[str, str]]:
