@@ -31,6 +31,7 @@ from injurycli.core import catalogue
 from injurycli.core.catalogue import axis_frame_segment
 from injurycli.core.errors import InputArrayError, LogError, SchemaError
 from injurycli.core.plausible import check_plausible
+from injurycli.core.units import UNITS
 from injurycli.core.inputs import Joint, Segment
 from injurycli.files.logcheck import check_quaternions, check_series, check_time
 from injurycli.files.readers import LogData
@@ -205,6 +206,29 @@ def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[n
     return np.stack(parts, axis=1), _label(channel)
 
 
+_SPELLINGS = {"m/s**2": "m/s^2", "m/s2": "m/s^2", "m/s²": "m/s^2", "mm/s**2": "mm/s^2", "sec": "s"}
+
+
+def _columns(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[str, ...]:
+    if isinstance(channel, str):
+        return (channel,) if channel in log.arrays else tuple(f"{channel}.{c}" for c in components)
+    return tuple(channel)
+
+
+def check_recorded_unit(log: LogData, columns: tuple[str, ...], quantity: str, schema: Schema) -> None:
+    """Raise :class:`LogError` where a column's own unit (a CSV units row, an ISO-MME ``Unit``
+    line) is a known unit of ``quantity`` other than the schema's; other spellings pass."""
+    expected = schema.units[quantity]
+    for column in columns:
+        recorded = log.attr(column, "unit") or log.attr(column, "Unit")
+        if not isinstance(recorded, str):
+            continue
+        unit = _SPELLINGS.get(recorded.strip(), recorded.strip())
+        if unit in UNITS[quantity] and unit != expected:
+            raise LogError(f"the log gives its unit as {recorded!r}, the schema's units.{quantity} is "
+                           f"{expected!r}: set units.{quantity} to match", file=log.file, key=column)
+
+
 def assemble(log: LogData, schema: Schema) -> Assembled:
     """Find, check and convert every channel the schema maps.
 
@@ -219,6 +243,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
     assert isinstance(time_channel, str)
     if time_channel not in log.arrays:
         raise missing(log, time_channel)
+    check_recorded_unit(log, (time_channel,), "time", schema)
     time = check_time(np.asarray(log.arrays[time_channel]), file=file, key=time_channel)
     time = time * schema.factor("time")
     plausible(time, "time", None, file, time_channel)
@@ -234,6 +259,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
             return None, key
         checked = check_series(raw, len(components), time, file=file, key=key)
         if quantity is not None:
+            check_recorded_unit(log, _columns(log, channel, components), quantity, schema)
             checked = _in_si(checked, schema.factor(quantity))
             plausible(checked, quantity, time, file, key)
         return checked, key

@@ -5,6 +5,12 @@ A vector channel is the columns ``<path>.x``, ``<path>.y``, ``<path>.z`` (and
 ``# path: value`` carry what HDF5 keeps in attributes: ``# schema: canonical``
 for the root, ``# bodies/upper_leg_l/mass: 7.2`` for a body group (values are
 read as YAML scalars or flow lists).
+
+Exports in other dialects are read too: the delimiter is the one of ``,``, ``;`` and tab
+that the header row uses most (with ``;`` or tab, a decimal comma ``9,81`` is read as
+``9.81``), and a row of units right under the header (no cell a number: ``s;g;g;g`` or
+``[s]``) is kept as each column's ``unit`` attribute, which the schema's units are then
+checked against.
 """
 
 from __future__ import annotations
@@ -42,14 +48,19 @@ def read_csv_bytes(data: bytes, name: str) -> LogData:
     body = lines[start:]
     if not body:
         raise LogError("empty file (no header row)", file=name)
-    rows = [r for r in csv.reader(body) if r]
+    delimiter = max(DELIMITERS, key=body[0].count)
+    rows = [r for r in csv.reader(body, delimiter=delimiter) if r]
     header = [h.strip() for h in rows[0]]
     if len(header) < 2:
-        raise LogError("not an HDF5 or CSV log (the first row has no comma-separated columns)", file=name)
+        raise LogError("not an HDF5 or CSV log (the first row has no comma-, semicolon- or tab-separated "
+                       "columns)", file=name)
     dupes = sorted({h for h in header if header.count(h) > 1})
     if dupes:
         raise LogError("column appears more than once in the header", file=name, key=dupes[0])
     data_rows = rows[1:]
+    if data_rows and len(data_rows[0]) == len(header) and not any(map(_is_number, data_rows[0])):
+        for column, unit in zip(header, data_rows.pop(0)):
+            attrs.setdefault(column, {})["unit"] = unit.strip().strip("[]()").strip()
     if not data_rows:
         raise LogError("no samples (a header but no rows)", file=name)
     widths = np.fromiter(map(len, data_rows), dtype=int, count=len(data_rows))
@@ -62,10 +73,24 @@ def read_csv_bytes(data: bytes, name: str) -> LogData:
         raise LogError(f"row {i + 2} of the table (sample {i}) has {widths[i]} fields, "
                        f"the header has {len(header)}", file=name)
     table = np.char.strip(np.array(data_rows, dtype=str))
+    if delimiter != ",":
+        table = np.char.replace(table, ",", ".")  # a decimal comma
     log = LogData(file=name, format="csv", attrs=attrs)
     for j, column in enumerate(header):
         log.arrays[column] = _floats(table[:, j], column, name)
     return log
+
+
+DELIMITERS = (",", ";", "\t")
+"""The delimiters a CSV log may use; the header row's most frequent wins (ties: comma)."""
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell.replace(",", "."))
+    except ValueError:
+        return False
+    return True
 
 
 def _floats(cells: np.ndarray, column: str, name: str) -> np.ndarray:
