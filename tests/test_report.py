@@ -323,3 +323,21 @@ def test_an_unwritable_output_is_one_line_and_status_2(run, tmp_path, fall):
     result = run("report", fall, "-o", target)
     assert result.exit_code == 2
     assert errors(result) == [f"injury-score: {target}: cannot write: No such file or directory"]
+
+
+def test_a_batch_writes_its_distributions_as_png(run, tmp_path, fall):
+    pytest.importorskip("matplotlib")
+    import matplotlib.image
+
+    scores = tmp_path / "scores.csv"  # a -f csv table of two logs: scores only, no signals
+    scores.write_text(run("-f", "csv", fall, write_h5(tmp_path / "small.h5", small_log())).stdout)
+    figures = tmp_path / "figures"
+    result, page, _ = _report(run, tmp_path, scores, args=("--png", figures))
+    assert result.exit_code == 0, result.stderr
+    assert [el["data-file"] for el in page.find("section")] == [str(fall), str(tmp_path / "small.h5")]
+    assert sorted(p.name for p in figures.iterdir()) == ["distributions.png", "fall-body.png", "small-body.png"]
+    pixels = matplotlib.image.imread(figures / "distributions.png")[..., :3]
+    assert 0.01 < np.any(pixels < 0.9, axis=2).mean() < 0.9
+    # the hand-checked fall's D_FPL (5/3.9) is a red dot right of the IARV line
+    red = np.array([int(score_colour(1.0)[k:k + 2], 16) for k in (1, 3, 5)]) / 255
+    assert np.all(np.abs(pixels - red) < 0.02, axis=2).sum() > 20

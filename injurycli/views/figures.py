@@ -9,9 +9,11 @@ from __future__ import annotations
 import colorsys
 import math
 from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from injurycli.core import catalogue
 from injurycli.core.report import MeasureResult
 from injurycli.views.decimate import minmax_decimate
 
@@ -149,3 +151,20 @@ def nice_ticks(lo: float, hi: float, count: int = 5) -> list[float]:
         ticks.append(float(round(first + k * step, 12)))
         k += 1
     return ticks
+
+
+def batch_values(records: Sequence[Mapping[str, Any]]) -> dict[str, list[tuple[str, float]]]:
+    """Each measure's ``(log, value)`` over a batch of scored records (the logs that have it).
+
+    Examples
+    --------
+    >>> batch_values([{"file": "a", "measures": {"D_H": {"value": 0.5}}}, {"file": "b", "error": "x"}])["D_H"]
+    [('a', 0.5)]
+    """
+    out: dict[str, list[tuple[str, float]]] = {mid: [] for mid in catalogue.ids()}
+    for rec in records:
+        for mid, m in (rec.get("measures") or {}).items():
+            value = m.get("value")
+            if mid in out and value is not None and math.isfinite(value):
+                out[mid].append((str(rec["file"]), float(value)))
+    return out

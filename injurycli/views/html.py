@@ -8,7 +8,6 @@ section per log, linked from its row.
 
 from __future__ import annotations
 
-import math
 from html import escape
 from typing import Any, Mapping, Sequence
 
@@ -18,7 +17,7 @@ from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core import catalogue
 from injurycli.views import svg
-from injurycli.views.figures import score_colour, timeline
+from injurycli.views.figures import batch_values, score_colour, timeline
 from injurycli.views.report import Entry
 
 PIXELS = svg.WIDTH - svg.MARGIN[0] - svg.MARGIN[1]
@@ -245,15 +244,12 @@ def summary_table(entries: Sequence[Entry]) -> str:
 def distributions(entries: Sequence[Entry]) -> str:
     """Each measure over the batch: a dot per log, with its mean, minimum and maximum."""
     rows = []
-    for mid in catalogue.ids():
-        values = [(e.name, e.record["measures"][mid]["value"]) for e in entries
-                  if e.ok and mid in e.record["measures"] and e.record["measures"][mid].get("value") is not None]
-        finite = [v for _, v in values if math.isfinite(v)]
-        if not finite:
+    for mid, values in batch_values([e.record for e in entries]).items():
+        if not values:
             rows.append(f'<tr><td>{mid}</td><td class="text na" colspan="4">not available</td></tr>')
             continue
-        rows.append(f"<tr><td>{mid}</td><td>{svg.distribution(mid, values)}</td>{_cell(float(np.mean(finite)))}"
-                    f"{_cell(min(finite))}{_cell(max(finite))}</tr>")
+        numbers = [v for _, v in values]
+        rows.append(f"<tr><td>{mid}</td><td>{svg.distribution(mid, values)}</td>{_cell(float(np.mean(numbers)))}"
+                    f"{_cell(min(numbers))}{_cell(max(numbers))}</tr>")
     return ('<h2>Distributions</h2><table class="distributions"><thead><tr><th>measure</th><th>logs</th>'
             f'<th>mean</th><th>min</th><th>max</th></tr></thead><tbody>{"".join(rows)}</tbody></table>')
-

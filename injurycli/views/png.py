@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from injurycli.core.errors import InjuryError, MissingDependencyError
-from injurycli.views.figures import BODY, BODY_SIZE, QUANTITY_LABEL, Timeline, score_colour, timeline
+from injurycli.views.figures import (BODY, BODY_SIZE, QUANTITY_LABEL, Timeline, batch_values, score_colour,
+                                     timeline)
 from injurycli.views.report import Entry
 
 DPI = 100
@@ -81,6 +82,9 @@ def write_figures(entries: Sequence[Entry], out: Path) -> list[Path]:
             if m.available and m.signal is not None:
                 fig = timeline_figure(plt, timeline(m, report.time, PIXELS))
                 written.append(_save(plt, fig, out / f"{name}-{mid}.png"))
+    if len(entries) > 1:
+        written.append(_save(plt, distributions_figure(plt, [e.record for e in entries]),
+                             out / "distributions.png"))
     return written
 
 
@@ -129,5 +133,23 @@ def timeline_figure(plt: Any, tl: Timeline) -> Any:
     ax.set_ylabel(QUANTITY_LABEL.get(m.unit, m.unit))
     ax.set_title(f"{m.id} ({m.region}): {m.value:.3f}", fontsize=10, loc="left")
     ax.legend(fontsize=7, loc="upper right", frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def distributions_figure(plt: Any, records: Sequence[dict]) -> Any:
+    """Each measure over a batch: a dot per log coloured by its score, the IARV (1) dashed."""
+    values = batch_values(records)
+    fig, ax = plt.subplots(figsize=(8, 0.32 * len(values) + 1.0))
+    for row, (mid, points) in enumerate(values.items()):
+        xs = [v for _, v in points]
+        ax.scatter(xs, [row] * len(xs), s=16, c=[score_colour(v) for v in xs], edgecolors="#333",
+                   linewidths=0.4, zorder=3)
+    ax.axvline(1.0, color="#c0392b", linestyle="--", linewidth=1.0)
+    ax.set_yticks(range(len(values)), list(values))
+    ax.invert_yaxis()
+    ax.set_xlim(left=0)
+    ax.set_xlabel("score (1 is the IARV)")
+    ax.set_title(f"{len(records)} logs", fontsize=10, loc="left")
     fig.tight_layout()
     return fig
