@@ -120,3 +120,38 @@ def test_properties(values, k, shift, steps, multiple):
     # of w, each a candidate on a uniform grid when w is a whole number of steps
     longer = window_max(t, v, multiple * w)
     assert longer.average <= base.average * (1 + 1e-9) + 1e-12
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(0, 1e4, allow_nan=False), min_size=2, max_size=80),
+       st.integers(1, 40), st.sampled_from([1e-4, 1e-3, 2.5e-4]))
+def test_uniform_steps_take_the_sliding_path_and_match_a_plain_sum(values, m, dt):
+    from injurycli.core.window import uniform_lag
+
+    v = np.asarray(values)
+    t = np.arange(v.size) * dt
+    w = m * dt
+    r = window_max(t, v, w)
+    if m > v.size - 1:
+        assert r.short
+        return
+    assert uniform_lag(t, w) == m
+    # Independent: the trapezoid rule over each run of m steps, one window at a time.
+    sums = [sum(0.5 * (v[k] + v[k + 1]) * dt for k in range(i, i + m)) for i in range(v.size - m)]
+    best = int(np.argmax(sums))
+    assert r.average == pytest.approx(max(sums) / w, rel=1e-9, abs=1e-9)
+    assert r.t1 - r.t0 == pytest.approx(w)
+    assert sums[int(round(r.t0 / dt))] == pytest.approx(sums[best], rel=1e-9, abs=1e-9)
+
+
+def test_uneven_steps_or_a_window_of_part_steps_take_the_exact_interpolating_path():
+    from injurycli.core.window import uniform_lag
+
+    t = np.arange(50) * 1e-3
+    assert uniform_lag(t, 3.5e-3) is None
+    t_uneven = t.copy()
+    t_uneven[10] += 3e-4
+    assert uniform_lag(t_uneven, 3e-3) is None
+    # A ramp: the best 3.5 ms window ends at the last sample, its start interpolated.
+    r = window_max(t, t.copy(), 3.5e-3)
+    assert r.t1 == pytest.approx(t[-1]) and r.average == pytest.approx(t[-1] - 1.75e-3)

@@ -170,6 +170,29 @@ def window_max_checked(t: np.ndarray, v: np.ndarray, window: float) -> WindowMax
     return WindowMax(float(average[0]), float(t0[0]), float(t0[0] + window), short=bool(short))
 
 
+def uniform_lag(t: np.ndarray, window: float) -> int | None:
+    """The whole number of steps m that spans ``window`` everywhere on ``t``, or None.
+
+    m is returned when every ``t[i + m] - t[i]`` equals ``window`` to
+    :data:`WINDOW_RTOL` (uniform steps and a window of whole steps): then the
+    windows starting and ending at samples are the same windows.
+
+    Examples
+    --------
+    >>> uniform_lag(np.arange(11) * 0.001, 0.003), uniform_lag(np.arange(11) * 0.001, 0.0035)
+    (3, None)
+    """
+    n = t.size
+    m = int(round(window * (n - 1) / (t[-1] - t[0])))
+    if m < 1 or m > n - 1:
+        return None
+    span = t[m:] - t[:-m]
+    span -= window
+    if np.max(np.abs(span)) > WINDOW_RTOL * window:
+        return None
+    return m
+
+
 def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray, bool]:
     """:func:`window_max` of B signals sharing checked sample times, in one pass.
 
@@ -189,11 +212,21 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.nda
     short : bool
         The log is shorter than the window (then ``average`` is the whole
         integral over ``window``).
+
+    On uniform steps with a window of whole steps (:func:`uniform_lag`) this is one
+    sliding difference of the cumulative integral; otherwise the candidate windows
+    start or end at a sample with the other edge interpolated.
     """
     c = cumulative_integral(t, v)
     tol = WINDOW_RTOL * window
     if t[-1] - t[0] < window - tol:
         return c[:, -1] / window, np.full(v.shape[0], t[0]), True
+    rows = np.arange(v.shape[0])
+    m = uniform_lag(t, window)
+    if m is not None:
+        sums = c[:, m:] - c[:, :-m]
+        a = np.argmax(sums, axis=1)
+        return sums[rows, a] / window, t[a], False
 
     # Windows that start at a sample.
     starts = t[t + window <= t[-1] + tol]
@@ -205,7 +238,6 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.nda
     starts_at = np.maximum(ends - window, t[0])
     ib = c[:, first_end:] - integral_to(t, v, c, starts_at)
 
-    rows = np.arange(v.shape[0])
     a, b = np.argmax(ia, axis=1), np.argmax(ib, axis=1)
     use_start = ia[rows, a] >= ib[rows, b]
     best = np.where(use_start, ia[rows, a], ib[rows, b])
