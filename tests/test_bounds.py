@@ -10,6 +10,7 @@ import pytest
 from conftest import errors
 from injurycli.core.errors import InputArrayError, LogError, SchemaError
 from injurycli.core.plausible import bounds, check_plausible
+from injurycli.core.scoring import score_arrays
 from injurycli.files.schema import load_schema, parse_schema
 from injurycli.files.yamlio import MAX_DEPTH, MAX_NODES, MAX_TEXT, load_yaml
 from logmaker import G, small_log, write_csv, write_h5
@@ -173,3 +174,61 @@ def test_huge_quaternion_components_are_one_clean_error():
     with pytest.raises(LogError, match=r"\|q\| = more than 2, a component 1e\+200\) at sample 1"):
         with np.errstate(all="raise"):
             check_quaternions(q, np.array([0.0, 1.0]), file="x.h5", key="o")
+
+
+# --------------------------------------------------------------------------- no NaN or infinity in a report
+
+
+def test_score_arrays_applies_the_bounds_too():
+    t = np.arange(401) * 5e-4
+    a = np.zeros((401, 3))
+    a[7, 1] = 2e7
+    with pytest.raises(InputArrayError, match=r"segments.chest.acceleration: implausible acceleration 2e\+07"):
+        score_arrays(t, {"chest": {"acceleration": a}})
+    f = np.zeros((401, 3))
+    f[3, 0] = -5e9
+    segs = {"head": {"acceleration": np.zeros((401, 3))}, "chest": {"acceleration": np.zeros((401, 3))}}
+    with pytest.raises(InputArrayError, match=r"joints.neck.force_on_child: implausible force -5e\+09 N at sample 3"):
+        score_arrays(t, segs, {"neck": {"force_on_child": f}})
+
+
+def test_a_huge_long_axis_is_only_a_direction():
+    t = np.arange(401) * 5e-4
+    a = np.tile([0.0, 0.0, 1000.0], (401, 1))
+    q = np.tile([1.0, 0, 0, 0], (401, 1))
+    leg = {"acceleration": a, "orientation": q, "mass": 4.0}
+    with np.errstate(all="raise"):
+        big = score_arrays(t, {"lower_leg_l": {**leg, "long_axis": [0, 0, 1e200]}})
+    unit = score_arrays(t, {"lower_leg_l": {**leg, "long_axis": [0, 0, 1]}})
+    assert big.measures["D_TL"].value == unit.measures["D_TL"].value == pytest.approx(4 * 1000 / 1000 / 8.0)
+
+
+def test_a_tiny_iarv_is_an_error_not_an_infinite_score(run, logs, tmp_path):
+    schema = tmp_path / "tiny.yaml"
+    schema.write_text(SEGMENTS + "missing_roles: unavailable\ncriteria: {D_C: {iarv: 1e-320}}\n")
+    result = run("-f", "json", "--schema", schema, "--fail-above", "0", logs["small"])
+    assert result.exit_code == 2
+    assert "NaN" not in result.stdout and "Infinity" not in result.stdout
+    assert errors(result) == [f"injury-score: {logs['small']}: criteria.D_C: the value is not a finite number "
+                              "(peak 30 g, IARV 9.99989e-321): the IARV is too small"]
+    schema.write_text(SEGMENTS + "missing_roles: unavailable\ncriteria: {D_C: {iarv: 1e-306}, D_H: {iarv: 1e-306}}\n")
+    result = run("--schema", schema, logs["small"])
+    assert result.exit_code == 2
+    assert "criteria: the quadratic aggregate is not a finite number" in errors(result)[0]
+
+
+def test_json_output_is_strict(run, logs):
+    import json
+
+    from injurycli.cli.render import to_json, to_ndjson_line
+
+    with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
+        to_json([{"value": float("nan")}], several=False)
+    with pytest.raises(ValueError):
+        to_ndjson_line({"value": float("inf")})
+
+    def refuse(name):
+        raise AssertionError(f"non-strict constant {name}")
+
+    result = run("-f", "json", logs["h5"], logs["small"])
+    json.loads(result.stdout, parse_constant=refuse)

@@ -46,7 +46,7 @@ DT = 0.0005
 TIME_LIMIT = 20.0
 """Seconds a case may take before it counts as a hang."""
 
-BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e300, -1e200, 1e155, 3e7, 1e308]
+BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e300, -1e200, 1e155, 3e9, 1e308]
 """Values that must make a mapped channel's log an error (non-finite or past the bound)."""
 ODD_NUMBERS = [0.0, -0.0, 5e-324, 1e-300, 9.9e6, -9.9e6, 2.0 ** 53, 1e5]
 """Finite and plausible: must score or be a clean error, never a crash."""
@@ -266,9 +266,13 @@ def hdf5_case(draw: Any) -> Case:
         i = data.draw(st.integers(0, len(raw) - 1))
         raw[i] = data.draw(st.integers(0, 255))
         case.mutations.append(f"byte {i}")
+        case.bad.clear()  # a flipped byte may rename or unmake what was bad
+        case.must_fail = False
     if data.draw(st.integers(0, 9), label="truncate?") == 0:
         raw = raw[: data.draw(st.integers(8, len(raw)))]
         case.mutations.append(f"cut to {len(raw)}")
+        case.bad.clear()
+        case.must_fail = False
     case.files["log.h5"] = bytes(raw)
     case.args = ["--schema", "canonical"] if data.draw(st.booleans(), label="explicit") else []
     return case
@@ -281,6 +285,8 @@ def _odd_dtype(data: st.DataObject, arr: np.ndarray, case: Case, name: str) -> A
     case.mutations.append(f"dtype {kind} for {name}")
     if kind in ("i4", "u1", "bool"):
         case.bad.discard(name)  # the bad value does not survive the cast
+        with np.errstate(all="ignore"):
+            return np.nan_to_num(arr, nan=0, posinf=0, neginf=0).astype(kind)
     if kind == "str":
         return np.array([str(v).encode() for v in np.ravel(arr)[:10]])
     if kind == "scalar":
@@ -288,7 +294,7 @@ def _odd_dtype(data: st.DataObject, arr: np.ndarray, case: Case, name: str) -> A
     if kind == "3d":
         return np.asarray(arr, dtype=float).reshape(arr.shape[0], -1, 1)
     with np.errstate(all="ignore"):
-        return np.nan_to_num(arr, nan=0, posinf=0, neginf=0).astype(kind)
+        return np.asarray(arr).astype(kind)  # f4, f2: a bad value stays bad (inf past their range)
 
 
 def _link(data: st.DataObject, f: Any, case: Case) -> None:
@@ -301,6 +307,7 @@ def _link(data: st.DataObject, f: Any, case: Case) -> None:
         return
     target = data.draw(st.sampled_from(datasets), label="link target")
     op = data.draw(st.sampled_from(["soft", "hard", "external", "dangling", "virtual"]))
+    mapped = target in MAPPED
     case.mutations.append(f"{op} link to {target}")
     moved = f"stash/{target.replace('/', '_')}"
     if op in ("soft", "hard"):
@@ -309,11 +316,11 @@ def _link(data: st.DataObject, f: Any, case: Case) -> None:
     elif op == "external":
         del f[target]
         f[target] = h5py.ExternalLink("missing-source.h5", "/" + target)
-        case.must_fail = True
+        case.must_fail |= mapped
     elif op == "dangling":
         del f[target]
         f[target] = h5py.SoftLink("/nowhere/" + target)
-        case.must_fail = True
+        case.must_fail |= mapped
     elif op == "virtual":
         shape = f[target].shape
         dtype = f[target].dtype
@@ -321,7 +328,7 @@ def _link(data: st.DataObject, f: Any, case: Case) -> None:
         layout = h5py.VirtualLayout(shape=shape, dtype=dtype)
         layout[...] = h5py.VirtualSource("missing-source.h5", "/" + target, shape=shape)
         f.create_virtual_dataset(target, layout, fillvalue=0)
-        case.must_fail = True
+        case.must_fail |= mapped
 
 
 # --------------------------------------------------------------------------- schemas

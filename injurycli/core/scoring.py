@@ -5,6 +5,7 @@ No files, no click, no h5py: this module and those it imports are pure numpy.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Iterable, Mapping
 
 import numpy as np
@@ -16,6 +17,7 @@ from injurycli.core.catalogue import Measure
 from injurycli.core.character import Character, JointArrays, SegmentArrays
 from injurycli.core.criteria import Criterion, apply_overrides, with_filter
 from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
+from injurycli.core.plausible import check_plausible
 from injurycli.core.filters import FilteredViews
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
                                    QuaternionOrder, Segment, as_joint, as_segment, as_series)
@@ -127,8 +129,14 @@ def build_report(results: Mapping[str, MeasureResult], table: Iterable[Criterion
     """A :class:`Report` from its measures: regions and aggregates over the available ones."""
     values = {k: m.value for k, m in results.items() if m.available}
     region_of = {c.id: c.region for c in table}
+    with np.errstate(over="ignore", invalid="ignore"):
+        totals = aggregates(values.values())
+    overflow = [k for k, v in totals.items() if v is not None and not math.isfinite(v)]
+    if overflow:  # finite measures whose sum or squares are not: said, never reported as infinity
+        raise CriteriaError(f"the {overflow[0]} aggregate is not a finite number (the largest measure is "
+                            f"{max(values.values()):.6g}): an IARV is too small", key="criteria")
     return Report(dict(results), regions(values, region_of, catalogue.regions()),
-                  aggregates(values.values()), aggregate, warnings, file, schema)
+                  totals, aggregate, warnings, file, schema)
 
 
 def one_sided_warnings(character: Character) -> list[str]:
@@ -215,8 +223,12 @@ def short_log_warning(criterion: Criterion, duration: float) -> str:
 def fill_result(result: MeasureResult, criterion: Criterion, peak: float,
                 window: tuple[float, float]) -> None:
     """Mark ``result`` available with its peak (in the measure's unit) and window (s)."""
+    value = float(peak) / criterion.iarv
+    if not (math.isfinite(value) and math.isfinite(peak)):  # never NaN or infinity in a report
+        raise CriteriaError(f"the value is not a finite number (peak {float(peak):.6g} {criterion.unit}, IARV "
+                            f"{criterion.iarv:.6g}): the IARV is too small", key=f"criteria.{criterion.id}")
     result.available = True
-    result.value = float(peak / criterion.iarv)
+    result.value = value
     result.peak = float(peak)
     result.window = (float(window[0]), float(window[1]))
 
@@ -262,6 +274,7 @@ def character_arrays(
         if seg.acceleration is not None:
             a = _series(seg.acceleration, 3, t, f"segments.{role}.acceleration")
             out.acceleration = a - g if acceleration == "kinematic" else a
+            check_plausible(out.acceleration, "acceleration", time=t, key=f"segments.{role}.acceleration")
         if seg.orientation is not None:
             out.orientation = to_wxyz(_series(seg.orientation, 4, t, f"segments.{role}.orientation"),
                                       quaternion)
@@ -274,9 +287,9 @@ def character_arrays(
         joint = as_joint(value)
         fp = fc = None
         if joint.force_on_parent is not None:
-            fp = _series(joint.force_on_parent, 3, t, f"joints.{role}.force_on_parent")
+            fp = _series(joint.force_on_parent, 3, t, f"joints.{role}.force_on_parent", "force")
         if joint.force_on_child is not None:
-            fc = _series(joint.force_on_child, 3, t, f"joints.{role}.force_on_child")
+            fc = _series(joint.force_on_child, 3, t, f"joints.{role}.force_on_child", "force")
         if fp is None and fc is None:
             raise InputArrayError("needs force_on_parent or force_on_child (or both)",
                                   key=f"joints.{role}")
@@ -301,6 +314,7 @@ def segment_constants(role: str, seg: Segment) -> tuple[float | None, np.ndarray
         if not (np.isfinite(seg.mass) and seg.mass > 0):
             raise InputArrayError(f"must be > 0, found {seg.mass}", key=f"segments.{role}.mass")
         mass = float(seg.mass)
+        check_plausible(np.float64(mass), "mass", key=f"segments.{role}.mass")
     if seg.long_axis is not None:
         axis = _unit(seg.long_axis, f"segments.{role}.long_axis")
     return mass, axis
@@ -329,13 +343,16 @@ def known_role(role: str, known: Iterable[str], kind: str) -> None:
                               key=f"{kind}s.{role}")
 
 
-def _series(value: ArrayLike, width: int, t: np.ndarray, key: str) -> np.ndarray:
-    """``value`` as a finite float (N, width) array, or InputArrayError naming ``key``."""
+def _series(value: ArrayLike, width: int, t: np.ndarray, key: str, quantity: str | None = None) -> np.ndarray:
+    """``value`` as a finite float (N, width) array, within the plausibility bound of
+    ``quantity`` if one is given, or InputArrayError naming ``key``."""
     arr = as_series(value, width, t.size, key)
     bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
     if bad.size:
         i = bad[0]
         raise InputArrayError(f"sample {i} (t = {t[i]:.9g} s) is not finite", key=key)
+    if quantity is not None:
+        check_plausible(arr, quantity, time=t, key=key)
     return arr
 
 
@@ -343,7 +360,11 @@ def _unit(v: ArrayLike, key: str) -> np.ndarray:
     arr = np.asarray(v, dtype=float)
     if arr.shape != (3,):
         raise InputArrayError(f"expected shape (3,), found {arr.shape}", key=key)
-    norm = float(np.linalg.norm(arr))
-    if not (np.isfinite(norm) and norm > 0):
-        raise InputArrayError("must be a non-zero vector", key=key)
+    if not np.all(np.isfinite(arr)) or not np.any(arr):
+        raise InputArrayError("must be a finite non-zero vector", key=key)
+    with np.errstate(over="ignore"):
+        norm = float(np.linalg.norm(arr))
+    if not np.isfinite(norm):  # components past 1e154: only the direction counts, so scale first
+        arr = arr / np.max(np.abs(arr))
+        norm = float(np.linalg.norm(arr))
     return arr / norm
