@@ -98,3 +98,28 @@ def test_study_writes_logs_tables_and_plots(tmp_path):
     assert float(summary["D_NC"]["std"]) == pytest.approx(np.std(col, ddof=1), rel=1e-5)
     for p in pngs:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_optimisation_example_smoke_run(tmp_path):
+    # Two Nelder-Mead iterations over two short falls: every evaluation is recorded,
+    # the best-so-far curve never rises, and the table and plot are written.
+    from injurycli.apps.optimise import HEIGHTS, optimise, write_outputs
+
+    history = optimise(draw_falls(2, 7, HEIGHTS), iterations=2, duration=0.4)
+    assert len(history.best) == 3  # the start and two iterations
+    assert all(b >= a - 1e-15 for a, b in zip(history.best[1:], history.best))
+    assert min(e.score for e in history.evaluations) == history.best[-1]
+    assert all(np.isfinite(e.score) and e.score > 0 for e in history.evaluations)
+    written = write_outputs(history, tmp_path)
+    rows = (tmp_path / "iterations.csv").read_text().splitlines()
+    assert rows[0] == "iteration,kp,kd,mean_davg" and len(rows) == len(history.evaluations) + 1
+    assert (tmp_path / "davg_vs_iteration.png").stat().st_size > 1000 and len(written) == 2
+
+
+def test_mean_davg_is_the_mean_of_the_falls_scored_one_by_one():
+    from injurycli import score_arrays
+    from injurycli.apps.optimise import HEIGHTS, mean_davg
+
+    falls = draw_falls(2, 3, HEIGHTS)
+    want = np.mean([score_arrays(*FallSimulator(kp=20.0, kd=1.0).run(f, 0.5).inputs()).value for f in falls])
+    assert mean_davg(falls, 20.0, 1.0, duration=0.5) == pytest.approx(want, rel=1e-12)

@@ -72,6 +72,30 @@ def _import_mujoco() -> Any:
     return mujoco
 
 
+def proper_acceleration(cvel: np.ndarray, cacc: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Proper linear acceleration at each body's centre of mass, world frame, m/s².
+
+    Parameters
+    ----------
+    cvel, cacc : (N, B, 6) float
+        MuJoCo's spatial velocity and acceleration ``[rotational; linear]`` of
+        each body, at the subtree com of its tree root (``cacc`` includes
+        -gravity, so the result is what an accelerometer reads).
+    offset : (N, B, 3) float, m
+        ``xipos - subtree_com[rootid]``: from that point to the body's com.
+
+    Returns
+    -------
+    (N, B, 3) float
+        ``a + alpha x r + w x (v + w x r)``, as ``mj_objectAcceleration`` computes it.
+    """
+    shape = offset.shape
+    w, alpha = cvel[..., :3].reshape(-1, 3), cacc[..., :3].reshape(-1, 3)
+    r = offset.reshape(-1, 3)
+    v = cvel[..., 3:].reshape(-1, 3) + cross(w, r)
+    return (cacc[..., 3:].reshape(-1, 3) + cross(alpha, r) + cross(w, v)).reshape(shape)
+
+
 def _step_fills_cacc(mj: Any, model: Any) -> bool:
     """Whether ``mj_step`` runs ``mj_rnePostConstraint`` itself (before integrating).
 
@@ -199,6 +223,10 @@ class MujocoRecorder(Recorder):
         self._root_ids = np.asarray(self.model.body_rootid)[self._body_ids]
         self._child_ids = np.array([c.child_body for c in self.joint_chains.values()], dtype=int)
         self._first_ids = np.array([c.first_body for c in self.joint_chains.values()], dtype=int)
+        self._force_ids = np.concatenate([self._child_ids, self._first_ids]).astype(int)
+        d = self.data
+        self._sources = (d.cvel, d.cacc, d.xipos, d.subtree_com, d.xquat, d.cfrc_int[:, 3:],
+                         self._body_ids, self._root_ids)
         self.body_index = {b: i for i, b in enumerate(self.body_names)}
         self.joint_index = {j: i for i, j in enumerate(self.joint_names)}
 
@@ -233,19 +261,24 @@ class MujocoRecorder(Recorder):
     def _allocate(self, capacity: int) -> None:
         nb, nj = len(self.body_names), len(self.joint_names)
         self._time = np.empty(capacity)
-        self._acc = np.empty((capacity, nb, 3))
+        # Per sample the engine's own quantities, copied as they are: cvel, cacc (spatial,
+        # at the root's subtree com), the body's and the root's com, the joint forces;
+        # accelerations are derived from them in bulk (:func:`proper_acceleration`).
+        self._cvel = np.empty((capacity, nb, 6))
+        self._cacc = np.empty((capacity, nb, 6))
+        self._xipos = np.empty((capacity, nb, 3))
+        self._com = np.empty((capacity, nb, 3))
         self._quat = np.empty((capacity, nb, 4))
-        self._angvel = np.empty((capacity, nb, 3))
-        self._f_parent = np.empty((capacity, nj, 3))
-        self._f_child = np.empty((capacity, nj, 3))
+        self._force = np.empty((capacity, 2 * nj, 3))
+
+    def _buffers(self) -> tuple[np.ndarray, ...]:
+        return (self._time, self._cvel, self._cacc, self._xipos, self._com, self._quat, self._force)
 
     def _grow(self) -> None:
         n = self._n
-        old = (self._time, self._acc, self._quat, self._angvel, self._f_parent, self._f_child)
+        old = self._buffers()
         self._allocate(2 * len(self._time))
-        for new, prev in zip(
-            (self._time, self._acc, self._quat, self._angvel, self._f_parent, self._f_child), old
-        ):
+        for new, prev in zip(self._buffers(), old):
             new[:n] = prev[:n]
 
     # -- recording ----------------------------------------------------------------
@@ -302,34 +335,33 @@ class MujocoRecorder(Recorder):
 
     def _read(self, t: float) -> None:
         """Store the sample at ``t`` from the forward-pass quantities ``data`` holds now."""
-        d = self.data
         if self._n == len(self._time):
             self._grow()
         k = self._n
-        ids = self._body_ids
-        cvel = d.cvel[ids]
-        cacc = d.cacc[ids]
-        # cvel and cacc are spatial vectors [rotational; linear] at the subtree
-        # com of each body's tree root; shift them to the body's com (xipos) and
-        # add the velocity-product term w x v, as mj_objectAcceleration does.
-        # cacc already includes -gravity, so this is the proper acceleration.
-        offset = d.xipos[ids] - d.subtree_com[self._root_ids]
-        w = cvel[:, :3]
-        v = cvel[:, 3:] + cross(w, offset)
-        acc = self._acc[k]
-        np.add(cacc[:, 3:], cross(cacc[:, :3], offset), out=acc)
-        acc += cross(w, v)
-        self._quat[k] = d.xquat[ids]
-        self._angvel[k] = w
-        # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force
-        # part does not depend on the reference point.
-        self._f_child[k] = d.cfrc_int[self._child_ids, 3:]
-        np.negative(d.cfrc_int[self._first_ids, 3:], out=self._f_parent[k])
+        # One copy per quantity, from views of MjData made once (its arrays never move).
+        cvel, cacc, xipos, com, xquat, force, ids, roots = self._sources
+        np.take(cvel, ids, axis=0, out=self._cvel[k])
+        np.take(cacc, ids, axis=0, out=self._cacc[k])
+        np.take(xipos, ids, axis=0, out=self._xipos[k])
+        np.take(com, roots, axis=0, out=self._com[k])
+        np.take(xquat, ids, axis=0, out=self._quat[k])
+        # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force part
+        # does not depend on the reference point. Below the parent body, minus it.
+        np.take(force, self._force_ids, axis=0, out=self._force[k])
         self._time[k] = t
         self._last = t
         if self._monitor is not None:
-            self._feed(t, self._acc[k], self._quat[k], self._f_parent[k], self._f_child[k])
+            rec = self._arrays(slice(k, k + 1))
+            self._feed(t, rec["acceleration"][0], self._quat[k], rec["force_on_parent"][0],
+                       rec["force_on_child"][0])
         self._n = k + 1 if self._keep else 0
+
+    def _arrays(self, rows: slice) -> dict[str, np.ndarray]:
+        """Derived channels of the samples ``rows``: (n, bodies, 3) and (n, joints, 3)."""
+        nj = len(self.joint_names)
+        acc = proper_acceleration(self._cvel[rows], self._cacc[rows], self._xipos[rows] - self._com[rows])
+        force = self._force[rows]
+        return {"acceleration": acc, "force_on_child": force[:, :nj].copy(), "force_on_parent": -force[:, nj:]}
 
     def step(self, n: int = 1) -> None:
         """Record the current state, then ``mj_step``; ``n`` times.
@@ -395,17 +427,18 @@ class MujocoRecorder(Recorder):
         """Return copies of the recorded arrays (SI, proper acceleration, ``wxyz``)."""
         n = self._n
         rec = Recording(time=self._time[:n].copy())
+        derived = self._arrays(slice(0, n))
         for i, body in enumerate(self.body_names):
             rec.bodies[body] = {
-                "acceleration": self._acc[:n, i].copy(),
+                "acceleration": derived["acceleration"][:, i],
                 "orientation": self._quat[:n, i].copy(),
-                "angular_velocity": self._angvel[:n, i].copy(),
+                "angular_velocity": self._cvel[:n, i, :3].copy(),
             }
             rec.masses[body] = float(self.model.body_mass[self._body_ids[i]])
         for j, name in enumerate(self.joint_names):
             rec.joints[name] = {
-                "force_on_parent": self._f_parent[:n, j].copy(),
-                "force_on_child": self._f_child[:n, j].copy(),
+                "force_on_parent": derived["force_on_parent"][:, j],
+                "force_on_child": derived["force_on_child"][:, j],
             }
         return rec
 

@@ -1,0 +1,166 @@
+"""Benchmark: the online monitor, the live MuJoCo recorder and batched scoring.
+
+Run: ``python bench/bench_loop.py [--repeat 3] [--rollouts 256] [--skip-batch]``.
+Every figure is measured ``--repeat`` times, each time against its baseline in
+the same run, and printed as best and median:
+
+1. ``Monitor.update``, one character, all seventeen measures, one step per call
+   (3.3 kHz); and a batch of B = 1024 characters in one call against 1024
+   single-character updates (the loop it replaces).
+2. ``MujocoRecorder.step`` (logging every sample) against a plain ``mj_step`` on
+   the bundled CMU humanoid (0.3 ms steps, a fall); and with a monitor attached
+   (keeping no samples) against the recorder's cost plus a monitor's update.
+3. ``score_batch`` of rollouts x 4 s at 3.3 kHz against one ``score_arrays``
+   call per rollout (results checked equal).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from test_monitor import constants, random_log  # noqa: E402
+
+from injurycli import score_arrays  # noqa: E402
+from injurycli.core.batch import score_batch  # noqa: E402
+from injurycli.core.monitor import Monitor  # noqa: E402
+
+RATE = 3300.0
+
+
+def per_call(fn: Callable[[], object], calls: int) -> float:
+    """Seconds per call of ``fn`` over ``calls`` calls."""
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - t0) / calls
+
+
+def report(name: str, unit: str, scale: float, pairs: list[tuple[float, float]], base: str) -> None:
+    """Print best and median of a figure, its baseline and their ratio."""
+    ours = [p[0] for p in pairs]
+    theirs = [p[1] for p in pairs]
+    ratios = [b / a for a, b in pairs]
+    print(f"{name}: best {min(ours) * scale:.1f} {unit}, median {statistics.median(ours) * scale:.1f} {unit}; "
+          f"{base}: best {min(theirs) * scale:.1f} {unit}, median {statistics.median(theirs) * scale:.1f} "
+          f"{unit}; ratio best {max(ratios):.2f}x, median {statistics.median(ratios):.2f}x")
+
+
+def monitor_feed(batch: int | None, steps: int, seed: int = 0) -> tuple[Monitor, Callable[[], None]]:
+    """A monitor of the full character and a function feeding it the next step."""
+    shape = () if batch is None else (batch,)
+    log = random_log(np.random.default_rng(seed), steps, shape)
+    segs, joints = constants()
+    m = Monitor(segs, joints, batch=batch)
+    index = {"i": 0}
+
+    def feed() -> None:
+        i = index["i"]
+        at = (slice(None), i) if batch is not None else i
+        m.update(i / RATE, {r: {k: v[at] for k, v in ch.items()} for r, ch in log["segments"].items()},
+                 {r: {k: v[at] for k, v in ch.items()} for r, ch in log["joints"].items()})
+        index["i"] = i + 1
+
+    return m, feed
+
+
+def bench_monitor(repeat: int) -> None:
+    single, batched = [], []
+    for _ in range(repeat):
+        _, feed = monitor_feed(None, 1200)
+        for _ in range(200):  # past the longest window: the steady state
+            feed()
+        one = per_call(feed, 1000)
+        _, feed_b = monitor_feed(1024, 60)
+        for _ in range(20):
+            feed_b()
+        many = per_call(feed_b, 40)
+        single.append((one, one))
+        batched.append((many, 1024 * one))
+    print(f"monitor, one character, 17 measures: best {min(s[0] for s in single) * 1e6:.0f} us/step, "
+          f"median {statistics.median(s[0] for s in single) * 1e6:.0f} us/step (target <= 200)")
+    report("monitor, B = 1024 in one update", "ms/step", 1e3, batched, "1024 single updates")
+
+
+def bench_recorder(repeat: int) -> None:
+    import mujoco
+
+    from injurycli.apps.study import FallSimulator, draw_falls
+    from injurycli.engines.mujoco import MujocoRecorder
+
+    fall = draw_falls(1, 1)[0]
+    sim = FallSimulator()
+    m, d = sim.model, sim.data
+    steps = 3000
+    alone, attached = [], []
+    for _ in range(repeat):
+        sim.reset(fall)
+        plain = per_call(lambda: mujoco.mj_step(m, d), steps)
+        sim.reset(fall)
+        rec = MujocoRecorder(m, d, "cmu-humanoid", capacity=steps + 1)
+        recorded = per_call(rec.step, steps)
+        alone.append((recorded, plain))
+        sim.reset(fall)
+        lean = MujocoRecorder(m, d, "cmu-humanoid")
+        monitor = lean.attach(keep=False)
+        live = per_call(lean.step, steps)
+        _, feed = monitor_feed(None, 400)
+        for _ in range(200):
+            feed()
+        update = per_call(feed, 200)
+        attached.append((live, recorded + update))
+        del monitor
+    report("recorder step (logging every sample)", "us/step", 1e6, [(b, a) for a, b in alone],
+           "plain mj_step")
+    print("  (ratio above is plain/recorder; recorder/plain: best "
+          f"{min(a / b for a, b in alone):.2f}x, median {statistics.median(a / b for a, b in alone):.2f}x;"
+          " target <= 1.3x)")
+    report("recorder with a monitor attached", "us/step", 1e6, attached,
+           "recorder + monitor update measured apart")
+
+
+def bench_batch(repeat: int, rollouts: int) -> None:
+    n = int(4.0 * RATE)
+    t = np.arange(n) / RATE
+    log = random_log(np.random.default_rng(1), n, (rollouts,))
+    segs, joints = constants()
+    segments = {r: {**segs[r], **ch} for r, ch in log["segments"].items()}
+    jnts = {r: {**joints[r], **ch} for r, ch in log["joints"].items()}
+    pairs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        reports = score_batch(t, segments, jnts)
+        batched = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        singles = [score_arrays(t, {r: {**segs[r], **{k: v[b] for k, v in ch.items()}}
+                                    for r, ch in log["segments"].items()},
+                                {r: {**joints[r], **{k: v[b] for k, v in ch.items()}}
+                                 for r, ch in log["joints"].items()}) for b in range(rollouts)]
+        loop = time.perf_counter() - t0
+        assert all(a.to_dict() == b.to_dict() for a, b in zip(reports, singles))
+        pairs.append((batched, loop))
+    report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz", "s", 1.0, pairs,
+           f"{rollouts} score_arrays calls")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--rollouts", type=int, default=256)
+    p.add_argument("--skip-batch", action="store_true")
+    args = p.parse_args()
+    bench_monitor(args.repeat)
+    bench_recorder(args.repeat)
+    if not args.skip_batch:
+        bench_batch(args.repeat, args.rollouts)
+
+
+if __name__ == "__main__":
+    main()
