@@ -71,7 +71,7 @@ def nelder_mead(f: Callable[[np.ndarray], float], x0: Sequence[float], *, step: 
     Examples
     --------
     >>> x, fx = nelder_mead(lambda x: (x[0] - 1) ** 2 + (x[1] + 2) ** 2, [0.0, 0.0], iterations=80)
-    >>> np.round(x, 3).tolist(), fx < 1e-6
+    >>> np.round(x, 3).tolist(), bool(fx < 1e-6)
     ([1.0, -2.0], True)
     """
     simplex = [np.asarray(x0, dtype=float)]
