@@ -176,3 +176,20 @@ def test_readme_ci_example_gates_a_regression(run, tmp_path, monkeypatch):
     assert [step(c) for c in commands[1:]] == [0, 0]  # unchanged runs pass
     shutil.copy(SAMPLES / "head_first.h5", tmp_path / "runs" / "back_first.h5")  # a regression
     assert [step(c) for c in commands[1:]] == [0, 1]
+
+
+@pytest.mark.parametrize("command", ["compare", "report"])
+def test_an_internal_error_exits_3_not_1(run, tmp_path, monkeypatch, command):
+    import injurycli.views.compare
+    import injurycli.views.html
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("boom")
+
+    monkeypatch.setattr(injurycli.views.compare, "differences", broken)
+    monkeypatch.setattr(injurycli.views.html, "report_page", broken)
+    args = [HEAD, BACK] if command == "compare" else [HEAD, "-o", tmp_path / "r.html"]
+    result = run(command, *args)
+    assert result.exit_code == 3
+    assert errors(result) == ["injury-score: internal error, this is a bug in injurycli (please report it): "
+                              "ZeroDivisionError: boom"]

@@ -15,7 +15,7 @@ import click
 
 from injurycli.core.errors import InjuryError
 from injurycli.cli.commands import PROG, _say_error
-from injurycli.cli.options import scoring_options
+from injurycli.cli.options import internal_errors_exit_3, scoring_options
 
 EXAMPLES = """\b
 Examples:
@@ -49,6 +49,7 @@ def _parse_limits(ctx: click.Context, param: click.Parameter, values: Sequence[s
                    "aggregate (max) or every measure (any). Repeatable.")
 @click.option("--format", "-f", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True)
 @scoring_options
+@internal_errors_exit_3
 def compare(base: str, new: str, limits: list, fmt: str, scoring: dict) -> None:
     """Compare two runs: each a log, or results saved by -f json or -f ndjson.
 

@@ -14,7 +14,7 @@ import click
 
 from injurycli.core.errors import InjuryError
 from injurycli.cli.commands import PROG, _say_error
-from injurycli.cli.options import scoring_options
+from injurycli.cli.options import internal_errors_exit_3, scoring_options
 
 EXAMPLES = """\b
 Examples:
@@ -39,6 +39,7 @@ Examples:
 @click.option("--base", type=click.Path(dir_okay=False), default=None,
               help="A second run of the one LOG: its signals drawn under the log's, its scores beside them.")
 @scoring_options
+@internal_errors_exit_3
 def report(sources: tuple[str, ...], output: str, png_dir: str | None, base: str | None, scoring: dict) -> None:
     """Write an HTML report of one log (timelines, body map) or of several (a sortable summary).
 
