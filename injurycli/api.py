@@ -119,7 +119,8 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
 
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
-               hic: str | None = None, filter: str | None = None, require_all: bool = False,
+               hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
+               require_all: bool = False,
                allow_coarse: bool = False, stdin: BinaryIO | None = None) -> Report:
     """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
 
@@ -137,6 +138,8 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     filter : {"j211", "none"}, optional
         Filter every measure's inputs with its SAE J211-1 channel class, or none;
         default: as the schema's criteria say per measure (raw unless set).
+    extra : tuple of str
+        Measure sets to report beside the paper's (``("crash",)``), left out of the aggregates.
     require_all : bool
         Fail if a measure is not available.
     allow_coarse : bool
@@ -153,7 +156,7 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         For any problem with the log, the schema or the options, naming the
         file; also when the log supplies no measure at all.
     """
-    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter,
+    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter, extra=extra,
                                  allow_coarse=allow_coarse, stdin=stdin)
     if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
         require_all_available(report)
@@ -201,7 +204,8 @@ def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate
 
 
 def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
-                    hic: str | None = None, filter: str | None = None, allow_coarse: bool,
+                    hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
+                    allow_coarse: bool,
                     stdin: BinaryIO | None, keep_signals: bool = False
                     ) -> tuple[LogData, Schema, Assembled, Report]:
     """Read, validate and score a log; check its sampling against the measures it supplies."""
@@ -216,6 +220,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
             criteria=chosen.criteria,
             hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
             filter=filter,
+            extra=extra,
             aggregate=aggregate,
             file=name,
             schema=chosen.name,

@@ -334,6 +334,9 @@ def _silence_stdout() -> None:
 @click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None,
               help="HIC over every window up to 15 ms (FMVSS 208, default) or over windows of exactly "
                    "15 ms (paper eq. 2). Default: the schema's criteria.hic, else standard.")
+@click.option("--crash", is_flag=True,
+              help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves); "
+                   "they stay out of the regions and aggregates. With --criteria, list them.")
 @click.option("--filter", "filter_", type=click.Choice(["j211", "none"]), default=None,
               help="Filter each measure's inputs with its SAE J211-1 channel frequency class (j211), or "
                    "score raw signals (none). Default: as the schema's criteria say (raw, as the paper).")
@@ -349,7 +352,7 @@ def _silence_stdout() -> None:
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
-         hic: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
+         hic: str | None, crash: bool, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
          list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool) -> None:
     """Score motion logs of physics-based characters for injury.
 
@@ -359,14 +362,14 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
     if list_schemas:
         sys.exit(_list_schemas(fmt))
     if show_criteria:
-        sys.exit(_show_criteria(fmt, schema))
+        sys.exit(_show_criteria(fmt, schema, ("crash",) * crash))
     if not logs:
         raise click.UsageError("give at least one LOG (or --list-schemas, --criteria)")
     if check and thresholds:
         raise click.UsageError("--check validates without scoring, so --fail-above cannot be tested; "
                                "give one or the other")
-    options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, require_all=require_all,
-                      allow_coarse=allow_coarse, check=check, debug=debug)
+    options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
+                      require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug)
     try:  # here, as click itself would turn a closed pipe into exit 1
         status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color))
     except OSError as exc:
@@ -382,6 +385,7 @@ class Options:
     aggregate: str = "mean"
     hic: str | None = None
     filter: str | None = None
+    extra: tuple[str, ...] = ()
     require_all: bool = False
     allow_coarse: bool = False
     check: bool = False
@@ -411,7 +415,7 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
                                          stdin=stdin)
             else:
                 result = score_file(source, schema=options.schema, aggregate=options.aggregate,
-                                    hic=options.hic, filter=options.filter, require_all=options.require_all,
+                                    hic=options.hic, filter=options.filter, extra=options.extra, require_all=options.require_all,
                                     allow_coarse=options.allow_coarse, stdin=stdin)
             return result.to_dict(), EXIT_OK
     except InjuryError as exc:
@@ -498,12 +502,15 @@ def _list_schemas(fmt: str) -> int:
     return 0
 
 
-def _show_criteria(fmt: str, schema: str | None) -> int:
-    table = default_criteria()
+def _show_criteria(fmt: str, schema: str | None, extra: tuple[str, ...] = ()) -> int:
+    from injurycli.core.criteria import criteria_table
+    from injurycli.core.scoring import extra_measures
+
+    table = criteria_table(extra_measures(extra))
     if schema is not None:
         from injurycli.files.schema import load_schema
         try:
-            table = apply_overrides(load_schema(schema).criteria)
+            table = apply_overrides(load_schema(schema).criteria, table)
         except InjuryError as exc:
             _say_error(exc)
             return 2

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 from injurycli.core import catalogue
 from injurycli.core.errors import CriteriaError
@@ -71,13 +71,20 @@ def default_criteria() -> tuple[Criterion, ...]:
 
 @lru_cache(maxsize=4)
 def _defaults(version: int) -> tuple[Criterion, ...]:
-    out = []
-    for m in catalogue.measures():
-        d = m.defaults
-        out.append(Criterion(m.id, m.region, m.unit, float(d.window), float(d.iarv),
-                             window_estimated=d.window_estimated, description=d.description,
-                             source=d.source, cfc=None if d.cfc is None else float(d.cfc)))
-    return tuple(out)
+    return tuple(criterion_of(m) for m in catalogue.measures())
+
+
+def criterion_of(m: catalogue.Measure) -> Criterion:
+    """A measure's default criteria as a :class:`Criterion`."""
+    d = m.defaults
+    return Criterion(m.id, m.region, m.unit, float(d.window), float(d.iarv),
+                     window_estimated=d.window_estimated, description=d.description,
+                     source=d.source, cfc=None if d.cfc is None else float(d.cfc))
+
+
+def criteria_table(extra: Iterable[catalogue.Measure] = ()) -> tuple[Criterion, ...]:
+    """The default criteria of the catalogue, then those of the ``extra`` measures."""
+    return default_criteria() + tuple(criterion_of(m) for m in extra)
 
 
 def __getattr__(name: str) -> Any:

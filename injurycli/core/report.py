@@ -39,6 +39,9 @@ class MeasureResult:
     remarks : list of Note
         Remarks on this measure (assumed forces, coarse sampling): their codes
         and fields; ``notes`` is their text.
+    aggregated : bool
+        False for a measure reported beside the paper's (a crash criterion): it is
+        left out of the regions, the aggregates and their ``covers``/``of`` counts.
     signal : (N,) float or None
         The measure's quantity v(t) in ``unit`` (|a_head| in g for ``D_H``), at the
         report's ``time``; kept only when scoring was asked to keep signals. Not
@@ -57,6 +60,7 @@ class MeasureResult:
     why: Reason | None = None
     remarks: list[Note] = field(default_factory=list)
     signal: np.ndarray | None = field(default=None, repr=False, compare=False)
+    aggregated: bool = field(default=True, repr=False)
 
     def window_average(self) -> float | None:
         """The average of the signal over the peak window, in ``unit`` (g for ``D_H``).
@@ -153,12 +157,12 @@ class Report:
     @property
     def covers(self) -> int:
         """How many measures the aggregates are over (the available ones)."""
-        return sum(1 for m in self.measures.values() if m.available)
+        return sum(1 for m in self.measures.values() if m.available and m.aggregated)
 
     @property
     def of(self) -> int:
         """How many measures the criteria enable: what :attr:`covers` is out of."""
-        return sum(1 for m in self.measures.values() if m.available or m.why != DISABLED)
+        return sum(1 for m in self.measures.values() if m.aggregated and (m.available or m.why != DISABLED))
 
     def available(self) -> dict[str, float]:
         """Return ``{id: value}`` of the available measures."""

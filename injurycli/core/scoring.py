@@ -15,7 +15,7 @@ from injurycli.core import catalogue
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
 from injurycli.core.catalogue import Measure
 from injurycli.core.character import Character, JointArrays, SegmentArrays
-from injurycli.core.criteria import Criterion, apply_overrides, with_filter
+from injurycli.core.criteria import Criterion, apply_overrides, criteria_table, with_filter
 from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
 from injurycli.core.plausible import check_plausible
 from injurycli.core.filters import FilteredViews
@@ -45,6 +45,7 @@ def score_arrays(
     schema: str | None = None,
     warnings: Iterable[str] = (),
     keep_signals: bool = False,
+    extra: Iterable[str] = (),
 ) -> Report:
     """Score one character's motion.
 
@@ -82,6 +83,10 @@ def score_arrays(
         Copied into the report.
     warnings : iterable of str
         Warnings from earlier stages (readers), put first in the report.
+    extra : iterable of str
+        Measure sets to score beside the paper's: ``"crash"`` adds HIC15, HIC36, the
+        3 ms clips and the neck duration curves (:mod:`injurycli.core.crash`). They are
+        reported with the same record shape and left out of regions and aggregates.
     keep_signals : bool
         Keep each available measure's quantity v(t) (``MeasureResult.signal``,
         (N,) in the measure's unit) and the sample times (``Report.time``), for
@@ -108,20 +113,39 @@ def score_arrays(
     check_options(aggregate, hic)
     character = character_arrays(time, segments, joints or {}, acceleration=acceleration,
                                  gravity=gravity, quaternion=quaternion)
-    table = with_filter(apply_overrides(criteria), filter)
+    extras = extra_measures(extra)
+    table = with_filter(apply_overrides(criteria, criteria_table(extras)), filter)
     check_windows(criteria, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
     options = Options(hic=hic)
-    results = {c.id: score_measure(filtered.view(c, notes), catalogue.get(c.id), c, options, notes,
-                                   keep_signal=keep_signals) for c in table}
+    declared = {m.id: m for m in extras}
+    results = {c.id: score_measure(filtered.view(c, notes), declared.get(c.id) or catalogue.get(c.id), c,
+                                   options, notes, keep_signal=keep_signals) for c in table}
     notes.extend(one_sided_warnings(character))
-    report = build_report(results, table, aggregate, notes, file, schema)
+    paper = [c for c in table if c.id not in declared]
+    report = build_report({c.id: results[c.id] for c in paper}, paper, aggregate, notes, file, schema)
+    for mid in declared:  # reported, not aggregated
+        results[mid].aggregated = False
+        report.measures[mid] = results[mid]
     if keep_signals:
         report.time = character.time
     if require_all:
         require_all_available(report)
     return report
+
+
+def extra_measures(names: Iterable[str]) -> tuple[Measure, ...]:
+    """The measures of the named extra sets (``"crash"``: :data:`injurycli.core.crash.CRASH`)."""
+    names = tuple(names)
+    if not names:
+        return ()
+    from injurycli.core.crash import EXTRA_SETS
+
+    unknown = [n for n in names if n not in EXTRA_SETS]
+    if unknown:
+        raise InjuryError(f"unknown measure set {unknown[0]!r} (known: {', '.join(EXTRA_SETS)})", key="extra")
+    return tuple(m for n in dict.fromkeys(names) for m in EXTRA_SETS[n])
 
 
 def build_report(results: Mapping[str, MeasureResult], table: Iterable[Criterion], aggregate: str,
