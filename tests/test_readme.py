@@ -187,3 +187,19 @@ def test_help_examples_run_in_a_clone(args, fresh_clone):
         status = int(output.rsplit("exit ", 1)[1])
         assert status in ((0, 1) if "--fail-above" in cmd else (0,)), (cmd, output)
         assert "no such file" not in output and "command not found" not in output, cmd
+
+
+def test_game_loop_example_prints_its_events_and_the_feet_state(capsys):
+    exec(block("python", "on_event=say"), {})
+    lines = capsys.readouterr().out.splitlines()
+    # The knock starts at sample 200 (60 ms). A 10 ms window ending at t_j reaches 150 g when
+    # 204.94 g has filled x of it: 204.94 x + 1.0003 (0.01 - x) = 1.5 -> x = 7.31 ms (plus the
+    # half step of the ramp into the knock, and rounding up to the next sample).
+    g = 9.80665
+    high, low = (9.81 + 2000.0) / g, 9.81 / g
+    x = (1.5 - 0.01 * low) / (high - low)
+    t = 0.06 - 0.5 * 3e-4 + x
+    assert [line.split(": ")[1] for line in lines[:2]] == ["D_PL reached 1 IARV", "feet reached 1 IARV"]
+    for line in lines[:2]:
+        assert t <= float(line.split(" s:")[0]) < t + 3e-4 + 1e-4
+    assert float(lines[2]) == pytest.approx(round(high / 150, 3)) and len(lines) == 3
