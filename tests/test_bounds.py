@@ -232,3 +232,16 @@ def test_json_output_is_strict(run, logs):
 
     result = run("-f", "json", logs["h5"], logs["small"])
     json.loads(result.stdout, parse_constant=refuse)
+
+
+def test_a_step_of_1e300_seconds_scores_without_numpy_warnings(run, tmp_path):
+    """Found by the long fuzz run: the HIC's tile bound divided by a step**1.5 that underflowed."""
+    log = small_log()
+    t = log["time"].copy()
+    t[1] = 1e-300  # strictly increasing still
+    log["time"] = t
+    path = write_h5(tmp_path / "tiny-step.h5", log)
+    result, rec = run.json(path)
+    assert result.exit_code == 0  # a numpy warning would be exit 3 (the command makes them errors)
+    # a constant 20 g head over a 0.2 s log: HIC15 = 0.015 s * 20^2.5, D_H = that / 700
+    assert rec["measures"]["D_H"]["peak"] == pytest.approx(0.015 * 20 ** 2.5, rel=1e-9)

@@ -203,7 +203,8 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
         # and lengths <= t[i1 + k1] - t[i0] with means <= the largest sample.
         top = np.minimum(i1 + k1, jmax[i1])
         shortest = np.maximum(np.maximum(t[np.minimum(i0 + k0, n - 1)] - t[i1], 0.0), k0 * step)
-        bound = np.minimum((c[top] - c[i0]) ** 2.5 / shortest ** 1.5, (t[top] - t[i0]) * peak)
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):  # steps of 1e-300 s: inf, a true bound
+            bound = np.fmin((c[top] - c[i0]) ** 2.5 / shortest ** 1.5, (t[top] - t[i0]) * peak)
         few = min(64, bound.size)
         pick = np.argpartition(bound, bound.size - few)[bound.size - few:]
         pick = pick[i0[pick] + k0[pick] <= jmax[i0[pick]]]
