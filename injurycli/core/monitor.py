@@ -197,6 +197,7 @@ class Monitor:
         self.regions = catalogue.regions()
         self._levels = _levels(levels, self.ids, self.regions)
         self._started = False
+        self._checking = False
         self._cache: tuple[np.ndarray, ...] | None = None
 
     # -- the first update fixes which channels are fed and which measures exist --
@@ -288,6 +289,10 @@ class Monitor:
         if self._live:
             values = np.stack([m.signal(character) for m in self._measures],
                               axis=-1).reshape(self.batch, n, len(self._live))
+            # Inputs are checked here, through the signals they feed (a NaN or an infinity
+            # in a channel reaches its signal): once per update instead of once per channel.
+            if not np.isfinite(values).all():
+                self._blame(segments, joints or {}, n)
         else:
             values = np.zeros((self.batch, n, 1))
         self._cache = None
@@ -312,7 +317,7 @@ class Monitor:
             raise InputArrayError(f"wrong shape {np.shape(t)} for a batch of {self.batch}", key="time")
         if not np.all(np.isfinite(arr)):
             raise InputArrayError("not finite", key="time")
-        if arr.shape[1] > 1 and np.any(np.diff(arr, axis=1) <= 0):
+        if arr.shape[1] > 1 and (np.diff(arr, axis=1) <= 0).any():
             raise InputArrayError("not strictly increasing within the block", key="time")
         return arr
 
@@ -325,9 +330,18 @@ class Monitor:
                                       (self.single and arr.shape == (n, width))):
             raise InputArrayError(f"expected shape {want}, found {arr.shape}", key=key)
         arr = arr.reshape(self.batch * n, width)
-        if not np.all(np.isfinite(arr)):
+        if self._checking and not np.all(np.isfinite(arr)):
             raise InputArrayError("not finite", key=key)
         return arr
+
+    def _blame(self, segments: Mapping[str, Any], joints: Mapping[str, Any], n: int) -> None:
+        """Raise the error naming the input channel that made a signal not finite."""
+        self._checking = True
+        try:
+            self._character(segments, joints, n, self._reads)
+        finally:
+            self._checking = False
+        raise InputArrayError("a measure's signal is not finite", key="update")
 
     def _character(self, segments: Mapping[str, Mapping[str, ArrayLike]],
                    joints: Mapping[str, Mapping[str, ArrayLike]], n: int,
@@ -339,13 +353,15 @@ class Monitor:
         def wanted(role: str, kind: str) -> bool:
             return reads is None or (role, kind) in reads
 
-        fed: set[tuple[str, str]] = set()
-        for role, channels in segments.items():
-            _known(role, self.segments, "segment")
-            fed.update((role, k) for k in _channels(channels, SEGMENT_CHANNELS, f"segments.{role}"))
-        for role, channels in joints.items():
-            _known(role, self.joints, "joint")
-            fed.update((role, k) for k in _channels(channels, JOINT_CHANNELS, f"joints.{role}"))
+        fed = frozenset([(r, k) for r, ch in segments.items() for k in ch]
+                        + [(r, k) for r, ch in joints.items() for k in ch])
+        if reads is None or fed != self._fed:  # check the names once, and whenever they change
+            for role, channels in segments.items():
+                _known(role, self.segments, "segment")
+                _channels(channels, SEGMENT_CHANNELS, f"segments.{role}")
+            for role, channels in joints.items():
+                _known(role, self.joints, "joint")
+                _channels(channels, JOINT_CHANNELS, f"joints.{role}")
         segs: dict[str, SegmentArrays] = {}
         for role, (mass, axis) in self.segments.items():
             given = segments.get(role, {})
@@ -370,7 +386,7 @@ class Monitor:
                 key = f"joints.{role}.axis_world"
                 j.axis_world = unit_rows(self._rows(given["axis_world"], 3, n, key), key)
             jnts[role] = j
-        return Character(np.empty(0), segs, jnts), frozenset(fed)
+        return Character(np.empty(0), segs, jnts), fed
 
     # -- results --
 
