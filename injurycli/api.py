@@ -120,7 +120,7 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
                hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
-               require_all: bool = False,
+               risk: bool = False, rating: str | None = None, require_all: bool = False,
                allow_coarse: bool = False, stdin: BinaryIO | None = None) -> Report:
     """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
 
@@ -140,6 +140,10 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         default: as the schema's criteria say per measure (raw unless set).
     extra : tuple of str
         Measure sets to report beside the paper's (``("crash",)``), left out of the aggregates.
+    risk : bool
+        Add injury probabilities from published risk curves (``Report.assessments["risk"]``).
+    rating : str, optional
+        Add a rating scheme's bands or points (``"iihs"``, ``"euroncap"``).
     require_all : bool
         Fail if a measure is not available.
     allow_coarse : bool
@@ -160,7 +164,23 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
                                  allow_coarse=allow_coarse, stdin=stdin)
     if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
         require_all_available(report)
+    add_assessments(report, risk=risk, rating=rating)
     return report
+
+
+def add_assessments(report: Report, *, risk: bool = False, rating: str | None = None) -> None:
+    """Put the asked-for risk and rating into ``report.assessments`` (docs/risk.md)."""
+    if not risk and rating is None:
+        return
+    from injurycli.core.risk import assess_risk, rate
+
+    if risk:
+        report.assessments["risk"] = assess_risk(report)
+    if rating is not None:
+        try:
+            report.assessments["rating"] = rate(report, rating)
+        except InjuryError as exc:
+            raise exc.with_file(report.file or "")
 
 
 @dataclass

@@ -337,6 +337,10 @@ def _silence_stdout() -> None:
 @click.option("--crash", is_flag=True,
               help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves); "
                    "they stay out of the regions and aggregates. With --criteria, list them.")
+@click.option("--risk", is_flag=True,
+              help="Add injury probabilities P(AIS n+) from published risk curves and their combination.")
+@click.option("--rating", metavar="SCHEME", type=click.Choice(["iihs", "euroncap"]), default=None,
+              help="Add a rating: IIHS-style bands (iihs) or a Euro NCAP-style sliding scale (euroncap).")
 @click.option("--filter", "filter_", type=click.Choice(["j211", "none"]), default=None,
               help="Filter each measure's inputs with its SAE J211-1 channel frequency class (j211), or "
                    "score raw signals (none). Default: as the schema's criteria say (raw, as the paper).")
@@ -352,7 +356,7 @@ def _silence_stdout() -> None:
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
-         hic: str | None, crash: bool, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
+         hic: str | None, crash: bool, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
          list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool) -> None:
     """Score motion logs of physics-based characters for injury.
 
@@ -369,6 +373,7 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
         raise click.UsageError("--check validates without scoring, so --fail-above cannot be tested; "
                                "give one or the other")
     options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
+                      risk=risk, rating=rating,
                       require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug)
     try:  # here, as click itself would turn a closed pipe into exit 1
         status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color))
@@ -386,6 +391,8 @@ class Options:
     hic: str | None = None
     filter: str | None = None
     extra: tuple[str, ...] = ()
+    risk: bool = False
+    rating: str | None = None
     require_all: bool = False
     allow_coarse: bool = False
     check: bool = False
@@ -415,7 +422,8 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
                                          stdin=stdin)
             else:
                 result = score_file(source, schema=options.schema, aggregate=options.aggregate,
-                                    hic=options.hic, filter=options.filter, extra=options.extra, require_all=options.require_all,
+                                    hic=options.hic, filter=options.filter, extra=options.extra,
+                                    risk=options.risk, rating=options.rating, require_all=options.require_all,
                                     allow_coarse=options.allow_coarse, stdin=stdin)
             return result.to_dict(), EXIT_OK
     except InjuryError as exc:

@@ -239,7 +239,36 @@ def table(record: Record, *, color: bool = False) -> str:
     value = agg.get("value")
     over = f"; over {agg['covers']} of {agg['of']} measures" if "covers" in agg else ""
     lines.append(f"  aggregate {agg.get('method')}: {_mark(_num(value), value, color).rstrip()}  ({others}{over})")
+    lines.extend(assessment_lines(record))
     return "\n".join(lines)
+
+
+def assessment_lines(record: Record) -> list[str]:
+    """The risk and rating of a record, when it has them (``--risk``, ``--rating``).
+
+    Examples
+    --------
+    >>> assessment_lines({"risk": {"curves": {"head_ais3_nhtsa": {"p": 0.1116, "level": "AIS3+"},
+    ...                                       "ankle_ais2": {"p": None, "reason": "needs D_AL"}},
+    ...                            "combined": {"p": 0.1116, "over": ["head_ais3_nhtsa"]}},
+    ...                   "rating": {"scheme": "iihs", "items": {"head_hic15": {"rating": "good"}}}})
+    ['  risk: head_ais3_nhtsa 0.112; combined 0.112 (head_ais3_nhtsa)', '  rating iihs: head_hic15 good']
+    """
+    out = []
+    risk = record.get("risk")
+    if risk:
+        shown = [f"{k} {_num(c['p'])}" for k, c in risk["curves"].items() if c.get("p") is not None]
+        combined = risk["combined"]
+        tail = (f"; combined {_num(combined['p'])} ({', '.join(combined['over'])})"
+                if combined.get("p") is not None else "")
+        out.append("  risk: " + (", ".join(shown) or "no curve has its input") + tail)
+    rating = record.get("rating")
+    if rating:
+        parts = [f"{k} {v['rating']}" if "rating" in v and v["rating"] else
+                 f"{k} {v['points']:.2f}/{v['of']:g}" if "points" in v else f"{k} n/a"
+                 for k, v in rating["items"].items()]
+        out.append(f"  rating {rating['scheme']}: " + ", ".join(parts))
+    return out
 
 
 def check_table(record: Record) -> str:

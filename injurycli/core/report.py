@@ -138,6 +138,9 @@ class Report:
         Where the log came from and the schema's name, when known.
     time : (N,) float or None, s
         The sample times of the measures' signals, when scoring kept them.
+    assessments : dict
+        What was asked for beyond the scores: ``"risk"`` (:func:`injurycli.core.risk.assess_risk`)
+        and ``"rating"`` (:func:`injurycli.core.risk.rate`); in the JSON form only when present.
     """
 
     measures: dict[str, MeasureResult]
@@ -148,6 +151,7 @@ class Report:
     file: str | None = None
     schema: str | None = None
     time: np.ndarray | None = field(default=None, repr=False, compare=False)
+    assessments: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
     def value(self) -> float | None:
@@ -173,7 +177,7 @@ class Report:
         if method not in AGGREGATES:
             raise ValueError(f"unknown aggregate {method!r} (known: {', '.join(AGGREGATES)})")
         return Report(self.measures, self.regions, self.aggregates, method,
-                      list(self.warnings), self.file, self.schema, self.time)
+                      list(self.warnings), self.file, self.schema, self.time, dict(self.assessments))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the JSON form of SPEC §8 (field names other programs rely on)."""
@@ -185,4 +189,5 @@ class Report:
             "regions": dict(self.regions),
             "measures": {k: m.to_dict() for k, m in self.measures.items()},
             "warnings": list(self.warnings),
+            **self.assessments,
         }
