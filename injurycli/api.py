@@ -22,7 +22,7 @@ from injurycli.core.monitor import Event, Levels, Monitor
 from injurycli.core.report import Report
 from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
 from injurycli.core.reasons import DISABLED
-from injurycli.core.scoring import require_all_available, score_arrays
+from injurycli.core.scoring import require_all_available, score_character
 
 DEFAULT_SCHEMA = "canonical"
 
@@ -232,11 +232,8 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
     name = display_name(path)
     log, chosen, data, warnings = _read(path, schema, stdin)
     try:
-        report = score_arrays(
-            data.time, data.segments, data.joints,
-            acceleration=chosen.acceleration,  # type: ignore[arg-type]
-            gravity=data.gravity,
-            quaternion=chosen.quaternion,  # type: ignore[arg-type]
+        report = score_character(
+            data.character,
             criteria=chosen.criteria,
             hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
             filter=filter,

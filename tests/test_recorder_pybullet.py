@@ -494,6 +494,7 @@ def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
     acc, orn = to_schema_convention(recorded.bodies["baseLink"]["acceleration"],
                                     recorded.bodies["baseLink"]["orientation"], rec.schema, np.array([0, 0, -G]))
     np.testing.assert_allclose(log.time, recorded.time, rtol=1e-12)
-    np.testing.assert_allclose(log.segments["pelvis"].acceleration, acc, atol=1e-9)
-    np.testing.assert_allclose(log.segments["pelvis"].orientation, orn)
-    assert log.segments["pelvis"].mass == pytest.approx(mass)
+    pelvis = log.character.segments["pelvis"]   # read back checked: proper, wxyz, SI
+    np.testing.assert_allclose(pelvis.acceleration, acc - np.array([0, 0, -G]), atol=1e-9)
+    np.testing.assert_allclose(pelvis.orientation, orn[:, [3, 0, 1, 2]], atol=1e-12)
+    assert pelvis.mass == pytest.approx(mass)

@@ -215,7 +215,7 @@ def table(record: Record, *, color: bool = False) -> str:
     unavailable: list[str] = []
     for mid, m in measures.items():
         if not m.get("available"):
-            if m.get("reason") != "disabled in criteria":
+            if m.get("reason_code") != "disabled":
                 unavailable.append(f"{mid} ({escape(m.get('reason'))})")
             continue
         window = m.get("window")

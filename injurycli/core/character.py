@@ -1,16 +1,26 @@
 """The checked character the scoring core reads (docs/model.md, "The character").
 
-Everything here is already checked and in SI, world frame: the core trusts it.
-Build one with :func:`injurycli.core.scoring.character_arrays` (the one checking
-function, used for logs and for in-memory arrays alike).
+Everything in a :class:`Character` is already checked and in SI, world frame:
+the core trusts it. :func:`character_arrays` builds one, the one checking
+function, used for logs (:mod:`injurycli.files.assemble`) and for in-memory
+arrays (:func:`injurycli.score_arrays`) alike.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Iterable, Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from injurycli.core import checks
+from injurycli.core.errors import InputArrayError
+from injurycli.core.inputs import (AccelerationKind, Joint, QuaternionOrder, Segment, as_joint,
+                                   as_segment)
+from injurycli.core.plausible import check_plausible
+from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES
+from injurycli.core.rotation import to_wxyz
 
 
 @dataclass
@@ -60,3 +70,167 @@ class Character:
     joints: dict[str, JointArrays]
     filtered: float | None = None
     shared: dict[tuple[str, str], Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+
+Units = Mapping[str, float]
+"""Factors to SI per quantity (``time``, ``acceleration``, ``force``, ``mass``); 1 if absent."""
+
+
+def character_arrays(
+    time: ArrayLike,
+    segments: Mapping[str, Segment | Mapping[str, Any]],
+    joints: Mapping[str, Joint | Mapping[str, Any]],
+    *,
+    acceleration: AccelerationKind = "proper",
+    gravity: ArrayLike = (0.0, 0.0, -9.80665),
+    quaternion: QuaternionOrder = "wxyz",
+    units: Units | None = None,
+    names: Mapping[str, str] | None = None,
+) -> Character:
+    """Check and convert a character's inputs, once: the boundary of the scoring core.
+
+    Parameters
+    ----------
+    time, segments, joints, acceleration, gravity, quaternion
+        As for :func:`injurycli.score_arrays`.
+    units : mapping of quantity -> factor to SI, optional
+        The inputs' units (a log's, through its schema); default SI.
+    names : mapping of field key -> name, optional
+        What to call a field in messages (``"segments.head.acceleration"`` ->
+        ``"bodies/head/acceleration"``); default the field key itself.
+
+    Returns
+    -------
+    Character
+        Time strictly increasing; accelerations proper, forces both sides
+        (a missing one the negative of the other), all SI and within the
+        plausibility bounds; quaternions unit ``wxyz``; axes unit vectors.
+
+    Raises
+    ------
+    InputArrayError
+        Keyed by the (named) field of the first bad input.
+    """
+    check = CharacterCheck(acceleration=acceleration, gravity=gravity, quaternion=quaternion,
+                           units=units, names=names)
+    t = check.time(time)
+    segs = {role: check.segment(role, as_segment(value), t) for role, value in segments.items()}
+    jnts = {role: check.joint(role, as_joint(value), t) for role, value in joints.items()}
+    return Character(t, segs, jnts)
+
+
+class CharacterCheck:
+    """The checks of :func:`character_arrays` (same parameters), one role at a time.
+
+    A reader that finds a log's channels one role after another (the files
+    layer) runs the same checks through this: :meth:`time` first, then
+    :meth:`segment` and :meth:`joint` for each role as it is found.
+    """
+
+    def __init__(self, *, acceleration: AccelerationKind = "proper",
+                 gravity: ArrayLike = (0.0, 0.0, -9.80665), quaternion: QuaternionOrder = "wxyz",
+                 units: Units | None = None, names: Mapping[str, str] | None = None) -> None:
+        if acceleration not in ("proper", "kinematic"):
+            raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
+                                  key="acceleration")
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,):
+            raise InputArrayError(f"expected shape (3,), found {g.shape}", key="gravity")
+        self.gravity = g if acceleration == "kinematic" else None
+        self.quaternion = quaternion
+        self.units: Units = units or {}
+        self.names: dict[str, str] = dict(names or {})
+
+    def name(self, key: str) -> str:
+        return self.names.get(key, key)
+
+    def time(self, time: ArrayLike) -> np.ndarray:
+        """The checked sample times in s."""
+        key = self.name("time")
+        t = checks.check_time(time, key)
+        factor = self.units.get("time", 1.0)
+        t = t * factor if factor != 1.0 else t
+        check_plausible(t, "time", key=key)
+        return t
+
+    def series(self, value: ArrayLike, width: int, t: np.ndarray, key: str,
+               quantity: str | None = None) -> np.ndarray:
+        """A checked (N, width) float copy; with a ``quantity``, in SI and plausible."""
+        name = self.name(key)
+        arr = checks.check_series(value, width, t, name)
+        if quantity is not None:
+            factor = self.units.get(quantity, 1.0)
+            if factor != 1.0:
+                arr *= factor
+            check_plausible(arr, quantity, time=t, key=name)
+        return arr
+
+    def segment(self, role: str, seg: Segment, t: np.ndarray) -> SegmentArrays:
+        """One segment's checked arrays (``t`` from :meth:`time`)."""
+        known_role(role, SEGMENT_ROLES, "segment")
+        gravity, quaternion = self.gravity, self.quaternion
+        out = SegmentArrays()
+        key = f"segments.{role}"
+        if seg.acceleration is not None:
+            a = self.series(seg.acceleration, 3, t, f"{key}.acceleration", "acceleration")
+            out.acceleration = a - gravity if gravity is not None else a
+        if seg.orientation is not None:
+            q = self.series(seg.orientation, 4, t, f"{key}.orientation")
+            checks.check_quaternions(q, t, self.name(f"{key}.orientation"))
+            out.orientation = to_wxyz(q, quaternion)
+        if seg.mass is not None:
+            name = self.name(f"{key}.mass")
+            out.mass = checks.check_mass(seg.mass * self.units.get("mass", 1.0), name)
+            check_plausible(np.float64(out.mass), "mass", key=name)
+        if seg.long_axis is not None:
+            out.long_axis = checks.check_axis(seg.long_axis, self.name(f"{key}.long_axis"))
+        return out
+
+    def joint(self, role: str, joint: Joint, t: np.ndarray) -> JointArrays:
+        """One joint's checked arrays, both force sides filled in (``t`` from :meth:`time`)."""
+        known_role(role, JOINT_ROLES, "joint")
+        key = f"joints.{role}"
+        fp, fc = (None if f is None else self.series(f, 3, t, f"{key}.{side}", "force")
+                  for f, side in ((joint.force_on_parent, "force_on_parent"),
+                                  (joint.force_on_child, "force_on_child")))
+        if fp is None and fc is None:
+            raise InputArrayError("needs force_on_parent or force_on_child (or both)", key=self.name(key))
+        assumed = "force_on_parent" if fp is None else "force_on_child" if fc is None else None
+        out = JointArrays(-fc if fp is None else fp, -fp if fc is None else fc, assumed)
+        out.axis, out.axis_frame = joint_constants(role, joint, out.axis)
+        if joint.axis_world is not None:
+            name = self.name(f"{key}.axis_world")
+            out.axis_world = checks.check_axis_rows(self.series(joint.axis_world, 3, t, f"{key}.axis_world"),
+                                                    t, name)
+        return out
+
+
+def segment_constants(role: str, seg: Segment) -> tuple[float | None, np.ndarray | None]:
+    """A segment's checked mass (kg) and unit long axis (3,), each None if not given."""
+    mass = None if seg.mass is None else checks.check_mass(seg.mass, f"segments.{role}.mass")
+    axis = None if seg.long_axis is None else checks.check_axis(seg.long_axis, f"segments.{role}.long_axis")
+    return mass, axis
+
+
+def joint_constants(role: str, joint: Joint, default_axis: np.ndarray) -> tuple[np.ndarray, str]:
+    """A joint's checked unit axis (3,) and the segment frame it is given in."""
+    if joint.axis_frame not in ("child", "parent"):
+        raise InputArrayError(f"must be 'child' or 'parent', found {joint.axis_frame!r}",
+                              key=f"joints.{role}.axis_frame")
+    axis = default_axis if joint.axis is None else checks.check_axis(joint.axis, f"joints.{role}.axis")
+    return axis, joint.axis_frame
+
+
+def unit_rows(aw: np.ndarray, key: str) -> np.ndarray:
+    """Rows (N, 3) scaled to unit length; InputArrayError naming ``key`` for a zero row."""
+    norm = np.linalg.norm(aw, axis=1, keepdims=True)
+    if np.any(norm == 0):
+        raise InputArrayError("axis must be non-zero", key=key)
+    return aw / norm
+
+
+def known_role(role: str, known: Iterable[str], kind: str) -> None:
+    """Raise :class:`InputArrayError` for a role the model does not have."""
+    if role not in known:
+        raise InputArrayError(f"unknown {kind} role (known: {', '.join(known)})",
+                              key=f"{kind}s.{role}")

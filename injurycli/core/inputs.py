@@ -79,13 +79,3 @@ def as_segment(value: Segment | Mapping[str, Any]) -> Segment:
 def as_joint(value: Joint | Mapping[str, Any]) -> Joint:
     """Accept a :class:`Joint` or a mapping with the same keys."""
     return value if isinstance(value, Joint) else Joint(**dict(value))
-
-
-def as_series(value: ArrayLike, width: int, n: int, name: str) -> np.ndarray:
-    """Return ``value`` as a float (n, width) array or raise InputArrayError."""
-    from injurycli.core.errors import InputArrayError
-
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (n, width):
-        raise InputArrayError(f"expected shape ({n}, {width}), found {arr.shape}", key=name)
-    return arr

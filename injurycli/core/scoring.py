@@ -14,18 +14,16 @@ from numpy.typing import ArrayLike
 from injurycli.core import catalogue
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
 from injurycli.core.catalogue import Measure
-from injurycli.core.character import Character, JointArrays, SegmentArrays
+from injurycli.core.character import (Character, character_arrays, joint_constants,  # noqa: F401
+                                      known_role, segment_constants, unit_rows)
 from injurycli.core.criteria import Criterion, apply_overrides, criteria_table, with_filter
 from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
-from injurycli.core.plausible import check_plausible
 from injurycli.core.filters import FilteredViews
-from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
-                                   QuaternionOrder, Segment, as_joint, as_segment, as_series)
+from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment
 from injurycli.core.reasons import DISABLED, Note
 from injurycli.core.reduction import HIC_MODES, HicMode, Options
 from injurycli.core.report import MeasureResult, Report
-from injurycli.core.rotation import to_wxyz
-from injurycli.core.window import WINDOW_RTOL, check_time
+from injurycli.core.window import WINDOW_RTOL
 
 
 def score_arrays(
@@ -113,6 +111,31 @@ def score_arrays(
     check_options(aggregate, hic)
     character = character_arrays(time, segments, joints or {}, acceleration=acceleration,
                                  gravity=gravity, quaternion=quaternion)
+    return score_character(character, criteria=criteria, hic=hic, filter=filter, aggregate=aggregate,
+                           require_all=require_all, file=file, schema=schema, warnings=warnings,
+                           keep_signals=keep_signals, extra=extra)
+
+
+def score_character(
+    character: Character,
+    *,
+    criteria: Mapping[str, Mapping[str, Any]] | None = None,
+    hic: HicMode = "standard",
+    filter: str | None = None,
+    aggregate: str = "mean",
+    require_all: bool = False,
+    file: str | None = None,
+    schema: str | None = None,
+    warnings: Iterable[str] = (),
+    keep_signals: bool = False,
+    extra: Iterable[str] = (),
+) -> Report:
+    """Score a checked character (from :func:`~injurycli.core.character.character_arrays`).
+
+    The parameters are those of :func:`score_arrays`; the character is trusted,
+    not checked again.
+    """
+    check_options(aggregate, hic)
     extras = extra_measures(extra)
     table = with_filter(apply_overrides(criteria, criteria_table(extras)), filter)
     check_windows(criteria, character.time)
@@ -261,134 +284,3 @@ def empty_result(criterion: Criterion) -> MeasureResult:
     """A not-yet-available result for ``criterion``."""
     return MeasureResult(criterion.id, criterion.region, False, criterion.unit,
                          criterion.iarv, criterion.window)
-
-
-def character_arrays(
-    time: ArrayLike,
-    segments: Mapping[str, Segment | Mapping[str, Any]],
-    joints: Mapping[str, Joint | Mapping[str, Any]],
-    *,
-    acceleration: AccelerationKind = "proper",
-    gravity: ArrayLike = (0.0, 0.0, -9.80665),
-    quaternion: QuaternionOrder = "wxyz",
-) -> Character:
-    """Check and convert the inputs of :func:`score_arrays` (same parameters).
-
-    Accelerations become proper, quaternions unit ``wxyz``, axes unit vectors,
-    and a joint with one force side gets the other as its negative.
-
-    Raises
-    ------
-    InputArrayError
-        Naming the role and field of the first bad input.
-    """
-    t = check_time(time)
-    if acceleration not in ("proper", "kinematic"):
-        raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
-                              key="acceleration")
-    g = np.asarray(gravity, dtype=float)
-    if g.shape != (3,):
-        raise InputArrayError(f"expected shape (3,), found {g.shape}", key="gravity")
-
-    segs: dict[str, SegmentArrays] = {}
-    for role, value in segments.items():
-        known_role(role, SEGMENT_ROLES, "segment")
-        seg = as_segment(value)
-        out = SegmentArrays()
-        if seg.acceleration is not None:
-            a = _series(seg.acceleration, 3, t, f"segments.{role}.acceleration")
-            out.acceleration = a - g if acceleration == "kinematic" else a
-            check_plausible(out.acceleration, "acceleration", time=t, key=f"segments.{role}.acceleration")
-        if seg.orientation is not None:
-            out.orientation = to_wxyz(_series(seg.orientation, 4, t, f"segments.{role}.orientation"),
-                                      quaternion)
-        out.mass, out.long_axis = segment_constants(role, seg)
-        segs[role] = out
-
-    jnts: dict[str, JointArrays] = {}
-    for role, value in joints.items():
-        known_role(role, JOINT_ROLES, "joint")
-        joint = as_joint(value)
-        fp = fc = None
-        if joint.force_on_parent is not None:
-            fp = _series(joint.force_on_parent, 3, t, f"joints.{role}.force_on_parent", "force")
-        if joint.force_on_child is not None:
-            fc = _series(joint.force_on_child, 3, t, f"joints.{role}.force_on_child", "force")
-        if fp is None and fc is None:
-            raise InputArrayError("needs force_on_parent or force_on_child (or both)",
-                                  key=f"joints.{role}")
-        assumed = "force_on_parent" if fp is None else "force_on_child" if fc is None else None
-        if fp is None:
-            fp = -fc
-        if fc is None:
-            fc = -fp
-        out_j = JointArrays(fp, fc, assumed)
-        out_j.axis, out_j.axis_frame = joint_constants(role, joint, out_j.axis)
-        if joint.axis_world is not None:
-            out_j.axis_world = unit_rows(_series(joint.axis_world, 3, t, f"joints.{role}.axis_world"),
-                                         f"joints.{role}.axis_world")
-        jnts[role] = out_j
-    return Character(t, segs, jnts)
-
-
-def segment_constants(role: str, seg: Segment) -> tuple[float | None, np.ndarray | None]:
-    """A segment's checked mass (kg) and unit long axis (3,), each None if not given."""
-    mass = axis = None
-    if seg.mass is not None:
-        if not (np.isfinite(seg.mass) and seg.mass > 0):
-            raise InputArrayError(f"must be > 0, found {seg.mass}", key=f"segments.{role}.mass")
-        mass = float(seg.mass)
-        check_plausible(np.float64(mass), "mass", key=f"segments.{role}.mass")
-    if seg.long_axis is not None:
-        axis = _unit(seg.long_axis, f"segments.{role}.long_axis")
-    return mass, axis
-
-
-def joint_constants(role: str, joint: Joint, default_axis: np.ndarray) -> tuple[np.ndarray, str]:
-    """A joint's checked unit axis (3,) and the segment frame it is given in."""
-    if joint.axis_frame not in ("child", "parent"):
-        raise InputArrayError(f"must be 'child' or 'parent', found {joint.axis_frame!r}",
-                              key=f"joints.{role}.axis_frame")
-    axis = default_axis if joint.axis is None else _unit(joint.axis, f"joints.{role}.axis")
-    return axis, joint.axis_frame
-
-
-def unit_rows(aw: np.ndarray, key: str) -> np.ndarray:
-    """Rows (N, 3) scaled to unit length; InputArrayError naming ``key`` for a zero row."""
-    norm = np.linalg.norm(aw, axis=1, keepdims=True)
-    if np.any(norm == 0):
-        raise InputArrayError("axis must be non-zero", key=key)
-    return aw / norm
-
-
-def known_role(role: str, known: Iterable[str], kind: str) -> None:
-    if role not in known:
-        raise InputArrayError(f"unknown {kind} role (known: {', '.join(known)})",
-                              key=f"{kind}s.{role}")
-
-
-def _series(value: ArrayLike, width: int, t: np.ndarray, key: str, quantity: str | None = None) -> np.ndarray:
-    """``value`` as a finite float (N, width) array, within the plausibility bound of
-    ``quantity`` if one is given, or InputArrayError naming ``key``."""
-    arr = as_series(value, width, t.size, key)
-    bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
-    if bad.size:
-        i = bad[0]
-        raise InputArrayError(f"sample {i} (t = {t[i]:.9g} s) is not finite", key=key)
-    if quantity is not None:
-        check_plausible(arr, quantity, time=t, key=key)
-    return arr
-
-
-def _unit(v: ArrayLike, key: str) -> np.ndarray:
-    arr = np.asarray(v, dtype=float)
-    if arr.shape != (3,):
-        raise InputArrayError(f"expected shape (3,), found {arr.shape}", key=key)
-    if not np.all(np.isfinite(arr)) or not np.any(arr):
-        raise InputArrayError("must be a finite non-zero vector", key=key)
-    with np.errstate(over="ignore"):
-        norm = float(np.linalg.norm(arr))
-    if not np.isfinite(norm):  # components past 1e154: only the direction counts, so scale first
-        arr = arr / np.max(np.abs(arr))
-        norm = float(np.linalg.norm(arr))
-    return arr / norm

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core.checks import check_time  # noqa: F401  (the public kernels check their inputs)
 from injurycli.core.errors import InputArrayError
 
 WINDOW_RTOL = 1e-9
@@ -47,38 +48,6 @@ class WindowMax:
     def measure(self, iarv: float) -> float:
         """Return the normalised measure ``average / iarv`` (paper eq. 1)."""
         return self.average / iarv
-
-
-def check_time(time: ArrayLike, name: str = "time") -> np.ndarray:
-    """Return ``time`` as a float (N,) array, N >= 2, finite and strictly increasing.
-
-    Raises
-    ------
-    InputArrayError
-        Keyed ``name``, naming the first bad sample.
-
-    Examples
-    --------
-    >>> check_time([0.0, 0.1, 0.1])
-    Traceback (most recent call last):
-    ...
-    injurycli.core.errors.InputArrayError: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
-    """
-    t = np.asarray(time, dtype=float)
-    if t.ndim != 1:
-        raise InputArrayError(f"wrong shape: expected (N,), found {t.shape}", key=name)
-    if t.size < 2:
-        raise InputArrayError(f"needs at least 2 samples, found {t.size}", key=name)
-    bad = np.flatnonzero(~np.isfinite(t))
-    if bad.size:
-        i = int(bad[0])
-        raise InputArrayError(f"not finite ({t[i]}) at sample {i}", key=name)
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise InputArrayError(
-            f"not strictly increasing at sample {i} (t = {t[i]:.6g} s, after {t[i - 1]:.6g} s)", key=name)
-    return t
 
 
 def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:

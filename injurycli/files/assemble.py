@@ -1,9 +1,10 @@
 """Turn a log read from disk into the scoring core's inputs, through a schema.
 
 The schema says where each role's channels are; this module finds them in the
-:class:`~injurycli.files.readers.LogData`, checks them (:mod:`injurycli.files.logcheck`),
-converts them to SI and builds :class:`~injurycli.core.inputs.Segment` and
-:class:`~injurycli.core.inputs.Joint` objects.
+:class:`~injurycli.files.readers.LogData` and hands each, as it is found, to the
+core's one check (:class:`~injurycli.core.character.CharacterCheck`), which
+checks it, converts it to SI and builds the :class:`~injurycli.core.character.Character`
+the scoring core trusts.
 
 Which channels a mapped role needs: a segment its ``acceleration`` always;
 its ``orientation`` when a measure of the catalogue reads it (the femur and tibia
@@ -24,16 +25,17 @@ from __future__ import annotations
 import difflib
 import math
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
 from injurycli.core import catalogue
 from injurycli.core.catalogue import axis_frame_segment
+from injurycli.core.character import Character, CharacterCheck, JointArrays, SegmentArrays
 from injurycli.core.errors import InputArrayError, LogError, SchemaError
 from injurycli.core.plausible import check_plausible
 from injurycli.core.units import UNITS
 from injurycli.core.inputs import Joint, Segment
-from injurycli.files.logcheck import check_quaternions, check_series, check_time
 from injurycli.files.readers import LogData
 from injurycli.files.schema import Channel, Schema, is_number
 
@@ -44,29 +46,28 @@ MAX_LISTED = 12
 
 @dataclass
 class Assembled:
-    """A log's arrays in SI, ready for :func:`injurycli.score_arrays`.
+    """A log as the scoring core's checked character.
 
     Attributes
     ----------
-    time : (N,) float, s
-    segments : dict of role -> Segment
-        Accelerations (N, 3) m/s² as the schema says (proper or kinematic).
-    joints : dict of role -> Joint
-        Forces (N, 3) N.
-    gravity : (3,) float, m/s²
+    character : Character
+        Checked, SI, proper accelerations (:func:`~injurycli.core.character.character_arrays`).
     time_channel : str
         Where the log keeps the time, for messages.
     warnings : list of str
+    absent : list of str
+        Roles the schema maps that the log lacks (``missing_roles: unavailable``).
     """
 
-    time: np.ndarray
-    segments: dict[str, Segment]
-    joints: dict[str, Joint]
-    gravity: np.ndarray
+    character: Character
     time_channel: str = "time"
     warnings: list[str] = field(default_factory=list)
     absent: list[str] = field(default_factory=list)
-    """Roles the schema maps that the log lacks (``missing_roles: unavailable``)."""
+
+    @property
+    def time(self) -> np.ndarray:
+        """(N,) float, s: the checked sample times."""
+        return self.character.time
 
 
 def _label(channel: Channel) -> str:
@@ -230,7 +231,7 @@ def check_recorded_unit(log: LogData, columns: tuple[str, ...], quantity: str, s
 
 
 def assemble(log: LogData, schema: Schema) -> Assembled:
-    """Find, check and convert every channel the schema maps.
+    """Find every channel the schema maps, and check and convert each once.
 
     Raises
     ------
@@ -238,122 +239,101 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         The first problem found, naming the file, the channel and, where it
         applies, the first bad sample and its time.
     """
-    file = log.file
     time_channel = schema.channels["time"]
     assert isinstance(time_channel, str)
     if time_channel not in log.arrays:
         raise missing(log, time_channel)
     check_recorded_unit(log, (time_channel,), "time", schema)
-    time = check_time(np.asarray(log.arrays[time_channel]), file=file, key=time_channel)
-    time = time * schema.factor("time")
-    plausible(time, "time", None, file, time_channel)
-    quat = tuple(schema.quaternion)
-    m_si = schema.factor("mass")
     _plausible_gravity(schema)
+    try:
+        found = _Found(log, schema, time_channel)
+        for role in schema.segments:
+            found.segment(role)
+        for role in schema.joints:
+            found.joint(role)
+    except InputArrayError as exc:
+        raise LogError(exc.message, file=log.file, key=exc.key) from None
+    for frame in _axis_frames(schema, found.joints):
+        if frame in found.segments and found.segments[frame].orientation is None:
+            raise missing(log, schema.segment_channel(frame, "orientation"))
+    if not found.segments and not found.joints:
+        raise LogError(f"none of the roles of schema '{schema.name}' is in the log "
+                       f"(the log has: {_listing(log)})", file=log.file)
+    warnings = []
+    if found.absent:
+        names = log.names()
+        hints = [f"{role}{_closest_name(_label(_role_channel(schema, role)), names)}" for role in found.absent]
+        warnings.append(f"not in the log, so their measures are not available: {', '.join(hints)}")
+    return Assembled(Character(found.time, found.segments, found.joints), time_channel, warnings,
+                     found.absent)
 
-    def series(channel: Channel, components: tuple[str, ...],
-               quantity: str | None = None) -> tuple[np.ndarray | None, str]:
-        """A checked channel; with a ``quantity``, in SI and within its plausibility bound."""
-        raw, key = find(log, channel, components)
-        if raw is None:
-            return None, key
-        checked = check_series(raw, len(components), time, file=file, key=key)
-        if quantity is not None:
-            check_recorded_unit(log, _columns(log, channel, components), quantity, schema)
-            checked = _in_si(checked, schema.factor(quantity))
-            plausible(checked, quantity, time, file, key)
-        return checked, key
 
-    absent: list[str] = []
-    segments: dict[str, Segment] = {}
-    oriented = catalogue.oriented_segments()
-    for role, spec in schema.segments.items():
+class _Found:
+    """The channels of the roles a schema maps, found in a log and checked as each is found."""
+
+    def __init__(self, log: LogData, schema: Schema, time_channel: str) -> None:
+        self.log, self.schema = log, schema
+        units = {q: schema.factor(q) for q in ("time", "acceleration", "force", "mass")}
+        self.check = CharacterCheck(acceleration=schema.acceleration,  # type: ignore[arg-type]
+                                    gravity=schema.gravity_si(), quaternion=schema.quaternion,  # type: ignore[arg-type]
+                                    units=units, names={"time": time_channel})
+        self.time = self.check.time(log.arrays[time_channel])
+        self.segments: dict[str, SegmentArrays] = {}
+        self.joints: dict[str, JointArrays] = {}
+        self.absent: list[str] = []
+
+    def find(self, channel: Channel, components: tuple[str, ...], key: str,
+             quantity: str | None = None) -> np.ndarray | None:
+        """A channel as stored (None if the log lacks it), named for the checks; with a
+        ``quantity``, its recorded unit (if any) must be the schema's."""
+        raw, name = find(self.log, channel, components)
+        self.check.names[key] = name
+        if raw is not None and quantity is not None:
+            check_recorded_unit(self.log, _columns(self.log, channel, components), quantity, self.schema)
+        return raw
+
+    def segment(self, role: str) -> None:
+        log, schema, key = self.log, self.schema, f"segments.{role}"
         acc_channel = schema.segment_channel(role, "acceleration")
         ori_channel = schema.segment_channel(role, "orientation")
-        acc, _ = series(acc_channel, VECTOR, "acceleration")
-        ori, ori_key = series(ori_channel, quat)
+        acc = self.find(acc_channel, VECTOR, f"{key}.acceleration", "acceleration")
+        ori = self.find(ori_channel, tuple(schema.quaternion), f"{key}.orientation")
         if acc is None:
             angular, _ = find(log, schema.segment_channel(role, "angular_velocity"), VECTOR)
             if ori is None and angular is None and schema.missing_roles == "unavailable":
-                absent.append(role)
-                continue
+                self.absent.append(role)
+                return
             raise missing(log, acc_channel)
-        if ori is None and role in oriented:
+        if ori is None and role in catalogue.oriented_segments():
             raise missing(log, ori_channel)
-        if ori is not None:
-            check_quaternions(ori, time, file=file, key=ori_key)
-        group = schema.body_group(role)
+        spec, group = schema.segments[role], schema.body_group(role)
+        self.check.names[f"{key}.mass"] = f"{group} (mass)"
         mass = spec.mass if spec.mass is not None else _attr_mass(log, group)
-        if mass is not None:
-            mass *= m_si
-            plausible(np.float64(mass), "mass", None, file, f"{group} (mass)")
         long_axis = spec.long_axis if spec.long_axis is not None else _attr_axis(log, group)
-        segments[role] = Segment(
-            acceleration=acc,
-            orientation=ori,
-            mass=mass,
-            long_axis=None if long_axis is None else np.asarray(long_axis, dtype=float),
-        )
+        self.segments[role] = self.check.segment(
+            role, Segment(acceleration=acc, orientation=ori, mass=mass, long_axis=long_axis), self.time)
 
-    joints: dict[str, Joint] = {}
-    for role, spec in schema.joints.items():
-        parent_channel = schema.joint_channel(role, "force_on_parent")
+    def joint(self, role: str) -> None:
+        schema, key = self.schema, f"joints.{role}"
+        spec = schema.joints[role]
+        parent = self.find(schema.joint_channel(role, "force_on_parent"), VECTOR, f"{key}.force_on_parent",
+                           "force")
         child_channel = schema.joint_channel(role, "force_on_child")
-        parent, _ = series(parent_channel, VECTOR, "force")
-        child, _ = series(child_channel, VECTOR, "force")
+        child = self.find(child_channel, VECTOR, f"{key}.force_on_child", "force")
         if parent is None and child is None:
             if schema.missing_roles == "unavailable":
-                absent.append(role)
-                continue
-            raise missing(log, child_channel)
+                self.absent.append(role)
+                return
+            raise missing(self.log, child_channel)
         axis_world = None
         axis_channel = schema.axis_channel(role)
         if axis_channel is not None:
-            axis_world, axis_key = series(axis_channel, VECTOR)
+            axis_world = self.find(axis_channel, VECTOR, f"{key}.axis_world")
             if axis_world is None:
-                raise missing(log, axis_channel)
-            scale = np.max(np.abs(axis_world), axis=1)
-            zero = np.flatnonzero(scale == 0)
-            if zero.size:
-                raise LogError(f"zero-length axis at sample {int(zero[0])} (t = {time[zero[0]]:.6g} s)",
-                               file=file, key=axis_key)
-            axis_world = axis_world / scale[:, None]  # only its direction counts; now free of overflow
-        joints[role] = Joint(
-            force_on_parent=parent,
-            force_on_child=child,
-            axis=None if spec.axis is None else np.asarray(spec.axis, dtype=float),
-            axis_frame=spec.axis_frame,  # type: ignore[arg-type]
-            axis_world=axis_world,
-        )
-
-    for frame in _axis_frames(schema, joints):
-        if frame in segments and segments[frame].orientation is None:
-            raise missing(log, schema.segment_channel(frame, "orientation"))
-    if not segments and not joints:
-        raise LogError(f"none of the roles of schema '{schema.name}' is in the log "
-                       f"(the log has: {_listing(log)})", file=file)
-    warnings: list[str] = []
-    if absent:
-        names = log.names()
-        hints = [f"{role}{_closest_name(_label(_role_channel(schema, role)), names)}" for role in absent]
-        warnings.append(f"not in the log, so their measures are not available: {', '.join(hints)}")
-    return Assembled(
-        time=time,
-        segments=segments,
-        joints=joints,
-        gravity=np.asarray(schema.gravity_si(), dtype=float),
-        time_channel=time_channel,
-        warnings=warnings,
-        absent=absent,
-    )
-
-
-def plausible(values: np.ndarray, quantity: str, time: np.ndarray | None, file: str, key: str) -> None:
-    """:func:`~injurycli.core.plausible.check_plausible`, as a log's error naming the channel."""
-    try:
-        check_plausible(values, quantity, time=time)
-    except InputArrayError as exc:
-        raise LogError(exc.message, file=file, key=key) from None
+                raise missing(self.log, axis_channel)
+        joint = Joint(force_on_parent=parent, force_on_child=child, axis=spec.axis,
+                      axis_frame=spec.axis_frame, axis_world=axis_world)  # type: ignore[arg-type]
+        self.joints[role] = self.check.joint(role, joint, self.time)
 
 
 def _plausible_gravity(schema: Schema) -> None:
@@ -363,14 +343,7 @@ def _plausible_gravity(schema: Schema) -> None:
         raise SchemaError([f"{schema.source or schema.name}: gravity: {exc.message}"]) from None
 
 
-def _in_si(checked: np.ndarray, factor: float) -> np.ndarray:
-    """Scale a checked array (a float64 copy of the log's, ours to change) in place."""
-    if factor != 1.0:
-        checked *= factor
-    return checked
-
-
-def _axis_frames(schema: Schema, joints: dict[str, Joint]) -> list[str]:
+def _axis_frames(schema: Schema, joints: Mapping[str, JointArrays]) -> list[str]:
     """Segments whose orientation carries the axis of a joint in the log that a measure needs
     (a joint whose schema names an ``axis_channel`` needs none)."""
     out = []

@@ -1,10 +1,13 @@
-"""Validate a log's arrays before scoring (pure numpy; no files).
+"""Checks of a whole log against the criteria in force (pure numpy; no files).
 
-Each check raises a :class:`~injurycli.core.errors.LogError` whose key is the
-channel and whose message names, where it applies, the first bad sample and
-its time, so that the CLI prints one line such as::
+The arrays themselves are checked once, by the core
+(:mod:`injurycli.core.checks`, through :class:`~injurycli.core.character.CharacterCheck`);
+here is what needs the log and the criteria together: whether its sampling is
+fine enough for the windows of the measures it supplies. Errors are
+:class:`~injurycli.core.errors.LogError`, naming the file and the channel, so
+that the CLI prints one line such as::
 
-    fall.h5: bodies/head/acceleration: not finite (nan) at sample 41 (t = 0.041 s)
+    fall.h5: time: sampling too coarse: a step of 0.002 s at sample 1 ...
 """
 
 from __future__ import annotations
@@ -14,131 +17,24 @@ from typing import Iterable
 
 import numpy as np
 
+from injurycli.core import checks
+from injurycli.core.checks import at as _at
 from injurycli.core.criteria import Criterion
 from injurycli.core.errors import InputArrayError, LogError
 from injurycli.core.reasons import Note
-from injurycli.core.window import check_time as core_check_time
-
-QUATERNION_TOLERANCE = 0.01
-"""How far from 1 a quaternion's length may be before the log is rejected
-(engines write unit quaternions; the core renormalises small drift)."""
 
 
-def _at(time: np.ndarray | None, i: int) -> str:
-    if time is None or i >= len(time):
-        return f"sample {i}"
-    return f"sample {i} (t = {time[i]:.6g} s)"
-
-
-def check_numeric(arr: np.ndarray, *, file: str, key: str) -> None:
-    """Reject arrays whose dtype is not a number type (strings, booleans, compounds).
-
-    Examples
-    --------
-    >>> check_numeric(np.array(["a"]), file="x.h5", key="time")
-    Traceback (most recent call last):
-    ...
-    injurycli.core.errors.LogError: x.h5: time: wrong dtype: expected numbers, found <U1
-    """
-    if arr.dtype.kind not in "fiu":
-        raise LogError(f"wrong dtype: expected numbers, found {arr.dtype}", file=file, key=key)
-
-
-def check_time(time: np.ndarray, *, file: str, key: str = "time") -> np.ndarray:
-    """Check the time channel: (N,) numbers, N >= 2, finite, strictly increasing.
-
-    Parameters
-    ----------
-    time : (N,) array, in the log's time unit
-        As read.
-
-    Returns
-    -------
-    (N,) float64 array
-
-    Examples
-    --------
-    >>> check_time(np.array([0.0, 0.1, 0.1, 0.3]), file="x.csv")
-    Traceback (most recent call last):
-    ...
-    injurycli.core.errors.LogError: x.csv: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
-    """
-    time = np.asarray(time)
-    check_numeric(time, file=file, key=key)
-    try:
-        return core_check_time(time, key)
-    except InputArrayError as exc:
-        raise LogError(exc.message, file=file, key=key) from None
-
-
-def check_series(arr: np.ndarray, width: int, time: np.ndarray, *, file: str, key: str) -> np.ndarray:
-    """Check one (N, width) channel: numbers, the right shape and length, all finite.
-
-    Parameters
-    ----------
-    arr : array
-        As read from the log.
-    width : int
-        3 for vectors, 4 for quaternions.
-    time : (N,) float, s
-        The checked time channel, for the length and to name bad samples.
-
-    Returns
-    -------
-    (N, width) float64 array
-
-    Examples
-    --------
-    >>> t = np.array([0.0, 0.5, 1.0])
-    >>> check_series(np.array([[0, 0, 1], [0, np.inf, 1], [0, 0, 1]]), 3, t,
-    ...              file="x.h5", key="bodies/head/acceleration")
-    Traceback (most recent call last):
-    ...
-    injurycli.core.errors.LogError: x.h5: bodies/head/acceleration: not finite (inf) at sample 1 (t = 0.5 s)
-    >>> check_series(np.zeros((2, 3)), 3, t, file="x.h5", key="joints/neck/force_on_child")
-    Traceback (most recent call last):
-    ...
-    injurycli.core.errors.LogError: x.h5: joints/neck/force_on_child: has 2 samples, time has 3
-    """
-    arr = np.asarray(arr)
-    check_numeric(arr, file=file, key=key)
-    n = time.shape[0]
-    if arr.ndim != 2 or arr.shape[1] != width:
-        found = arr.shape
-        raise LogError(f"wrong shape: expected ({n}, {width}), found {found}", file=file, key=key)
-    if arr.shape[0] != n:
-        raise LogError(f"has {arr.shape[0]} samples, time has {n}", file=file, key=key)
-    arr = arr.astype(float)
-    finite = np.isfinite(arr)
-    if not finite.all():
-        i = int(np.flatnonzero(~finite.all(axis=1))[0])
-        value = arr[i][~finite[i]][0]
-        raise LogError(f"not finite ({value}) at {_at(time, i)}", file=file, key=key)
-    return arr
+def _as_log_error(exc: InputArrayError, file: str) -> LogError:
+    return LogError(exc.message, file=file, key=exc.key)
 
 
 def check_quaternions(q: np.ndarray, time: np.ndarray, *, file: str, key: str,
-                      tolerance: float = QUATERNION_TOLERANCE) -> None:
-    """Reject quaternions whose length is further than ``tolerance`` from 1.
-
-    Examples
-    --------
-    >>> t = np.array([0.0, 0.5])
-    >>> check_quaternions(np.array([[1.0, 0, 0, 0], [0.5, 0, 0, 0]]), t, file="x.h5",
-    ...                   key="bodies/head/orientation")
-    Traceback (most recent call last):
-    ...
-    injurycli.core.errors.LogError: x.h5: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
-    """
-    norm = np.linalg.norm(np.clip(q, -2.0, 2.0), axis=1)  # clipped: no overflow, and still far from 1
-    bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
-    if bad.size:
-        i = int(bad[0])
-        size = f"{norm[i]:.6g}"
-        if np.any(np.abs(q[i]) > 2.0):
-            size = f"more than 2, a component {q[i][np.argmax(np.abs(q[i]))]:.6g}"
-        raise LogError(f"quaternion far from unit length (|q| = {size}) at {_at(time, i)}",
-                       file=file, key=key)
+                      tolerance: float = checks.QUATERNION_TOLERANCE) -> None:
+    """:func:`injurycli.core.checks.check_quaternions` as a log's error naming ``file``."""
+    try:
+        checks.check_quaternions(q, time, key, tolerance)
+    except InputArrayError as exc:
+        raise _as_log_error(exc, file) from None
 
 
 @dataclass

@@ -1,0 +1,166 @@
+"""The checks a character's arrays pass once, at the boundary (docs/model.md, "The character").
+
+Each check raises :class:`~injurycli.core.errors.InputArrayError` keyed by the
+channel or field and naming, where it applies, the first bad sample and its
+time. :func:`injurycli.core.character.character_arrays` runs them for logs
+(the files layer turns the error into a :class:`~injurycli.core.errors.LogError`
+naming the file) and for in-memory arrays alike; after it, nothing re-checks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from injurycli.core.errors import InputArrayError
+
+QUATERNION_TOLERANCE = 0.01
+"""How far from 1 a quaternion's length may be before it is rejected (engines
+write unit quaternions; small drift is renormalised)."""
+
+
+def at(time: np.ndarray | None, i: int) -> str:
+    """``sample i (t = ... s)``, for messages."""
+    if time is None or i >= len(time):
+        return f"sample {i}"
+    return f"sample {i} (t = {time[i]:.6g} s)"
+
+
+def check_numeric(arr: np.ndarray, key: str) -> None:
+    """Reject arrays whose dtype is not a number type (strings, booleans, compounds).
+
+    Examples
+    --------
+    >>> check_numeric(np.array(["a"]), "time")
+    Traceback (most recent call last):
+    ...
+    injurycli.core.errors.InputArrayError: time: wrong dtype: expected numbers, found <U1
+    """
+    if arr.dtype.kind not in "fiu":
+        raise InputArrayError(f"wrong dtype: expected numbers, found {arr.dtype}", key=key)
+
+
+def check_time(time: ArrayLike, key: str = "time") -> np.ndarray:
+    """Return ``time`` as a float (N,) array, N >= 2, finite and strictly increasing.
+
+    Examples
+    --------
+    >>> check_time([0.0, 0.1, 0.1])
+    Traceback (most recent call last):
+    ...
+    injurycli.core.errors.InputArrayError: time: not strictly increasing at sample 2 (t = 0.1 s, after 0.1 s)
+    """
+    t = np.asarray(time)
+    check_numeric(t, key)
+    t = t.astype(float, copy=False)
+    if t.ndim != 1:
+        raise InputArrayError(f"wrong shape: expected (N,), found {t.shape}", key=key)
+    if t.size < 2:
+        raise InputArrayError(f"needs at least 2 samples, found {t.size}", key=key)
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        i = int(bad[0])
+        raise InputArrayError(f"not finite ({t[i]}) at sample {i}", key=key)
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise InputArrayError(
+            f"not strictly increasing at sample {i} (t = {t[i]:.6g} s, after {t[i - 1]:.6g} s)", key=key)
+    return t
+
+
+def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str) -> np.ndarray:
+    """One (N, width) channel: numbers, the right shape and length, all finite.
+
+    Parameters
+    ----------
+    value : array
+        As given or read.
+    width : int
+        3 for vectors, 4 for quaternions.
+    time : (N,) float, s
+        The checked time, for the length and to name bad samples.
+
+    Returns
+    -------
+    (N, width) float64 array, a copy (the caller may scale it in place)
+
+    Examples
+    --------
+    >>> t = np.array([0.0, 0.5, 1.0])
+    >>> check_series([[0, 0, 1], [0, np.inf, 1], [0, 0, 1]], 3, t, "bodies/head/acceleration")
+    Traceback (most recent call last):
+    ...
+    injurycli.core.errors.InputArrayError: bodies/head/acceleration: not finite (inf) at sample 1 (t = 0.5 s)
+    >>> check_series(np.zeros((2, 3)), 3, t, "joints/neck/force_on_child")
+    Traceback (most recent call last):
+    ...
+    injurycli.core.errors.InputArrayError: joints/neck/force_on_child: has 2 samples, time has 3
+    """
+    arr = np.asarray(value)
+    check_numeric(arr, key)
+    n = time.shape[0]
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise InputArrayError(f"wrong shape: expected ({n}, {width}), found {arr.shape}", key=key)
+    if arr.shape[0] != n:
+        raise InputArrayError(f"has {arr.shape[0]} samples, time has {n}", key=key)
+    arr = arr.astype(float)
+    finite = np.isfinite(arr)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite.all(axis=1))[0])
+        raise InputArrayError(f"not finite ({arr[i][~finite[i]][0]}) at {at(time, i)}", key=key)
+    return arr
+
+
+def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
+                      tolerance: float = QUATERNION_TOLERANCE) -> None:
+    """Reject finite quaternions whose length is further than ``tolerance`` from 1.
+
+    Examples
+    --------
+    >>> t = np.array([0.0, 0.5])
+    >>> check_quaternions(np.array([[1.0, 0, 0, 0], [0.5, 0, 0, 0]]), t, "bodies/head/orientation")
+    Traceback (most recent call last):
+    ...
+    injurycli.core.errors.InputArrayError: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
+    """
+    norm = np.linalg.norm(np.clip(q, -2.0, 2.0), axis=1)  # clipped: no overflow, and still far from 1
+    bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
+    if bad.size:
+        i = int(bad[0])
+        size = f"{norm[i]:.6g}"
+        if np.any(np.abs(q[i]) > 2.0):
+            size = f"more than 2, a component {q[i][np.argmax(np.abs(q[i]))]:.6g}"
+        raise InputArrayError(f"quaternion far from unit length (|q| = {size}) at {at(time, i)}", key=key)
+
+
+def check_mass(value: float, key: str) -> float:
+    """A mass in kg: finite and > 0."""
+    if not (np.isfinite(value) and value > 0):
+        raise InputArrayError(f"must be > 0, found {value}", key=key)
+    return float(value)
+
+
+def check_axis(value: ArrayLike, key: str) -> np.ndarray:
+    """A (3,) direction, returned as a unit vector."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise InputArrayError(f"expected shape (3,), found {arr.shape}", key=key)
+    if not np.all(np.isfinite(arr)) or not np.any(arr):
+        raise InputArrayError("must be a finite non-zero vector", key=key)
+    with np.errstate(over="ignore"):
+        norm = float(np.linalg.norm(arr))
+    if not np.isfinite(norm):  # components past 1e154: only the direction counts, so scale first
+        arr = arr / np.max(np.abs(arr))
+        norm = float(np.linalg.norm(arr))
+    return arr / norm
+
+
+def check_axis_rows(aw: np.ndarray, time: np.ndarray, key: str) -> np.ndarray:
+    """(N, 3) finite directions over time, returned as unit rows (no row may be zero)."""
+    scale = np.max(np.abs(aw), axis=1)
+    zero = np.flatnonzero(scale == 0)
+    if zero.size:
+        raise InputArrayError(f"zero-length axis at {at(time, int(zero[0]))}", key=key)
+    aw = aw / scale[:, None]  # only its direction counts; now free of overflow
+    return aw / np.linalg.norm(aw, axis=1, keepdims=True)
