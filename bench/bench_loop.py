@@ -117,13 +117,16 @@ def bench_recorder(repeat: int) -> None:
         update = per_call(feed, 200)
         attached.append((live, recorded + update))
         del monitor
-    report("recorder step (logging every sample)", "us/step", 1e6, [(b, a) for a, b in alone],
-           "plain mj_step")
-    print("  (ratio above is plain/recorder; recorder/plain: best "
-          f"{min(a / b for a, b in alone):.2f}x, median {statistics.median(a / b for a, b in alone):.2f}x;"
-          " target <= 1.3x)")
-    report("recorder with a monitor attached", "us/step", 1e6, attached,
-           "recorder + monitor update measured apart")
+    ratios = [a / b for a, b in alone]
+    print(f"recorder step (logging every sample): best {min(a for a, _ in alone) * 1e6:.0f} us/step, "
+          f"median {statistics.median(a for a, _ in alone) * 1e6:.0f}; plain mj_step: best "
+          f"{min(b for _, b in alone) * 1e6:.0f} us/step, median {statistics.median(b for _, b in alone) * 1e6:.0f}"
+          f"; recorder / plain: best {min(ratios):.2f}x, median {statistics.median(ratios):.2f}x "
+          "(target <= 1.3x)")
+    over = [a / b for a, b in attached]
+    print(f"recorder with a monitor attached: best {min(a for a, _ in attached) * 1e6:.0f} us/step; "
+          f"recorder + monitor update measured apart: best {min(b for _, b in attached) * 1e6:.0f} us/step; "
+          f"attached / apart: best {min(over):.2f}x, median {statistics.median(over):.2f}x (target ~1)")
 
 
 def bench_batch(repeat: int, rollouts: int) -> None:
