@@ -19,7 +19,7 @@ import sys
 import traceback
 import warnings
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 import click
 
@@ -353,11 +353,14 @@ def _silence_stdout() -> None:
 @click.option("--criteria", "show_criteria", is_flag=True,
               help="Print the criteria table (windows, IARVs, sources) and exit; with --schema, its overrides.")
 @click.option("--color/--no-color", default=None, help="Colour the table (default: on a terminal; never with NO_COLOR).")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Score the logs in N worker processes (default: the cores available); the "
+                   "output is in input order, as with -j 1.")
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
          hic: str | None, crash: bool, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
-         list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool) -> None:
+         list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool, jobs: int | None) -> None:
     """Score motion logs of physics-based characters for injury.
 
     Each LOG is an HDF5 or CSV file (optionally gzipped), or - for CSV on standard input.
@@ -374,12 +377,18 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
                                "give one or the other")
     options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
                       risk=risk, rating=rating,
-                      require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug)
+                      require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug,
+                      jobs=jobs or _default_jobs())
     try:  # here, as click itself would turn a closed pipe into exit 1
         status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color))
     except OSError as exc:
         status = output_failed(exc)
     sys.exit(status)
+
+
+def _default_jobs() -> int:
+    from injurycli.cli.jobs import default_jobs
+    return default_jobs()
 
 
 @dataclass(frozen=True)
@@ -397,6 +406,7 @@ class Options:
     allow_coarse: bool = False
     check: bool = False
     debug: bool = False
+    jobs: int = 1
 
 
 BUG = "internal error, this is a bug in injurycli (please report it{how})"
@@ -461,8 +471,7 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     out = render.RENDERERS[fmt](check=options.check, color=color, several=several)
     _echo(out.header(), out)
     try:
-        for source in logs:
-            record, code = _attempt(source, options)
+        for source, (record, code) in zip(logs, _attempts(logs, options)):
             if code == EXIT_OK and not options.check:
                 code, over = _judge(record, thresholds, display_name(source))
                 above_count += over
@@ -485,6 +494,23 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
         tail += f", {len(logs) - done} not attempted (interrupted)" if interrupted else ""
         say(f"{len(logs)} logs: {done - failed} {verb}, {failed} failed{tail}")
     return status
+
+
+def _attempts(logs: Sequence[str], options: Options) -> Iterator[tuple[dict[str, Any], int]]:
+    """Each log's record and status, in input order: in this process, or with ``options.jobs``
+    worker processes when there are several logs and none is standard input."""
+    from injurycli.cli import jobs
+
+    with jobs.progress(len(logs)) as bar:
+        if options.jobs > 1 and len(logs) > 1 and "-" not in logs:
+            for record, code, said in jobs.outcomes(_attempt, logs, options, options.jobs, bug=EXIT_BUG):
+                sys.stderr.write(said)
+                bar is None or bar.update(1)
+                yield record, code
+        else:
+            for source in logs:
+                yield _attempt(source, options)
+                bar is None or bar.update(1)
 
 
 def _echo(text: str | None, out: render.Renderer) -> None:

@@ -1,0 +1,140 @@
+"""Score a batch of logs in worker processes (``injury-score -j N``), in input order.
+
+Each worker scores one log at a time with the same function as a serial run and
+sends back the record, its exit status and what it said on stderr; the parent
+prints them in the order the logs were given, so the output of ``-j N`` is that
+of ``-j 1``. A worker that dies (a crash in a native library on a hostile file)
+costs only its log: that log is tried again alone in a fresh process, and if it
+kills that one too it gets an internal-error record (exit status 3); the rest of
+the batch goes on in a new pool.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import multiprocessing
+import os
+import sys
+from collections import deque
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Callable, Iterator, Sequence
+
+Outcome = tuple[dict[str, Any], int, str]
+"""A log's record, its exit status and the text it wrote to stderr."""
+
+DIED = "internal error, this is a bug in injurycli (please report it): the worker process scoring this log died"
+
+
+def default_jobs() -> int:
+    """The number of cores this process may run on (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def captured(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], source: str, options: Any) -> Outcome:
+    """Run ``attempt(source, options)`` with stderr captured; return its record, status and stderr."""
+    buffer = io.StringIO()
+    with contextlib.redirect_stderr(buffer):
+        record, code = attempt(source, options)
+    return record, code, buffer.getvalue()
+
+
+def _warm() -> None:
+    """Import the scoring stack here once, so that forked workers start with it imported."""
+    import h5py  # noqa: F401 - imported for the workers
+
+    import injurycli.api  # noqa: F401
+
+
+def _worker_start() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle (exit 130)
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_worker_start)
+
+
+def _context() -> Any:
+    # fork starts a worker in milliseconds with the parent's modules already imported
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else None)
+
+
+def outcomes(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], logs: Sequence[str], options: Any,
+             jobs: int, *, bug: int) -> Iterator[Outcome]:
+    """Each log's :data:`Outcome`, in input order, computed by ``jobs`` worker processes.
+
+    Parameters
+    ----------
+    attempt : callable ``(source, options) -> (record, status)``
+        Picklable (a module-level function); it must not raise for a log's sake.
+    logs : sequence of str
+        The log paths (not ``-``: standard input stays with the parent).
+    jobs : int
+        Worker processes, >= 1.
+    bug : int
+        The exit status of a log whose worker died.
+    """
+    _warm()
+    start = 0
+    while start < len(logs):
+        pool = _pool(min(jobs, len(logs) - start))
+        try:
+            for outcome in _in_order(pool, attempt, logs[start:], options, ahead=2 * jobs):
+                start += 1
+                yield outcome
+            return
+        except BrokenProcessPool:
+            pass
+        finally:
+            _stop(pool)
+        yield _alone(attempt, logs[start], options, bug=bug)  # the pool broke: this log alone decides
+        start += 1
+
+
+def _in_order(pool: ProcessPoolExecutor, attempt: Callable[[str, Any], tuple[dict[str, Any], int]],
+              logs: Sequence[str], options: Any, *, ahead: int) -> Iterator[Outcome]:
+    """Outcomes in input order, with at most ``ahead`` logs submitted and not yet yielded."""
+    pending: deque[Future[Outcome]] = deque()
+    for source in logs:
+        pending.append(pool.submit(captured, attempt, source, options))
+        if len(pending) >= ahead:
+            yield pending.popleft().result()
+    while pending:
+        yield pending.popleft().result()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """End a pool now: pending logs cancelled, workers still busy terminated (after Ctrl-C)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+
+
+def _alone(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], source: str, options: Any, *,
+           bug: int) -> Outcome:
+    with _pool(1) as pool:
+        try:
+            return pool.submit(captured, attempt, source, options).result()
+        except BrokenProcessPool:
+            from injurycli.files.readers import display_name
+
+            name = display_name(source)
+            return {"file": name, "error": DIED}, bug, f"injury-score: {name}: {DIED}\n"
+
+
+def progress(total: int) -> Any:
+    """A progress bar on stderr for a long batch at a terminal; otherwise a no-op context."""
+    if total < 20 or not sys.stderr.isatty():
+        return contextlib.nullcontext(None)
+    import click
+
+    return click.progressbar(length=total, file=sys.stderr, label="scoring", show_pos=True)
