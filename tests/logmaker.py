@@ -1,5 +1,5 @@
 """Build motion logs in tests: a character whose seventeen measures are known by hand,
-and writers for the canonical HDF5 and CSV layouts (SPEC §7)."""
+and writers for the canonical HDF5 and CSV layouts (docs/model.md §7)."""
 
 from __future__ import annotations
 

@@ -59,7 +59,7 @@ def test_score_arrays_checks_windows_in_seconds():
     a = np.zeros((101, 3))
     with pytest.raises(CriteriaError, match="criteria.D_C.window: window 3 s is longer than the log"):
         score_arrays(t, {"chest": {"acceleration": a}}, criteria={"D_C": {"window": 3}})
-    # the default windows keep SPEC's short-log rule: a warning, not an error
+    # the default windows keep the short-log rule of docs/model.md §2: a warning, not an error
     r = score_arrays(t[:3], {"chest": {"acceleration": a[:3]}})
     assert any("shorter than the 0.003 s window" in w for w in r.warnings)
 

@@ -46,7 +46,7 @@ def test_window_edge_between_samples_uses_the_interpolated_value():
 
 def test_candidates_are_windows_that_start_or_end_at_a_sample():
     # A triangle 0 -> 10 -> 0 over [0, 2] with samples at 0, 1, 2 and w = 0.5.
-    # SPEC §2 takes windows starting or ending at a sample: [0.5, 1] and [1, 1.5]
+    # docs/model.md §2 takes windows starting or ending at a sample: [0.5, 1] and [1, 1.5]
     # average (5 + 10) / 2 = 7.5. (A window centred on the apex, which neither
     # starts nor ends at a sample, would give 8.75.)
     r = window_max([0.0, 1.0, 2.0], [0.0, 10.0, 0.0], 0.5)

@@ -1,7 +1,7 @@
 """The ``injury-score`` command: parse options, call the library once per log, render.
 
 Results go to stdout, diagnostics (errors, warnings, the batch summary) to
-stderr. Exit status (SPEC §8, README "Exit status and CI"): 0 all logs scored
+stderr. Exit status (docs/model.md §8, README "Exit status and CI"): 0 all logs scored
 and none above ``--fail-above``; 1 some log above a threshold; 2 a usage error,
 a log or schema that could not be scored, a threshold that cannot be evaluated
 on a log, or output that could not be written; 3 an internal error (a bug);

@@ -1,4 +1,4 @@
-"""Regions and aggregates over the available measures (SPEC §5, paper eq. 14)."""
+"""Regions and aggregates over the available measures (docs/model.md §5, paper eq. 14)."""
 
 from __future__ import annotations
 

@@ -47,7 +47,7 @@ Signal = Callable[["Character"], "np.ndarray"]
 
 @dataclass(frozen=True)
 class Needs:
-    """What a measure reads from a character (role names of docs/model.md, "Roles").
+    """What a measure reads from a character (role names of docs/model.md §4).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""The checked character the scoring core reads (docs/model.md, "The character").
+"""The checked character the scoring core reads (docs/model.md §9).
 
 Everything in a :class:`Character` is already checked and in SI, world frame:
 the core trusts it. :func:`character_arrays` builds one, the one checking

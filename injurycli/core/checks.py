@@ -1,4 +1,4 @@
-"""The checks a character's arrays pass once, at the boundary (docs/model.md, "The character").
+"""The checks a character's arrays pass once, at the boundary (docs/model.md §9).
 
 Each check raises :class:`~injurycli.core.errors.InputArrayError` keyed by the
 channel or field and naming, where it applies, the first bad sample and its

@@ -2,7 +2,7 @@
 
 Each signal is a function of a checked :class:`~injurycli.core.character.Character`
 whose needs are met, returning v(t) in the measure's unit: g for accelerations,
-kN for forces (docs/model.md, "Measures"). :data:`BUILTIN` declares each measure
+kN for forces (docs/model.md §4). :data:`BUILTIN` declares each measure
 once (needs, signal, reduction, region, unit); its default criteria are the rows
 of ``injurycli/data/criteria.toml``. The catalogue
 (:mod:`injurycli.core.catalogue`) reads :data:`BUILTIN` when first used; a new
@@ -70,7 +70,7 @@ def neck_compression(ch: Character) -> np.ndarray:
     Under compression the neck pushes the head away from the chest (+y_N) and
     the chest away from the head (-y_N): both terms count, so a joint whose two
     forces are equal and opposite is counted twice, as the paper's IARVs were
-    applied (docs/model.md, "Neck signs").
+    applied (docs/model.md §4).
     """
     on_head, on_chest = _neck_projections(ch)
     return np.maximum(on_head, 0.0) - np.minimum(on_chest, 0.0)

@@ -3,7 +3,7 @@
 The offline scorer (:mod:`injurycli.core.window`, :mod:`injurycli.core.hic`)
 sees a whole log. Here each character's samples arrive step by step and only
 the last window's worth is kept, in a ring buffer. The candidates are the
-offline scorer's (SPEC §2, §3), each evaluated with the same arithmetic as
+offline scorer's (docs/model.md §2, §3), each evaluated with the same arithmetic as
 soon as no later sample can change it, so that the running maximum equals the
 offline result on the log so far:
 

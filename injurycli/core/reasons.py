@@ -5,7 +5,7 @@ measure) carries a ``code`` and the fields its message needs. Code decides on
 the code and the fields; the text is rendered only where people read it (the
 report's JSON, the table), by :meth:`Reason.message` / :meth:`Note.message`.
 
-Codes (docs/model.md, "Availability"):
+Codes (docs/model.md §10):
 
 ====================  ========================================================
 ``missing-segment``   the character has no segment ``role``

@@ -1,6 +1,6 @@
 """Reductions: how a measure's signal v(t) becomes its one peak value.
 
-A :class:`Reduction` is a value a measure declares (docs/model.md, "Windows" and
+A :class:`Reduction` is a value a measure declares (docs/model.md §2 and
 "HIC"). It is called with the checked time (N,) s, the signal (N,) in the
 measure's unit, the window length w (s) and the scoring :class:`Options`, and
 returns a :class:`Peak` in the measure's unit. Two are built in:
@@ -28,7 +28,7 @@ class Options:
     Attributes
     ----------
     hic : {"standard", "fixed"}
-        The HIC form (docs/model.md, "HIC").
+        The HIC form (docs/model.md §3).
     """
 
     hic: HicMode = "standard"

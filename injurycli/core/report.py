@@ -97,7 +97,7 @@ class MeasureResult:
         return None if self.why is None else self.why.message()
 
     def to_dict(self) -> dict[str, Any]:
-        """Return the JSON form of docs/model.md, "Output": ``reason`` for people,
+        """Return the JSON form of docs/model.md §8: ``reason`` for people,
         ``reason_code`` (and ``note_codes``) for programs."""
         if not self.available:
             return {"value": None, "region": self.region, "available": False, "reason": self.reason,
@@ -180,7 +180,7 @@ class Report:
                       list(self.warnings), self.file, self.schema, self.time, dict(self.assessments))
 
     def to_dict(self) -> dict[str, Any]:
-        """Return the JSON form of SPEC §8 (field names other programs rely on)."""
+        """Return the JSON form of docs/model.md §8 (field names other programs rely on)."""
         return {
             "file": self.file,
             "schema": self.schema,

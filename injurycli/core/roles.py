@@ -1,4 +1,4 @@
-"""The roles of the model: the segments and joints a character may have (docs/model.md, "Roles")."""
+"""The roles of the model: the segments and joints a character may have (docs/model.md §4)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ SEGMENT_ROLES: tuple[str, ...] = (
     "upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r",
     "foot_l", "foot_r",
 )
-"""The segment roles of the model (docs/model.md, "Roles")."""
+"""The segment roles of the model (docs/model.md §4)."""
 
 JOINT_ROLES: dict[str, tuple[str, str]] = {
     "neck": ("chest", "head"),

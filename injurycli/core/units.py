@@ -1,7 +1,8 @@
 """Physical constants and unit conversion to SI.
 
 Inside injurycli everything is SI (s, m/s², N, kg); measures are reported in g
-(standard gravity) and kN. Readers convert with :func:`to_si`.
+(standard gravity) and kN. A schema's ``units`` name these units; the boundary
+(:class:`injurycli.core.character.CharacterCheck`) converts with the factors of :data:`UNITS`.
 """
 
 from __future__ import annotations
@@ -22,23 +23,6 @@ UNITS: dict[str, dict[str, float]] = {
     "mass": {"kg": 1.0, "g": 1e-3, "lb": LB},
 }
 """For each quantity, the known unit names and the factor that converts to SI."""
-
-
-def to_si(quantity: str, unit: str) -> float:
-    """Return the factor that converts ``unit`` of ``quantity`` to SI.
-
-    Examples
-    --------
-    >>> to_si("force", "kN")
-    1000.0
-    >>> to_si("acceleration", "g")
-    9.80665
-    """
-    try:
-        return UNITS[quantity][unit]
-    except KeyError:
-        known = ", ".join(UNITS.get(quantity, {})) or "none"
-        raise KeyError(f"unknown {quantity} unit {unit!r} (known: {known})") from None
 
 
 def parse_quantity(value: object, quantity: str, default_unit: str) -> float:

@@ -5,7 +5,7 @@
 The signal is the straight line joining the samples, and the integral is exact
 for it: the trapezoid rule between samples, and the interpolated value where a
 window edge falls between two samples. Candidate windows start at a sample or
-end at a sample, fully inside the log (SPEC §2), so that every implementation
+end at a sample, fully inside the log (docs/model.md §2), so that every implementation
 agrees. For uniform sampling with w a whole number of steps this is the usual
 sliding trapezoid sum. (Where both edges of the continuous optimum fall inside
 steps, e.g. a window narrower than a sharp peak's two neighbouring steps, the

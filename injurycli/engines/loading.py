@@ -1,4 +1,4 @@
-"""How a recorder takes its character schema (SPEC §6).
+"""How a recorder takes its character schema (docs/model.md §6).
 
 Both recorders load their schema through :func:`injurycli.files.schema.load_schema`,
 so they get its full validation and accept a bundled schema's name. They then

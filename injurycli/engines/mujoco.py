@@ -1,7 +1,7 @@
-"""Record a running MuJoCo simulation as an injurycli log (SPEC §7).
+"""Record a running MuJoCo simulation as an injurycli log (docs/model.md §7).
 
 Attach a :class:`MujocoRecorder` to your own ``mujoco.MjModel`` / ``MjData``
-and a character schema (SPEC §6); call :meth:`MujocoRecorder.step` instead of
+and a character schema (docs/model.md §6); call :meth:`MujocoRecorder.step` instead of
 ``mujoco.mj_step`` (or :meth:`MujocoRecorder.record` in your own loop), then
 :meth:`MujocoRecorder.save` writes the canonical HDF5 layout::
 
@@ -22,7 +22,7 @@ and for each joint role the constraint force (3,) N that the joint applies to
 its parent segment (``force_on_parent``) and to its child segment
 (``force_on_child``).
 
-Schema keys used here, beyond SPEC §6
+Schema keys used here, beyond docs/model.md §6
 -------------------------------------
 ``segments.<role>.body`` names the MuJoCo body (and the log's body group).
 A joint role may span several engine bodies (dm_control's CMU neck is
@@ -148,7 +148,7 @@ class MujocoRecorder(Recorder):
         The simulation to record; the recorder reads it and, in :meth:`step`,
         advances it with ``mujoco.mj_step``.
     schema : Schema, str, path or mapping
-        The character schema (SPEC §6): a bundled schema's name
+        The character schema (docs/model.md §6): a bundled schema's name
         (``"cmu-humanoid"``), a YAML path, YAML text, a mapping or a
         :class:`~injurycli.files.schema.Schema`, validated by
         :func:`injurycli.files.schema.load_schema`. See the module docstring for the

@@ -1,7 +1,7 @@
-"""Record a PyBullet character as an injurycli log (HDF5, SPEC §7).
+"""Record a PyBullet character as an injurycli log (HDF5, docs/model.md §7).
 
 :class:`PyBulletRecorder` is attached to one multibody in a PyBullet client and
-to a character schema (SPEC §6). After every simulation step it samples, for
+to a character schema (docs/model.md §6). After every simulation step it samples, for
 each link that the schema maps onto a segment role,
 
 - the centre-of-mass linear acceleration, world frame, m/s², as a **proper**
@@ -221,7 +221,7 @@ class PyBulletRecorder(Recorder):
     body : int
         The multibody's unique id (from ``loadURDF`` and the like).
     schema : Schema, str, path or mapping
-        The character schema (SPEC §6): a bundled schema's name
+        The character schema (docs/model.md §6): a bundled schema's name
         (``"pybullet-humanoid"``), a path, YAML text, a mapping or a
         :class:`~injurycli.files.schema.Schema`, validated by
         :func:`injurycli.files.schema.load_schema`. Its ``segments`` name links (the

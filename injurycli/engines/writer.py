@@ -1,4 +1,4 @@
-"""Write a recording as an HDF5 log that matches its own schema (SPEC §7).
+"""Write a recording as an HDF5 log that matches its own schema (docs/model.md §7).
 
 Recorders hand over what they recorded in one convention (SI, proper
 acceleration, ``wxyz`` quaternions, world frame); :func:`write_log` stores it

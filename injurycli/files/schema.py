@@ -1,4 +1,4 @@
-"""The character schema (SPEC §6): what a character is and how its log names channels.
+"""The character schema (docs/model.md §6): what a character is and how its log names channels.
 
 A schema is YAML, loaded with a safe loader and validated against the JSON Schema
 shipped as ``injurycli/data/character.schema.json`` (point an editor at it to
@@ -55,7 +55,7 @@ DEFAULT_CHANNELS: dict[str, Channel] = {
     "force_on_parent": "joints/{joint}/force_on_parent",
     "force_on_child": "joints/{joint}/force_on_child",
 }
-"""The canonical layout of SPEC §7, as channel templates."""
+"""The canonical layout of docs/model.md §7, as channel templates."""
 
 DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.80665)
 

@@ -1,6 +1,6 @@
 """Run against run: per-measure, per-region and aggregate differences, and regression limits.
 
-A run is a scored record (SPEC §8). ``change = new - base`` and
+A run is a scored record (docs/model.md §8). ``change = new - base`` and
 ``relative = change / base``; a limit (``--fail-worse``) is exceeded when a value
 got worse, that is larger, by more than it allows.
 """

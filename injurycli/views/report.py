@@ -28,7 +28,7 @@ class Entry:
     Attributes
     ----------
     record : dict
-        Its scores as in SPEC §8, or ``{"file", "error"}``.
+        Its scores as in docs/model.md §8, or ``{"file", "error"}``.
     report : Report or None
         For a log scored here: the report with each measure's signal kept.
     attributes : dict

@@ -2,7 +2,7 @@
 
 A saved result is recognised by content: its first non-blank character is ``{``
 or ``[`` (no HDF5 or CSV log starts so). Each record is checked for the fields
-of SPEC §8 that the views read, so that a wrong file is one clear line.
+of docs/model.md §8 that the views read, so that a wrong file is one clear line.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def read_results(source: str | os.PathLike[str]) -> list[Record]:
     Raises
     ------
     LogError
-        Not JSON, or a record without the fields of SPEC §8, naming the file and the record.
+        Not JSON, or a record without the fields of docs/model.md §8, naming the file and the record.
     """
     name = display_name(source)
     text = Path(source).read_text(encoding="utf-8", errors="replace")
@@ -111,7 +111,7 @@ def read_score_table(source: str | os.PathLike[str]) -> list[Record]:
 
     A row's name is its ``file`` column, else its first column (``trial 3``); the
     measures are its measure-id columns (an empty cell is not available); regions
-    and aggregates are computed from them as for a log (SPEC §5). The other
+    and aggregates are computed from them as for a log (docs/model.md §5). The other
     columns (a fall's height, say) are kept as the record's ``parameters``.
 
     Raises

@@ -1,4 +1,4 @@
-"""CSV logs (SPEC §7): one header row, one row per sample, parsed with the stdlib csv module.
+"""CSV logs (docs/model.md §7): one header row, one row per sample, parsed with the stdlib csv module.
 
 A vector channel is the columns ``<path>.x``, ``<path>.y``, ``<path>.z`` (and
 ``.w`` for quaternions). Optional lines before the header of the form

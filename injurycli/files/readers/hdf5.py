@@ -1,4 +1,4 @@
-"""HDF5 logs (SPEC §7), read with h5py, which is imported only here and only when needed."""
+"""HDF5 logs (docs/model.md §7), read with h5py, which is imported only here and only when needed."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any, BinaryIO, Iterator, Mapping
 
 import numpy as np
 
-from injurycli.core.errors import LogError, MissingDependencyError
+from injurycli.core.errors import LogError
 from injurycli.files.readers import LogData, Reader
 
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -29,10 +29,8 @@ def sniff(fh: BinaryIO, size: int) -> bool:
 
 
 def _h5py() -> Any:
-    try:
-        import h5py
-    except ImportError:  # pragma: no cover - h5py is a core dependency
-        raise MissingDependencyError("h5py", "all", "reading HDF5 logs") from None
+    import h5py  # a core dependency, imported only when an HDF5 log is read
+
     return h5py
 
 
