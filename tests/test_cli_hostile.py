@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -152,18 +151,28 @@ def _many(n: int) -> list[str]:
     return [str(SAMPLE)] * n
 
 
-def test_ctrl_c_exits_130_after_printing_what_was_done():
-    proc = subprocess.Popen([*PROG, "-f", "json", *_many(400)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    time.sleep(3)
+def test_ctrl_c_exits_130_after_printing_what_was_done(tmp_path):
+    first = write_h5(tmp_path / "first.h5", small_log())  # no schema: its warning says it was scored
+    proc = subprocess.Popen([*PROG, "-f", "json", str(first), *_many(400)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert "no schema given" in proc.stderr.readline()  # the first log is done: interrupt now
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     assert "Traceback" not in err
     lines = err.splitlines()
     assert lines[-2] == "injury-score: interrupted"
-    done = len(json.loads(out))  # the records so far, as a whole JSON array
-    assert lines[-1] == f"injury-score: 400 logs: {done} scored, 0 failed, {400 - done} not attempted (interrupted)"
+    records = json.loads(out)  # the records so far, as a whole JSON array
+    done = len(records)
+    assert done >= 1 and records[0]["file"] == str(first)
+    assert lines[-1] == f"injury-score: 401 logs: {done} scored, 0 failed, {401 - done} not attempted (interrupted)"
+
+
+def test_json_for_several_logs_is_an_array_even_when_empty():
+    from injurycli.cli.render import JsonRenderer
+
+    out = JsonRenderer(several=True)
+    assert out.footer() == "[]"
 
 
 def test_a_closed_pipe_ends_quietly_with_141():

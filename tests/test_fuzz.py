@@ -18,7 +18,7 @@ from tools import fuzz  # noqa: E402
 CASES = 40
 
 
-@pytest.mark.parametrize("target", ["hdf5", "schema"])
+@pytest.mark.parametrize("target", ["hdf5", "csv", "schema"])
 def test_fuzz_cases_give_clean_errors_strict_json_and_no_false_passes(target):
     tally = fuzz.fuzz(target, CASES, seed_value=20261214, tally=fuzz.Tally())
     assert tally.cases == CASES

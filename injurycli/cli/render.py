@@ -422,7 +422,9 @@ class JsonRenderer(Renderer):
         self.records.append(record)
 
     def footer(self) -> str | None:
-        return to_json(self.records, several=self.several) if self.records else None
+        if self.several:  # the array always comes, also empty after an early Ctrl-C
+            return to_json(self.records, several=True)
+        return to_json(self.records, several=False) if self.records else None
 
     def listing(self, records: Sequence[Record], table_text: str) -> str:
         return to_json(records, several=True)
