@@ -152,10 +152,14 @@ def _many(n: int) -> list[str]:
 
 
 def test_ctrl_c_exits_130_after_printing_what_was_done(tmp_path):
-    first = write_h5(tmp_path / "first.h5", small_log())  # no schema: its warning says it was scored
-    proc = subprocess.Popen([*PROG, "-f", "json", str(first), *_many(400)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    assert "no schema given" in proc.stderr.readline()  # the first log is done: interrupt now
+    first = write_h5(tmp_path / "first.h5", small_log())  # no schema: their warnings say they are scored
+    second = write_h5(tmp_path / "second.h5", small_log())
+    proc = subprocess.Popen([*PROG, "-f", "json", str(first), str(second), *_many(399)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = "-"
+    while line and str(second) not in line:  # the first log's record is in once the second warns
+        line = proc.stderr.readline()
+    assert line, "the command ended before scoring two logs"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
