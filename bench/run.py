@@ -1,0 +1,199 @@
+"""Every speed figure of injurycli against its baseline, measured in one run.
+
+Run: ``python bench/run.py`` (``--small`` for small sizes, as CI does to keep it working;
+``--repeat K`` to take the best of K). Prints one row per figure: what is measured, the
+project's figure, the baseline's figure from the same run, and their ratio. Ratios, not
+absolute times, are what to compare between machines; on a loaded machine repeat the run.
+
+The CSV row's baseline is pandas, which injurycli does not depend on: install it into the
+bench's environment (``pip install pandas``) to get that row; without it the row says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+SAMPLE = ROOT / "samples" / "head_first.h5"
+sys.path.insert(0, str(ROOT / "bench"))
+
+Row = tuple[str, str, str, str]
+
+
+def best_of(fn: Callable[[], object], repeat: int) -> float:
+    """The shortest wall time of ``repeat`` calls, s."""
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def ms(seconds: float) -> str:
+    return f"{seconds * 1e3:.1f} ms"
+
+
+def hic_rows(n: int, repeat: int) -> list[Row]:
+    import bench_hic
+    from injurycli.core.hic import HIC15, hic
+
+    bench_hic.N = n
+    rng = np.random.default_rng(20261213)
+    t = np.arange(n) / bench_hic.RATE
+    rows = []
+    for name, make in (("impact-like", bench_hic.impact_signal), ("white noise", bench_hic.random_signal)):
+        a = make(rng)
+        ours = best_of(lambda: hic(t, a, HIC15), repeat)
+        base = best_of(lambda: bench_hic.brute_force(t, a, HIC15), 1)
+        assert abs(hic(t, a, HIC15).value - bench_hic.brute_force(t, a, HIC15)) <= 1e-12 * hic(t, a, HIC15).value
+        rows.append((f"HIC15, {n:.0e} samples, {name} (vs per-lag numpy brute force)", ms(ours), ms(base),
+                     f"{base / ours:.1f}x faster"))
+    return rows
+
+
+def character(n: int, rate: float = 10_000.0) -> tuple[np.ndarray, dict, dict]:
+    """Every channel of the canonical character, random, n samples at ``rate``."""
+    from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
+
+    rng = np.random.default_rng(1)
+    t = np.arange(n) / rate
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    segments = {r: {"acceleration": rng.normal(0, 50, (n, 3)), "orientation": q, "mass": 5.0,
+                    "long_axis": (0.0, 0.0, 1.0)} for r in SEGMENT_ROLES}
+    joints = {r: {"force_on_parent": rng.normal(0, 500, (n, 3)), "force_on_child": rng.normal(0, 500, (n, 3))}
+              for r in JOINT_ROLES}
+    return t, segments, joints
+
+
+def score_arrays_row(n: int, repeat: int) -> Row:
+    from injurycli import score_arrays
+
+    t, segments, joints = character(n)
+    inputs = [t] + [v for s in segments.values() for v in (s["acceleration"], s["orientation"])] \
+        + [v for j in joints.values() for v in j.values()]
+    ours = best_of(lambda: score_arrays(t, segments, joints), repeat)
+    base = best_of(lambda: [np.add.reduce(x, axis=None) for x in inputs], repeat)
+    return (f"score_arrays, {n / 1e4:g} s at 10 kHz, every channel (vs one pass over its inputs)",
+            ms(ours), ms(base), f"{ours / base:.0f}x one pass")
+
+
+def score_file_row(repeat: int) -> Row:
+    import h5py
+
+    from injurycli import score_file
+    from injurycli.api import resolve_schema
+    from injurycli.files.readers import read_log
+
+    with read_log(SAMPLE) as log:
+        schema, _ = resolve_schema(log, None)
+    mapped = [schema.channels["time"]] + [schema.segment_channel(r, k) for r in schema.segments
+                                          for k in ("acceleration", "orientation")] \
+        + [schema.joint_channel(r, k) for r in schema.joints for k in ("force_on_parent", "force_on_child")]
+
+    def read_mapped() -> None:
+        with h5py.File(SAMPLE, "r") as fh:
+            for path in mapped:
+                if isinstance(path, str) and path in fh:
+                    fh[path][()]
+
+    score_file(SAMPLE)
+    ours = best_of(lambda: score_file(SAMPLE), repeat)
+    base = best_of(read_mapped, repeat)
+    return ("score_file samples/head_first.h5 (vs h5py reading only the mapped datasets)", ms(ours), ms(base),
+            f"{ours / base:.1f}x")
+
+
+def startup_rows(repeat: int) -> list[Row]:
+    def run(*args: str) -> Callable[[], object]:
+        return lambda: subprocess.run([sys.executable, *args], capture_output=True, check=True)
+
+    base = best_of(run("-c", "import numpy, h5py"), repeat)
+    score = best_of(run("-m", "injurycli", str(SAMPLE)), repeat)
+    version = best_of(run("-m", "injurycli", "--version"), repeat)
+    label = '(vs python -c "import numpy, h5py")'
+    return [(f"injury-score samples/head_first.h5 {label}", ms(score), ms(base), f"{score / base:.2f}x"),
+            (f"injury-score --version {label}", ms(version), ms(base), f"{version / base:.2f}x")]
+
+
+def batch_rows(count: int) -> list[Row]:
+    with tempfile.TemporaryDirectory() as tmp:
+        logs = []
+        for k in range(count):
+            target = Path(tmp) / f"{k}.h5"
+            os.link(SAMPLE, target) if hasattr(os, "link") else target.write_bytes(SAMPLE.read_bytes())
+            logs.append(str(target))
+
+        def cpu(jobs: int) -> tuple[float, float]:
+            start, wall = os.times(), time.perf_counter()
+            subprocess.run([sys.executable, "-m", "injurycli", "-f", "ndjson", "-j", str(jobs), *logs],
+                           capture_output=True, check=True)
+            end = os.times()
+            return (end.children_user + end.children_system - start.children_user - start.children_system,
+                    time.perf_counter() - wall)
+
+        cpu1, wall1 = cpu(1)
+        _, wall2 = cpu(2)
+    return [(f"{count} sample logs in one call, -j 1: CPU per log (vs the 8 ms target)", ms(cpu1 / count),
+             "8.0 ms", f"{cpu1 / count / 0.008:.2f}x target"),
+            (f"{count} sample logs: -j 2 wall time (vs -j 1)", ms(wall2), ms(wall1), f"{wall1 / wall2:.2f}x faster")]
+
+
+def csv_row(megabytes: float, repeat: int) -> Row:
+    from injurycli.files.readers import read_log
+
+    rows = int(megabytes * 1e6 / 200)
+    rng = np.random.default_rng(2)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "big.csv"
+        columns = ["time"] + [f"bodies/b{k}/acceleration.{c}" for k in range(3) for c in "xyz"]
+        data = rng.normal(size=(rows, len(columns)))
+        data[:, 0] = np.arange(rows) * 1e-4
+        np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+        size = path.stat().st_size / 1e6
+        ours = best_of(lambda: dict(read_log(path).arrays), repeat)
+        try:
+            import pandas
+        except ImportError:
+            return (f"CSV log, {size:.0f} MB (vs pandas.read_csv)", ms(ours), "pandas not installed", "-")
+        base = best_of(lambda: pandas.read_csv(path), repeat)
+    return (f"CSV log, {size:.0f} MB (vs pandas.read_csv)", ms(ours), ms(base), f"{ours / base:.1f}x pandas")
+
+
+def huge_row() -> Row:
+    return ("1e7-sample log in chunks (vs h5py reading the mapped datasets)", "not built",
+            "-", "streaming in chunks is not implemented")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--small", action="store_true", help="small sizes (seconds, for CI)")
+    parser.add_argument("--repeat", type=int, default=3, help="best of this many runs (default 3)")
+    args = parser.parse_args(argv)
+    small, repeat = args.small, 1 if args.small else args.repeat
+    rows: list[Row] = []
+    rows += hic_rows(2_000 if small else 100_000, repeat)
+    rows.append(score_arrays_row(2_000 if small else 40_000, repeat))
+    rows.append(score_file_row(repeat))
+    rows += startup_rows(repeat)
+    rows += batch_rows(4 if small else 200)
+    rows.append(huge_row())
+    rows.append(csv_row(0.2 if small else 200, repeat))
+    widths = [max(len(r[i]) for r in rows + [("what", "injurycli", "baseline", "ratio")]) for i in range(4)]
+    for row in [("what", "injurycli", "baseline", "ratio"), tuple("-" * w for w in widths), *rows]:
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())
+
+
+if __name__ == "__main__":
+    main()
