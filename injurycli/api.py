@@ -120,7 +120,8 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
                hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
-               risk: bool = False, rating: str | None = None, require_all: bool = False,
+               risk: bool = False, rating: str | None = None, guard: bool = False,
+               require_all: bool = False,
                allow_coarse: bool = False, stdin: BinaryIO | None = None) -> Report:
     """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
 
@@ -140,6 +141,9 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         default: as the schema's criteria say per measure (raw unless set).
     extra : tuple of str
         Measure sets to report beside the paper's (``("crash",)``), left out of the aggregates.
+    guard : bool
+        Note each peak window's support and the sampling against each channel class
+        (docs/artefacts.md); a peak held up by one or two samples gets a warning.
     risk : bool
         Add injury probabilities from published risk curves (``Report.assessments["risk"]``).
     rating : str, optional
@@ -160,7 +164,7 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         For any problem with the log, the schema or the options, naming the
         file; also when the log supplies no measure at all.
     """
-    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter, extra=extra,
+    *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter, extra=extra, guard=guard,
                                  allow_coarse=allow_coarse, stdin=stdin)
     if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
         require_all_available(report)
@@ -225,7 +229,7 @@ def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate
 
 def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
                     hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
-                    allow_coarse: bool,
+                    guard: bool = False, allow_coarse: bool,
                     stdin: BinaryIO | None, keep_signals: bool = False
                     ) -> tuple[LogData, Schema, Assembled, Report]:
     """Read, validate and score a log; check its sampling against the measures it supplies."""
@@ -238,6 +242,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
             hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
             filter=filter,
             extra=extra,
+            guard=guard,
             aggregate=aggregate,
             file=name,
             schema=chosen.name,

@@ -337,6 +337,9 @@ def _silence_stdout() -> None:
 @click.option("--crash", is_flag=True,
               help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves); "
                    "they stay out of the regions and aggregates. With --criteria, list them.")
+@click.option("--guard", is_flag=True,
+              help="Note on each measure how many samples its peak window holds and how much one carries, "
+                   "and sampling below 10 x its channel class; warn of a peak held up by one or two samples.")
 @click.option("--risk", is_flag=True,
               help="Add injury probabilities P(AIS n+) from published risk curves and their combination.")
 @click.option("--rating", metavar="SCHEME", type=click.Choice(["iihs", "euroncap"]), default=None,
@@ -359,7 +362,7 @@ def _silence_stdout() -> None:
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
-         hic: str | None, crash: bool, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
+         hic: str | None, crash: bool, guard: bool, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
          list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool, jobs: int | None) -> None:
     """Score motion logs of physics-based characters for injury.
 
@@ -376,7 +379,7 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
         raise click.UsageError("--check validates without scoring, so --fail-above cannot be tested; "
                                "give one or the other")
     options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
-                      risk=risk, rating=rating,
+                      risk=risk, rating=rating, guard=guard,
                       require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug,
                       jobs=jobs or _default_jobs())
     try:  # here, as click itself would turn a closed pipe into exit 1
@@ -402,6 +405,7 @@ class Options:
     extra: tuple[str, ...] = ()
     risk: bool = False
     rating: str | None = None
+    guard: bool = False
     require_all: bool = False
     allow_coarse: bool = False
     check: bool = False
@@ -433,7 +437,7 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
             else:
                 result = score_file(source, schema=options.schema, aggregate=options.aggregate,
                                     hic=options.hic, filter=options.filter, extra=options.extra,
-                                    risk=options.risk, rating=options.rating, require_all=options.require_all,
+                                    risk=options.risk, rating=options.rating, guard=options.guard, require_all=options.require_all,
                                     allow_coarse=options.allow_coarse, stdin=stdin)
             return result.to_dict(), EXIT_OK
     except InjuryError as exc:

@@ -24,7 +24,7 @@ from injurycli.core.reasons import DISABLED
 from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode, Options
 from injurycli.core.report import MeasureResult, Report
 from injurycli.core.scoring import (build_report, character_arrays, check_options, empty_result,
-                                    fill_result, one_sided_notes, one_sided_warnings,
+                                    fill_result, guard_result, one_sided_notes, one_sided_warnings,
                                     require_all_available, score_arrays, short_log_warning)
 from injurycli.core.window import check_time, window_max_rows
 
@@ -185,6 +185,7 @@ def _score_rows(character: Character, rows: int, table: Iterable[Criterion], hic
             results[b][c.id] = r
             if short[b]:
                 warnings[b].append(short_log_warning(c, float(t[-1] - t[0])))
+            guard_result(r, c, t, v[b], Options(hic=hic), warnings[b])  # type: ignore[arg-type]
     assumed = one_sided_warnings(character)
     return [build_report(results[b], table, aggregate, warnings[b] + assumed) for b in range(rows)]
 

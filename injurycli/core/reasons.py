@@ -19,6 +19,9 @@ Codes (docs/model.md §10):
 ``coarse-sampling``   (note) the longest step is more than half the window
 ``filtered``          (note) the inputs were filtered with CFC ``cfc``
 ``not-filtered``      (note) the sampling is too coarse to filter with CFC ``cfc``
+``peak-support``      (note) how many samples the peak window holds and carry it
+``peak-artefact``     (note) the peak is held up by one or two samples
+``undersampled``      (note) sampled below 10 x the measure's channel class
 ====================  ========================================================
 """
 
@@ -45,6 +48,11 @@ _NOTES = {
                        "the {window:g} s window",
     "filtered": "inputs filtered with CFC {cfc:g} (SAE J211-1)",
     "not-filtered": "not filtered: the sampling is too coarse for CFC {cfc:g}",
+    "peak-support": "peak window holds {samples} samples; {held} carry half of it, the largest {share:.0%}",
+    "peak-artefact": "peak held up by {held} of its {samples} samples (the largest carries {share:.0%}): "
+                     "likely a rigid contact or a coarse step; try compliant contacts, a smaller step "
+                     "or --filter j211",
+    "undersampled": "sampled at {rate:.6g} Hz, below the {need:.6g} Hz (10 x CFC {cfc:g}) SAE J211-1 asks for",
 }
 
 _WHERE = {"schema": "schema", "log": "the log"}
@@ -106,7 +114,12 @@ class Note:
     max_step, window : float or None, s
         The longest sampling step and the measure's window (``coarse-sampling``).
     cfc : float or None, Hz
-        The channel frequency class (``filtered``, ``not-filtered``).
+        The channel frequency class (``filtered``, ``not-filtered``, ``undersampled``).
+    samples, held, share : int, int, float or None
+        The peak window's samples, how few carry half of it, the largest one's part
+        (``peak-support``, ``peak-artefact``).
+    rate : float or None, Hz
+        The sampling rate (``undersampled``).
 
     Examples
     --------
@@ -122,10 +135,15 @@ class Note:
     max_step: float | None = None
     window: float | None = None
     cfc: float | None = None
+    samples: int | None = None
+    held: int | None = None
+    share: float | None = None
+    rate: float | None = None
 
     def message(self) -> str:
         """The note as people read it."""
         other = "force_on_child" if self.side == "force_on_parent" else "force_on_parent"
+        need = None if self.cfc is None else 10 * self.cfc
         return _NOTES.get(self.code, self.code).format(
             role=self.role, side=self.side, other=other, max_step=self.max_step, window=self.window,
-            cfc=self.cfc)
+            cfc=self.cfc, samples=self.samples, held=self.held, share=self.share, rate=self.rate, need=need)

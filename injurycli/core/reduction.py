@@ -29,9 +29,13 @@ class Options:
     ----------
     hic : {"standard", "fixed"}
         The HIC form (docs/model.md §3).
+    guard : bool
+        Report each peak window's support and the sampling against the channel class
+        (the artefact guard's notes and warnings, docs/artefacts.md).
     """
 
     hic: HicMode = "standard"
+    guard: bool = False
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from injurycli.core.character import (Character, character_arrays, joint_constan
 from injurycli.core.criteria import Criterion, apply_overrides, criteria_table, with_filter
 from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
 from injurycli.core.filters import FilteredViews
+from injurycli.core.guard import guard_notes, peak_support
 from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment
 from injurycli.core.reasons import DISABLED, Note
 from injurycli.core.reduction import HIC_MODES, HicMode, Options
@@ -44,6 +45,7 @@ def score_arrays(
     warnings: Iterable[str] = (),
     keep_signals: bool = False,
     extra: Iterable[str] = (),
+    guard: bool = False,
 ) -> Report:
     """Score one character's motion.
 
@@ -85,6 +87,10 @@ def score_arrays(
         Measure sets to score beside the paper's: ``"crash"`` adds HIC15, HIC36, the
         3 ms clips and the neck duration curves (:mod:`injurycli.core.crash`). They are
         reported with the same record shape and left out of regions and aggregates.
+    guard : bool
+        Note on every measure how many samples its peak window holds and how much the
+        largest carries, and sampling below 10 x its channel class (docs/artefacts.md).
+        A peak held up by one or two samples then gets a note and a warning.
     keep_signals : bool
         Keep each available measure's quantity v(t) (``MeasureResult.signal``,
         (N,) in the measure's unit) and the sample times (``Report.time``), for
@@ -141,7 +147,7 @@ def score_character(
     check_windows(criteria, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
-    options = Options(hic=hic)
+    options = Options(hic=hic, guard=guard)
     declared = {m.id: m for m in extras}
     results = {c.id: score_measure(filtered.view(c, notes), declared.get(c.id) or catalogue.get(c.id), c,
                                    options, notes, keep_signal=keep_signals) for c in table}
@@ -258,7 +264,23 @@ def score_measure(character: Character, measure: Measure, criterion: Criterion, 
     if criterion.filter is not None:
         code = "filtered" if character.filtered == criterion.filter else "not-filtered"
         result.remarks.append(Note(code, cfc=criterion.filter))
+    guard_result(result, criterion, t, v, options, warnings)
     return result
+
+
+def guard_result(result: MeasureResult, criterion: Criterion, t: np.ndarray, v: np.ndarray,
+                 options: Options, warnings: list[str]) -> None:
+    """Add the artefact guard's notes to an available ``result`` (its signal ``v`` (N,) over
+    ``t`` (N,) s), and a warning to ``warnings`` for a peak held up by one or two samples."""
+    if not options.guard or result.window is None:
+        return
+    samples, held, share = peak_support(t, v, *result.window)
+    rate = (t.size - 1) / float(t[-1] - t[0])
+    cfc = criterion.filter or criterion.cfc
+    for note in guard_notes(samples, held, share, cfc=cfc, rate=rate, report_support=options.guard):
+        result.remarks.append(note)
+        if note.code == "peak-artefact":
+            warnings.append(f"{criterion.id}: {note.message()}")
 
 
 def short_log_warning(criterion: Criterion, duration: float) -> str:
