@@ -119,7 +119,7 @@ def score_arrays(
                                  gravity=gravity, quaternion=quaternion)
     return score_character(character, criteria=criteria, hic=hic, filter=filter, aggregate=aggregate,
                            require_all=require_all, file=file, schema=schema, warnings=warnings,
-                           keep_signals=keep_signals, extra=extra)
+                           keep_signals=keep_signals, extra=extra, guard=guard)
 
 
 def score_character(
@@ -135,6 +135,7 @@ def score_character(
     warnings: Iterable[str] = (),
     keep_signals: bool = False,
     extra: Iterable[str] = (),
+    guard: bool = False,
 ) -> Report:
     """Score a checked character (from :func:`~injurycli.core.character.character_arrays`).
 
