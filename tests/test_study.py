@@ -123,3 +123,22 @@ def test_mean_davg_is_the_mean_of_the_falls_scored_one_by_one():
     falls = draw_falls(2, 3, HEIGHTS)
     want = np.mean([score_arrays(*FallSimulator(kp=20.0, kd=1.0).run(f, 0.5).inputs()).value for f in falls])
     assert mean_davg(falls, 20.0, 1.0, duration=0.5) == pytest.approx(want, rel=1e-12)
+
+
+def test_study_with_workers_gives_the_same_trials_in_order():
+    falls = draw_falls(3, seed=9)
+    serial = run_study(falls, None, duration=0.3, jobs=1)
+    parallel = run_study(falls, None, duration=0.3, jobs=2)
+    assert [t.fall for t in parallel.trials] == falls
+    assert [t.report.to_dict() for t in parallel.trials] == [t.report.to_dict() for t in serial.trials]
+
+
+def test_study_says_a_line_per_fall_when_not_at_a_terminal(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "injurycli.apps.study", "-n", "2", "--duration", "0.3",
+                          "--no-plots", "-j", "2", "-o", str(tmp_path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert [line for line in out.stderr.splitlines() if line.startswith("fall ")] == \
+        ["fall 1/2 scored", "fall 2/2 scored"]

@@ -249,7 +249,7 @@ class FallSimulator:
 
 def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURATION,
               timestep: float = TIMESTEP, solref: tuple[float, float] | None = None,
-              progress: Callable[[int], None] | None = None) -> StudyResult:
+              progress: Callable[[int], None] | None = None, jobs: int = 1) -> StudyResult:
     """Simulate, log and score each fall.
 
     Parameters
@@ -263,27 +263,54 @@ def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURA
         Contact parameters for every geom (see :class:`FallSimulator`).
     progress : callable, optional
         Called with 1 after each fall.
+    jobs : int
+        Falls simulated at once in worker processes (1: in this process). The
+        trials are the same, in the same order, whatever the number.
     """
-    from injurycli.api import score_file
-    from injurycli.core.scoring import score_arrays
-
-    sim = FallSimulator(timestep=timestep, solref=solref)
-    result = StudyResult()
+    falls = list(falls)
     if out is not None:
         (out / "logs").mkdir(parents=True, exist_ok=True)
+    settings = (out, duration, timestep, solref)
+    result = StudyResult()
+    if jobs > 1 and len(falls) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if "fork" in methods else None)
+        with ProcessPoolExecutor(max_workers=min(jobs, len(falls)), mp_context=context) as pool:
+            trials = pool.map(_trial, range(len(falls)), falls, [settings] * len(falls))
+            for trial in trials:
+                result.trials.append(trial)
+                if progress is not None:
+                    progress(1)
+        return result
     for i, fall in enumerate(falls):
-        rec = sim.run(fall, duration)
-        if out is None:
-            time, segments, joints = rec.inputs()
-            report, log = score_arrays(time, segments, joints, schema=SCHEMA), None
-        else:
-            log = out / "logs" / f"fall_{i:02d}.h5"
-            rec.save(log, dtype="float32", compression="gzip")
-            report = score_file(log)
-        result.trials.append(Trial(i, fall, report, log))
+        result.trials.append(_trial(i, fall, settings))
         if progress is not None:
             progress(1)
     return result
+
+
+_SIMULATORS: dict[tuple[float, tuple[float, float] | None], "FallSimulator"] = {}
+
+
+def _trial(i: int, fall: Fall, settings: tuple[Path | None, float, float, tuple[float, float] | None]) -> "Trial":
+    """Simulate, log and score fall ``i`` (a simulator kept per process and settings)."""
+    from injurycli.api import score_file
+    from injurycli.core.scoring import score_arrays
+
+    out, duration, timestep, solref = settings
+    sim = _SIMULATORS.get((timestep, solref))
+    if sim is None:
+        sim = _SIMULATORS[(timestep, solref)] = FallSimulator(timestep=timestep, solref=solref)
+    rec = sim.run(fall, duration)
+    if out is None:
+        time, segments, joints = rec.inputs()
+        return Trial(i, fall, score_arrays(time, segments, joints, schema=SCHEMA), None)
+    log = out / "logs" / f"fall_{i:02d}.h5"
+    rec.save(log, dtype="float32", compression="gzip")
+    return Trial(i, fall, score_file(log), log)
 
 
 def write_tables(result: StudyResult, out: Path) -> tuple[Path, Path]:
@@ -371,10 +398,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     @click.option("--solref", nargs=2, type=float, default=None,
                   help="Contact time constant (s) and damping ratio for every geom "
                        "[default: the model's 0.015 1].")
+    @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
+                  help="Simulate N falls at once in worker processes (default: the cores available).")
     @click.option("--plots/--no-plots", default=True, show_default=True,
                   help="Write PNG plots (needs matplotlib).")
     def cli(trials: int, seed: int, out: Path, duration: float, timestep: float,
-            solref: tuple[float, float] | None, plots: bool) -> None:
+            solref: tuple[float, float] | None, plots: bool, jobs: int | None) -> None:
         """Reproduce the paper's fall experiment and score every fall.
 
         \b
@@ -385,12 +414,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         """
         falls = draw_falls(trials, seed)
         try:
+            options = dict(duration=duration, timestep=timestep, solref=solref, jobs=jobs or _cores())
             if sys.stderr.isatty():
                 with click.progressbar(length=trials, label="falls", file=sys.stderr) as bar:
-                    result = run_study(falls, out, duration=duration, timestep=timestep,
-                                       solref=solref, progress=bar.update)
-            else:
-                result = run_study(falls, out, duration=duration, timestep=timestep, solref=solref)
+                    result = run_study(falls, out, progress=bar.update, **options)
+            else:  # a line per fall, so that a log of the run shows it is moving
+                done = iter(range(1, trials + 1))
+                result = run_study(falls, out, **options,
+                                   progress=lambda _: click.echo(f"fall {next(done)}/{trials} scored", err=True))
             written = list(write_tables(result, out))
             if plots:
                 written += write_plots(result, out)
@@ -401,6 +432,11 @@ def main(argv: Sequence[str] | None = None) -> None:
             click.echo(f"wrote {p}", err=True)
 
     cli.main(args=list(argv) if argv is not None else None, prog_name="python -m injurycli.apps.study")
+
+
+def _cores() -> int:
+    from injurycli.cli.jobs import default_jobs
+    return default_jobs()
 
 
 def render_summary(result: StudyResult) -> str:
