@@ -170,19 +170,23 @@ NECK_NEEDS = Needs(joints=("neck",), joint_axis=("neck",))
 HEAD = Needs(acceleration=("head",))
 CHEST = Needs(acceleration=("chest",))
 
+def _hic(window_ms: int, limit: float, remark: str) -> Measure:
+    return Measure(f"HIC{window_ms}", "head", "HIC", resultant_g("head"), HEAD, HIC, Defaults(
+        window_ms / 1000, limit, description=f"HIC{window_ms} of the resultant head acceleration", cfc=1000,
+        source=f"{FMVSS208} S6.2: HIC{window_ms} <= {limit:g}{remark}"))
+
+
+def _clip(mid: str, reduction: Reduction, kind: str, remark: str) -> Measure:
+    return Measure(mid, "chest", "g", resultant_g("chest"), CHEST, reduction, Defaults(
+        0.003, 60.0, description=f"Chest resultant, {kind} 3 ms clip", cfc=180,
+        source=f"{FMVSS208} S6.3 {remark}"))
+
+
 CRASH: tuple[Measure, ...] = (
-    Measure("HIC15", "head", "HIC", resultant_g("head"), HEAD, HIC, Defaults(
-        0.015, 700.0, description="HIC15 of the resultant head acceleration", cfc=1000,
-        source=f"{FMVSS208} S6.2: HIC15 <= 700")),
-    Measure("HIC36", "head", "HIC", resultant_g("head"), HEAD, HIC, Defaults(
-        0.036, 1000.0, description="HIC36 of the resultant head acceleration", cfc=1000,
-        source=f"{FMVSS208} S6.2: HIC36 <= 1000 (before the HIC15 rule)")),
-    Measure("C3MS_CONT", "chest", "g", resultant_g("chest"), CHEST, CONTIGUOUS_CLIP, Defaults(
-        0.003, 60.0, description="Chest resultant, contiguous 3 ms clip", cfc=180,
-        source=f"{FMVSS208} S6.3 (60 g); clip as Oasys T/HIS and Altair compute it")),
-    Measure("C3MS_CUM", "chest", "g", resultant_g("chest"), CHEST, CUMULATIVE_CLIP, Defaults(
-        0.003, 60.0, description="Chest resultant, cumulative 3 ms clip", cfc=180,
-        source=f"{FMVSS208} S6.3 (60 g, 'cumulative duration of more than 3 ms')")),
+    _hic(15, 700.0, ""),
+    _hic(36, 1000.0, " (before the HIC15 rule)"),
+    _clip("C3MS_CONT", CONTIGUOUS_CLIP, "contiguous", "(60 g); clip as Oasys T/HIS and Altair compute it"),
+    _clip("C3MS_CUM", CUMULATIVE_CLIP, "cumulative", "(60 g, 'cumulative duration of more than 3 ms')"),
     Measure("NECK_COMP_DUR", "neck", "ratio", _neck_axial_on_head, NECK_NEEDS, _duration("compression", 1.0),
             Defaults(0.030, 1.0, cfc=1000, description="Neck compression against its duration curve "
                      "(4.0 kN at 0 ms to 1.1 kN at 30 ms)",
