@@ -159,3 +159,16 @@ def test_hic_scales_as_k_to_the_2_5_and_ignores_a_time_shift(values, k, shift):
     base = hic(t, a, HIC15).value
     assert hic(t, k * a, HIC15).value == pytest.approx(k ** 2.5 * base, rel=1e-9, abs=1e-300)
     assert hic(t + shift, a, HIC15).value == pytest.approx(base, rel=1e-9, abs=1e-300)
+
+
+@pytest.mark.parametrize("steps", ["uniform", "uneven", "offset"])
+@pytest.mark.parametrize("limit", [0.015 * (1 + 1e-9), 0.0149999, 1e-5, 1.0])
+def test_last_sample_within_the_window_is_that_of_a_plain_loop(steps, limit):
+    from injurycli.core.hic import _last_within
+
+    rng = np.random.default_rng(4)
+    n = 400
+    t = {"uniform": np.arange(n) / 1e4, "uneven": np.cumsum(rng.uniform(0.5, 1.5, n)) * 1e-4,
+         "offset": np.arange(n) * 1e-4 + 0.3}[steps]
+    expected = [max(j for j in range(i, n) if j == i or t[j] - t[i] <= limit) for i in range(n)]
+    assert _last_within(t, limit).tolist() == expected

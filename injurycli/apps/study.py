@@ -273,12 +273,11 @@ def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURA
     settings = (out, duration, timestep, solref)
     result = StudyResult()
     if jobs > 1 and len(falls) > 1:
-        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if "fork" in methods else None)
-        with ProcessPoolExecutor(max_workers=min(jobs, len(falls)), mp_context=context) as pool:
+        from injurycli.cli.jobs import worker_context
+
+        with ProcessPoolExecutor(max_workers=min(jobs, len(falls)), mp_context=worker_context()) as pool:
             trials = pool.map(_trial, range(len(falls)), falls, [settings] * len(falls))
             for trial in trials:
                 result.trials.append(trial)

@@ -57,11 +57,12 @@ def _worker_start() -> None:
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=_worker_start)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=worker_context(), initializer=_worker_start)
 
 
-def _context() -> Any:
-    # fork starts a worker in milliseconds with the parent's modules already imported
+def worker_context() -> Any:
+    """The multiprocessing context for workers: fork where there is one (a worker starts in
+    milliseconds with the parent's modules already imported)."""
     methods = multiprocessing.get_all_start_methods()
     return multiprocessing.get_context("fork" if "fork" in methods else None)
 

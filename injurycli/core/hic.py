@@ -144,6 +144,17 @@ def hic_mean(value: float, duration: float) -> float:
 def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
     """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
     n = t.size
+    # On near-uniform steps a guess from the mean step is usually right: keep it where the
+    # criterion itself confirms it is the last such j (t[j] - t[i] never falls as j grows).
+    m = int(limit * (n - 1) / (t[-1] - t[0]))
+    index = np.arange(n)
+    guess = np.minimum(index + m, n - 1)
+    within = t[guess] - t <= limit
+    beyond = np.ones(n, dtype=bool)
+    beyond[:-1] = t[np.minimum(guess + 1, n - 1)][:-1] - t[:-1] > limit
+    beyond[guess == n - 1] = True
+    if within.all() and beyond.all():
+        return guess
     j = np.searchsorted(t, t + limit, side="right") - 1
     # searchsorted compares t[j] with t[i] + limit; the criterion is t[j] - t[i] <= limit.
     # The two can differ in the last bit, so settle it with the criterion itself.
