@@ -67,6 +67,8 @@ class Case:
     mutations: list[str] = field(default_factory=list)
     bad: set[str] = field(default_factory=set)
     """Mapped channels holding a non-finite or implausible value: the log must be an error."""
+    first_bad: dict[str, int] = field(default_factory=dict)
+    """The first bad sample of each of them (a CSV keeps only the rows all its columns have)."""
 
     def must_be_error(self) -> bool:
         return self.must_fail or bool(self.bad)
@@ -135,6 +137,7 @@ def _mutate_values(data: st.DataObject, chans: dict[str, np.ndarray], case: Case
         case.mutations.append(f"{name}[{i}]={value!r}")
         if bad and name in MAPPED:  # each is read by a measure or checked (unit quaternions)
             case.bad.add(name)
+            case.first_bad[name] = min(i, case.first_bad.get(name, i))
 
 
 def _mutate_structure(data: st.DataObject, chans: dict[str, np.ndarray], case: Case) -> None:
@@ -196,6 +199,8 @@ def csv_case(draw: Any) -> Case:
     comments = ["# schema: " + data.draw(st.sampled_from(["canonical", "fuzz-missing", "{a: [1, 2]}", "",
                                                          "[" * 3000, "&a [*a]", "\x1b[2J"]))]
     text = csv_bytes(chans, comments)
+    rows = min((np.asarray(a).shape[0] for a in chans.values() if np.asarray(a).ndim), default=0)
+    case.bad = {name for name in case.bad if case.first_bad[name] < rows}  # rows past the shortest are cut
     lines = text.split(b"\n")
     for _ in range(data.draw(st.integers(0, 3), label="text mutations")):
         op = data.draw(st.sampled_from(["cell", "quote", "drop_line", "dup_line", "bytes", "cut", "dup_col"]))
