@@ -224,8 +224,8 @@ def csv_case(draw: Any) -> Case:
         elif op == "cut":
             lines = lines[:k]
             case.bad.clear()
-        elif op == "dup_col":
-            lines[1] = lines[1] + b"," + lines[1].split(b",")[-1] if len(lines) > 1 else lines[0]
+        elif op == "dup_col" and len(lines) > 1:
+            lines[1] = lines[1] + b"," + lines[1].split(b",")[-1]
     case.files["log.csv"] = b"\n".join(lines)
     if data.draw(st.booleans(), label="gzip"):
         import gzip
