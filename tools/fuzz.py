@@ -138,6 +138,10 @@ def _mutate_values(data: st.DataObject, chans: dict[str, np.ndarray], case: Case
         if bad and name in MAPPED:  # each is read by a measure or checked (unit quaternions)
             case.bad.add(name)
             case.first_bad[name] = min(i, case.first_bad.get(name, i))
+    for name in list(case.bad):  # a later good value may have overwritten the bad one
+        with np.errstate(invalid="ignore"):
+            if not np.any(~np.isfinite(chans[name]) | (np.abs(chans[name]) > 1e9)):
+                case.bad.discard(name)
 
 
 def _mutate_structure(data: st.DataObject, chans: dict[str, np.ndarray], case: Case) -> None:
