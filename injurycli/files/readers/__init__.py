@@ -116,6 +116,10 @@ class Reader:
     find_in_dir : callable ``(folder: Path) -> Path | None``, optional
         For a format whose log is a folder (ISO-MME): the file in ``folder`` to read with
         ``read_path``, or None if the folder is not such a log.
+    chunks : callable ``(path: Path, name: str) -> ChunkSource``, optional
+        Open a file to be read a block of samples at a time, for logs longer than the
+        memory budget (:class:`injurycli.files.chunks.ChunkSource`). Without it such a
+        log is read whole (``read_path``) and only its scoring is chunked.
     """
 
     name: str
@@ -124,6 +128,7 @@ class Reader:
     read_path: Callable[[Path, str], LogData] | None = None
     suffixes: tuple[str, ...] = ()
     find_in_dir: Callable[[Path], Path | None] | None = None
+    chunks: Callable[[Path, str], Any] | None = None
 
 
 @cache
@@ -165,6 +170,20 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
     path = Path(source)
     if path.is_dir():
         return _read_dir(path, name)
+    reader = file_reader(path, name)
+    if reader is not None and reader.read_path is not None:
+        return reader.read_path(path, name)
+    return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
+
+
+def file_reader(path: Path, name: str) -> Reader | None:
+    """The reader whose ``sniff`` recognises a file's content, or None (then: its bytes decide).
+
+    Raises
+    ------
+    LogError
+        The file is missing, unreadable or empty.
+    """
     try:
         size = path.stat().st_size
         with path.open("rb") as fh:
@@ -177,9 +196,7 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
         raise LogError(f"cannot read: {exc.strerror or exc}", file=name) from None
     if size == 0:
         raise LogError("empty file", file=name)
-    if reader is not None and reader.read_path is not None:
-        return reader.read_path(path, name)
-    return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
+    return reader
 
 
 def _read_dir(folder: Path, name: str) -> LogData:
@@ -239,4 +256,4 @@ def _fallback(suffix: str, name: str) -> Reader:
     raise LogError("not a log in any known format", file=name)  # pragma: no cover - CSV takes all
 
 
-__all__ = ["READERS", "LogData", "Reader", "display_name", "read_bytes", "read_log", "readers"]
+__all__ = ["READERS", "LogData", "Reader", "display_name", "file_reader", "read_bytes", "read_log", "readers"]

@@ -129,6 +129,16 @@ class Datasets(Mapping[str, np.ndarray]):
         except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise hdf5_error(exc, self._name, path) from None
 
+    def rows(self, path: str, start: int, stop: int) -> np.ndarray:
+        """Samples ``[start, stop)`` of the dataset at ``path``, as stored (h5py reads only those)."""
+        node = self.dataset(path)
+        if node is None:
+            raise KeyError(path)
+        try:
+            return np.asarray(node[start:stop])
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+            raise hdf5_error(exc, self._name, path) from None
+
     def __contains__(self, path: object) -> bool:
         return isinstance(path, str) and self.dataset(path) is not None
 
@@ -247,5 +257,13 @@ def _attr_value(value: Any) -> Any:
     return value
 
 
+def open_hdf5_source(path: Path, name: str) -> Any:
+    """An HDF5 log file as a :class:`~injurycli.files.chunks.ChunkSource`: each block an h5py
+    slice of only the datasets asked for."""
+    from injurycli.files.chunks import LogSource
+
+    return LogSource(read_hdf5(path, name))
+
+
 READER = Reader(name="hdf5", read_bytes=read_hdf5_bytes, sniff=sniff, read_path=read_hdf5,
-                suffixes=(".h5", ".hdf5", ".hdf"))
+                suffixes=(".h5", ".hdf5", ".hdf"), chunks=open_hdf5_source)
