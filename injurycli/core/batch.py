@@ -172,14 +172,14 @@ def _score_rows(character: Character, rows: int, table: Iterable[Criterion], hic
         why = DISABLED if not c.enabled else measure.needs.missing(character)
         if why is not None:
             for b in range(rows):
-                results[b][c.id] = empty_result(c)
+                results[b][c.id] = empty_result(c, measure.reduction)
                 results[b][c.id].why = why
             continue
         v = measure.signal(character).reshape(rows, t.size)
         peaks, spans, short = _reduce_rows(measure, c, t, v, Options(hic=hic))  # type: ignore[arg-type]
         notes = one_sided_notes(character, measure)
         for b in range(rows):
-            r = empty_result(c)
+            r = empty_result(c, measure.reduction)
             fill_result(r, c, float(peaks[b]), spans[b])
             r.remarks = list(notes)
             results[b][c.id] = r

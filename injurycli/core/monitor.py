@@ -453,7 +453,7 @@ class Monitor:
         warnings: list[str] = []
         results = {}
         for i, c in enumerate(self.table):
-            r = empty_result(c)
+            r = empty_result(c, catalogue.get(c.id).reduction)
             if c.id in self._reasons:
                 r.why = self._reasons[c.id]
             else:

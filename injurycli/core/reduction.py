@@ -71,6 +71,10 @@ class Reduction:
         Shown in the criteria listing (``"window-average"``, ``"hic"``).
     reduce : callable (time (N,) s, signal (N,), window s, Options) -> Peak
         Time is checked (finite, strictly increasing); the signal is finite.
+    to_level : callable (value, duration s) -> float, optional
+        For a reduction whose peak is not itself a level of the signal (a HIC): the
+        level of the signal that, averaged over a window of that duration, gives
+        ``value``. None (the default) when the peak is such a level (an average, a clip).
 
     Examples
     --------
@@ -84,9 +88,40 @@ class Reduction:
 
     name: str
     reduce: ReduceFn
+    to_level: Callable[[float, float], float] | None = None
 
     def __call__(self, time: np.ndarray, signal: np.ndarray, window: float, options: Options) -> Peak:
         return self.reduce(time, signal, window, options)
+
+    @property
+    def peak_is_level(self) -> bool:
+        """True when the peak is a level of the signal (in its unit), as for an average."""
+        return self.to_level is None
+
+    def level(self, value: float, window: tuple[float, float]) -> float:
+        """The level of the signal that a peak (or an IARV) ``value`` stands for over ``window``.
+
+        Parameters
+        ----------
+        value : float
+            A peak or an IARV, in the measure's unit.
+        window : (float, float), s
+            The peak window ``(t0, t1)``.
+
+        Returns
+        -------
+        float
+            In the signal's unit: ``value`` itself for an average or a clip; for a HIC the
+            mean |a| (g) over a window of that length whose HIC is ``value``.
+
+        Examples
+        --------
+        >>> round(HIC.level(1500.0, (0.0, 0.015)), 9), WINDOW_AVERAGE.level(30.0, (0.0, 0.003))
+        (100.0, 30.0)
+        """
+        if self.to_level is None:
+            return value
+        return self.to_level(value, window[1] - window[0])
 
 
 def _window_average(t: np.ndarray, v: np.ndarray, window: float, options: Options) -> Peak:
@@ -103,8 +138,14 @@ def _hic(t: np.ndarray, v: np.ndarray, window: float, options: Options) -> Peak:
     return Peak(h.value, h.t1, h.t2, h.short)
 
 
+def _hic_level(value: float, duration: float) -> float:
+    from injurycli.core.hic import hic_mean
+
+    return hic_mean(value, duration)
+
+
 WINDOW_AVERAGE = Reduction("window-average", _window_average)
 """The largest average of v over a window of length w (paper eq. 1)."""
 
-HIC = Reduction("hic", _hic)
+HIC = Reduction("hic", _hic, _hic_level)
 """The Head Injury Criterion of v in g with longest (or fixed) window w (paper eq. 2)."""

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core.hic import hic_mean
 from injurycli.core.reasons import DISABLED, Note, Reason
+from injurycli.core.reduction import Reduction
 
 
 @dataclass
@@ -34,6 +34,9 @@ class MeasureResult:
         Where the peak is: ``(t0, t0 + w)``, or HIC's ``(t1, t2)``.
     iarv, window_length : float
         The IARV c and the window length w (s) used.
+    reduction : Reduction
+        How the measure's signal was reduced to its peak; it says what level of the
+        signal a peak or an IARV stands for (:meth:`Reduction.level`).
     why : Reason or None
         Why the measure is not available (its code and fields); ``reason`` is its text.
     remarks : list of Note
@@ -54,6 +57,7 @@ class MeasureResult:
     unit: str
     iarv: float
     window_length: float
+    reduction: Reduction = field(repr=False, compare=False)
     value: float | None = None
     peak: float | None = None
     window: tuple[float, float] | None = None
@@ -65,8 +69,8 @@ class MeasureResult:
     def window_average(self) -> float | None:
         """The average of the signal over the peak window, in ``unit`` (g for ``D_H``).
 
-        For the windowed measures this is ``peak``; for ``D_H`` it is the mean
-        |a| of the HIC window, ``(HIC / (t2 - t1)) ** (1 / 2.5)``.
+        For the windowed measures this is ``peak``; for a HIC (``D_H``) it is the mean
+        |a| of the HIC window, ``(HIC / (t2 - t1)) ** (1 / 2.5)`` (the reduction says which).
         """
         return self._level(self.peak)
 
@@ -79,12 +83,9 @@ class MeasureResult:
         return self._level(self.iarv)
 
     def _level(self, value: float | None) -> float | None:
-        if not self.available or value is None:
+        if not self.available or value is None or self.window is None:
             return None
-        if self.unit != "HIC":
-            return value
-        assert self.window is not None
-        return hic_mean(value, self.window[1] - self.window[0])
+        return self.reduction.level(value, self.window)
 
     @property
     def notes(self) -> list[str]:

@@ -22,7 +22,7 @@ from injurycli.core.filters import FilteredViews
 from injurycli.core.guard import guard_notes, peak_support
 from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment
 from injurycli.core.reasons import DISABLED, Note
-from injurycli.core.reduction import HIC_MODES, HicMode, Options
+from injurycli.core.reduction import HIC_MODES, HicMode, Options, Reduction
 from injurycli.core.report import MeasureResult, Report
 from injurycli.core.window import WINDOW_RTOL
 
@@ -249,7 +249,7 @@ def score_measure(character: Character, measure: Measure, criterion: Criterion, 
     Short-log warnings are appended to ``warnings``; with ``keep_signal`` the
     quantity v(t) is kept as ``MeasureResult.signal``.
     """
-    result = empty_result(criterion)
+    result = empty_result(criterion, measure.reduction)
     result.why = DISABLED if not criterion.enabled else measure.needs.missing(character)
     if result.why is not None:
         return result
@@ -303,7 +303,7 @@ def fill_result(result: MeasureResult, criterion: Criterion, peak: float,
     result.window = (float(window[0]), float(window[1]))
 
 
-def empty_result(criterion: Criterion) -> MeasureResult:
-    """A not-yet-available result for ``criterion``."""
+def empty_result(criterion: Criterion, reduction: Reduction) -> MeasureResult:
+    """A not-yet-available result for ``criterion``, reduced with ``reduction`` once filled."""
     return MeasureResult(criterion.id, criterion.region, False, criterion.unit,
-                         criterion.iarv, criterion.window)
+                         criterion.iarv, criterion.window, reduction)

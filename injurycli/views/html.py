@@ -180,8 +180,8 @@ def timelines(entry: Entry) -> str:
         caption = (f"<b>{mid}</b> ({m.region}): {_num(m.value)} &mdash; peak window "
                    f"{m.window[0]:.4f}&ndash;{m.window[1]:.4f} s, average {tl.average:.4g}, "
                    f"IARV level {tl.level:.4g} ({escape(m.unit)})")
-        if m.unit == "HIC":
-            caption += f"; HIC {m.peak:.4g}"
+        if not m.reduction.peak_is_level:  # a HIC: its value beside the level it stands for
+            caption += f"; {escape(m.unit)} {m.peak:.4g}"
         if overlay is not None:
             caption += "; grey: base run"
         figures.append(f'<figure data-measure="{mid}">{svg.timeline(tl)}<figcaption>{caption}'
