@@ -195,3 +195,74 @@ def test_a_full_output_device_is_one_line_and_exit_2():
         proc = subprocess.run([*PROG, str(SAMPLE)], stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr == "injury-score: cannot write the output: No space left on device\n"
+
+
+# --------------------------------------------------------------------------- the subcommands end the same way
+
+
+def _subcommand(name: str, tmp_path: Path, output: str | None = None) -> list[str]:
+    """``compare`` or ``report`` of the sample, its output (report: the page) on stdout."""
+    if name == "compare":
+        return ["compare", str(SAMPLE), str(SAMPLE)]
+    return ["report", str(SAMPLE), "-o", output or "/dev/stdout"]
+
+
+LOADERS = [("compare", "injurycli.views.results:load_records"), ("report", "injurycli.views.report:load_entries")]
+"""Each subcommand and the function that reads (and scores) its runs."""
+
+
+def _patch(monkeypatch, loader: str, replacement) -> None:
+    import importlib
+
+    module, _, attr = loader.partition(":")
+    monkeypatch.setattr(importlib.import_module(module), attr, replacement)
+
+
+@pytest.mark.parametrize("name, loader", LOADERS)
+def test_ctrl_c_in_a_subcommand_exits_130_with_one_line(run, tmp_path, monkeypatch, name, loader):
+    def interrupted(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # a real Ctrl-C, while the runs are being read
+        raise AssertionError("not reached: SIGINT raises KeyboardInterrupt here")
+
+    _patch(monkeypatch, loader, interrupted)
+    result = run(*_subcommand(name, tmp_path, str(tmp_path / "r.html")))
+    assert result.exit_code == 130
+    assert stderr_lines(result) == ["injury-score: interrupted"]
+    assert result.stdout == ""
+
+
+@pytest.mark.parametrize("name", ["compare", "report"])
+def test_a_subcommand_into_a_closed_pipe_ends_quietly_with_141(tmp_path, name):
+    proc = subprocess.Popen([*PROG, *_subcommand(name, tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    if name == "report":
+        assert proc.stdout.read(100).startswith(b"<!DOCTYPE")  # the page is far more than a pipe holds
+    proc.stdout.close()  # compare writes only at the end: into a pipe nobody reads
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert proc.returncode == 141
+    assert err == ""
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+@pytest.mark.parametrize("name, line", [
+    ("compare", "injury-score: cannot write the output: No space left on device"),
+    ("report", "injury-score: /dev/full: cannot write: No space left on device"),
+])
+def test_a_subcommand_onto_a_full_device_is_one_line_and_exit_2(tmp_path, name, line):
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([*PROG, *_subcommand(name, tmp_path, "/dev/full")], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr == line + "\n"
+
+
+@pytest.mark.parametrize("name, loader", LOADERS)
+def test_an_os_error_that_is_not_the_output_is_an_internal_error(run, tmp_path, monkeypatch, name, loader):
+    def broken(*args, **kwargs):
+        raise PermissionError(13, "Permission denied", "/var/lib/x")
+
+    _patch(monkeypatch, loader, broken)
+    result = run(*_subcommand(name, tmp_path, str(tmp_path / "r.html")))
+    assert result.exit_code == 3
+    assert stderr_lines(result) == ["injury-score: internal error, this is a bug in injurycli (please report it): "
+                                    "PermissionError: [Errno 13] Permission denied: '/var/lib/x'"]

@@ -12,11 +12,9 @@ the worst status wins.
 
 from __future__ import annotations
 
-import errno
 import math
 import os
 import sys
-import traceback
 import warnings
 from dataclasses import dataclass
 from typing import Any, Iterator, Sequence
@@ -27,11 +25,10 @@ from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core import catalogue
 from injurycli.core.criteria import apply_overrides, default_criteria
-from injurycli.core.errors import InjuryError, SchemaError
+from injurycli.core.errors import InjuryError
 from injurycli.files.readers import display_name
 from injurycli.cli import render
-
-PROG = "injury-score"
+from injurycli.cli.exits import EXIT_ABOVE, EXIT_BUG, EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, PROG, bug, run, say, say_error
 
 EXAMPLES = """\b
 Examples (in a clone of the repository, which bundles these samples and schemas):
@@ -54,9 +51,6 @@ Exit status: 0 scored and none above --fail-above; 1 above a threshold;
 cannot be evaluated on a log; 3 internal error (a bug); 130 interrupted;
 141 output pipe closed.
 """
-
-EXIT_OK, EXIT_ABOVE, EXIT_ERROR, EXIT_BUG, EXIT_INTERRUPTED, EXIT_PIPE = 0, 1, 2, 3, 130, 141
-
 
 @dataclass(frozen=True)
 class Threshold:
@@ -171,17 +165,6 @@ def _use_color(flag: bool | None) -> bool:
     return sys.stdout.isatty()
 
 
-def say(line: str) -> None:
-    """One diagnostic line on stderr, ``injury-score: ...``, control characters escaped."""
-    click.echo(f"{PROG}: {render.escape(line)}", err=True)
-
-
-def _say_error(exc: InjuryError) -> None:
-    # One line per problem; a line break inside a name is escaped, not a new line.
-    for line in (exc.problems if isinstance(exc, SchemaError) and len(exc.problems) > 1 else [str(exc)]):
-        say(line)
-
-
 def complete_bundled_schema(ctx: click.Context, param: click.Parameter, incomplete: str) -> list[Any]:
     """Shell completion: the bundled schema names that start with what was typed."""
     from click.shell_completion import CompletionItem
@@ -244,14 +227,15 @@ class ScoreCommand(click.Command):
     log whose file is named like a subcommand, write ``./NAME``."""
 
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None, **extra: Any) -> Any:
+        """Run scoring or the subcommand named first, with the exit statuses of :mod:`injurycli.cli.exits`."""
         args = list(sys.argv[1:] if args is None else args)
+        command: click.Command = self
+        prog_name = prog_name or PROG
         if args and args[0] in SUBCOMMANDS:
-            return _load(SUBCOMMANDS[args[0]]).main(args[1:], prog_name=f"{prog_name or PROG} {args[0]}",
-                                                    **extra)
+            command, prog_name, args = _load(SUBCOMMANDS[args[0]]), f"{prog_name} {args[0]}", args[1:]
         if not extra.pop("standalone_mode", True):
-            return super().main(args, prog_name=prog_name, standalone_mode=False, **extra)
-        sys.exit(guarded(lambda: super(ScoreCommand, self).main(args, prog_name=prog_name,
-                                                                standalone_mode=False, **extra)))
+            return click.Command.main(command, args, prog_name=prog_name, standalone_mode=False, **extra)
+        sys.exit(run(command, args, prog_name, debug=("--debug" in args) if command is self else None, **extra))
 
     def _main_shell_completion(self, ctx_args: Any, prog_name: str, complete_var: str | None = None) -> None:
         """Completion after a subcommand's name is that subcommand's (its words shifted by one)."""
@@ -273,49 +257,6 @@ class ScoreCommand(click.Command):
                 formatter.write_dl(rows)
         super().format_epilog(ctx, formatter)
 
-
-def guarded(run: Any) -> int:
-    """Run a click command's main (not standalone) and map every way out to an exit status.
-
-    Usage errors 2; Ctrl-C 130 with one line; a closed output pipe 141, quietly; any
-    other error writing stdout one line and 2. Everything else is the command's own.
-    """
-    try:
-        result = run()
-    except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_ERROR)
-    except click.exceptions.Abort:
-        say("interrupted")
-        return EXIT_INTERRUPTED
-    except click.ClickException as exc:
-        exc.show()
-        return exc.exit_code
-    except OSError as exc:
-        return output_failed(exc)
-    return result if isinstance(result, int) else 0
-
-
-def output_failed(exc: OSError) -> int:
-    """The exit status for an error writing stdout: 141 quietly for a closed pipe
-    (``injury-score ... | head``), else one line and 2."""
-    if exc.errno != errno.EPIPE and not isinstance(exc, BrokenPipeError):
-        try:
-            say(f"cannot write the output: {exc.strerror or exc}")
-        except OSError:
-            pass
-        _silence_stdout()
-        return EXIT_ERROR
-    _silence_stdout()
-    return EXIT_PIPE
-
-
-def _silence_stdout() -> None:
-    """Point stdout at /dev/null so that the interpreter's final flush cannot fail again."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError, AttributeError):  # not a real file (a test runner's capture)
-        pass
 
 @click.command(cls=ScoreCommand, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
                epilog=EXAMPLES)
@@ -382,11 +323,7 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
                       risk=risk, rating=rating, guard=guard,
                       require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug,
                       jobs=jobs or _default_jobs())
-    try:  # here, as click itself would turn a closed pipe into exit 1
-        status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color))
-    except OSError as exc:
-        status = output_failed(exc)
-    sys.exit(status)
+    sys.exit(_run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color)))
 
 
 def _default_jobs() -> int:
@@ -411,9 +348,6 @@ class Options:
     check: bool = False
     debug: bool = False
     jobs: int = 1
-
-
-BUG = "internal error, this is a bug in injurycli (please report it{how})"
 
 
 def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
@@ -441,15 +375,10 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
                                     allow_coarse=options.allow_coarse, stdin=stdin)
             return result.to_dict(), EXIT_OK
     except InjuryError as exc:
-        _say_error(exc)
+        say_error(exc)
         return {"file": name, "error": str(exc)}, EXIT_ERROR
     except Exception as exc:  # noqa: BLE001 - any other failure is ours, and said as such
-        message = BUG.format(how="" if options.debug else "; --debug shows the traceback")
-        detail = f"{type(exc).__name__}: {exc}".splitlines()[0] if str(exc) else type(exc).__name__
-        say(f"{name}: {message}: {detail}")
-        if options.debug:
-            click.echo(traceback.format_exc().rstrip(), err=True)
-        return {"file": name, "error": f"{message}: {detail}"}, EXIT_BUG
+        return {"file": name, "error": bug(exc, options.debug, name)}, EXIT_BUG
 
 
 def _judge(record: dict[str, Any], thresholds: Sequence[Threshold], name: str) -> tuple[int, bool]:
@@ -532,7 +461,7 @@ def _list_schemas(fmt: str) -> int:
         for name, path in bundled_schemas().items():
             items.append((name, load_schema(name).description, str(path)))
     except InjuryError as exc:
-        _say_error(exc)
+        say_error(exc)
         return 2
     records = [{"name": n, "description": d, "path": p} for n, d, p in items]
     width = shutil.get_terminal_size().columns if sys.stdout.isatty() else None
@@ -550,7 +479,7 @@ def _show_criteria(fmt: str, schema: str | None, extra: tuple[str, ...] = ()) ->
         try:
             table = apply_overrides(load_schema(schema).criteria, table)
         except InjuryError as exc:
-            _say_error(exc)
+            say_error(exc)
             return 2
     click.echo(render.listing(render.criteria_records(table), fmt, render.criteria_table(table)
                               + "\n* window estimated by the paper's authors"))

@@ -2,7 +2,8 @@
 
 Exit status: 0 compared and no ``--fail-worse`` limit exceeded; 1 a limit
 exceeded; 2 a usage error, a run that could not be read or scored, or records
-of the two runs that have no partner.
+of the two runs that have no partner, or output that could not be written; 3 an internal
+error; 130 interrupted; 141 output pipe closed (as every command: injurycli.cli.exits).
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from typing import Sequence
 import click
 
 from injurycli.core.errors import InjuryError
-from injurycli.cli.commands import PROG, _say_error
-from injurycli.cli.options import internal_errors_exit_3, scoring_options
+from injurycli.cli.exits import say, say_error
+from injurycli.cli.options import scoring_options
 
 EXAMPLES = """\b
 Examples:
@@ -26,7 +27,8 @@ Examples:
 
 \b
 Exit status: 0 no limit exceeded; 1 a --fail-worse limit exceeded; 2 usage error,
-or a run that could not be read, scored or paired.
+or a run that could not be read, scored or paired; 3 internal error (a bug);
+130 interrupted; 141 output pipe closed.
 """
 
 
@@ -49,7 +51,6 @@ def _parse_limits(ctx: click.Context, param: click.Parameter, values: Sequence[s
                    "aggregate (max) or every measure (any). Repeatable.")
 @click.option("--format", "-f", "fmt", type=click.Choice(["table", "json"]), default="table", show_default=True)
 @scoring_options
-@internal_errors_exit_3
 def compare(base: str, new: str, limits: list, fmt: str, scoring: dict) -> None:
     """Compare two runs: each a log, or results saved by -f json or -f ndjson.
 
@@ -62,24 +63,24 @@ def compare(base: str, new: str, limits: list, fmt: str, scoring: dict) -> None:
     try:
         runs = [load_records(source, **scoring) for source in (base, new)]
     except InjuryError as exc:
-        _say_error(exc)
+        say_error(exc)
         sys.exit(2)
     pairs, unmatched = pair(*runs)
     status = 2 if unmatched else 0
     for line in unmatched:
-        click.echo(f"{PROG}: {line}", err=True)
+        say(f"{line}")
     out = []
     for b, n in pairs:
         failed = [r for r in (b, n) if "error" in r]
         if failed:
             for r in failed:
-                click.echo(f"{PROG}: {r['file']}: not scored: {r['error']}", err=True)
+                say(f"{r['file']}: not scored: {r['error']}")
             status = 2
             continue
         diff = differences(b, n)
         worse = exceeded(diff, limits, n["aggregate"]["method"])
         for phrase in worse:
-            click.echo(f"{PROG}: {n['file']}: {phrase}", err=True)
+            say(f"{n['file']}: {phrase}")
         if worse:
             status = max(status, 1)
         out.append(comparison_record(b, n, diff, worse) if fmt == "json" else comparison_table(b, n, diff))

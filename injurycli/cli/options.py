@@ -1,10 +1,9 @@
-"""What the subcommands that score logs share with the main command: its scoring options, and
-its promise that an internal error exits 3 (so that 1, "worse", is never a bug)."""
+"""What the subcommands that score logs share with the main command: its scoring options. (Its
+exit statuses, among them 3 for an internal error so that 1, "worse", is never a bug, are
+:mod:`injurycli.cli.exits`', which runs every command.)"""
 
 from __future__ import annotations
 
-import functools
-import sys
 from typing import Any, Callable
 
 import click
@@ -35,22 +34,4 @@ def scoring_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     command.__name__, command.__doc__ = fn.__name__, fn.__doc__
     for option in reversed(options):
         command = option(command)
-    return command
-
-
-def internal_errors_exit_3(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn an unexpected exception in a subcommand into one line on stderr and exit status 3."""
-    from injurycli.cli.commands import BUG, EXIT_BUG, say
-
-    @functools.wraps(fn)
-    def command(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(*args, **kwargs)
-        except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort):
-            raise
-        except Exception as exc:  # noqa: BLE001 - anything else is ours, and said as such
-            detail = f"{type(exc).__name__}: {exc}".splitlines()[0]
-            say(f"{BUG.format(how='')}: {detail}")
-            sys.exit(EXIT_BUG)
-
     return command

@@ -2,19 +2,22 @@
 
 Exit status: 0 every source scored and the report written; 2 a usage error, a
 source that could not be read or scored (the report is written all the same,
-that log marked not scored), or a report that could not be written.
+that log marked not scored), or a report that could not be written; 3 an internal
+error; 130 interrupted; 141 ``-o /dev/stdout`` into a closed pipe (as every command:
+injurycli.cli.exits).
 """
 
 from __future__ import annotations
 
+import errno
 import sys
 from pathlib import Path
 
 import click
 
 from injurycli.core.errors import InjuryError
-from injurycli.cli.commands import PROG, _say_error
-from injurycli.cli.options import internal_errors_exit_3, scoring_options
+from injurycli.cli.exits import say, say_error
+from injurycli.cli.options import scoring_options
 
 EXAMPLES = """\b
 Examples:
@@ -39,7 +42,6 @@ Examples:
 @click.option("--base", type=click.Path(dir_okay=False), default=None,
               help="A second run of the one LOG: its signals drawn under the log's, its scores beside them.")
 @scoring_options
-@internal_errors_exit_3
 def report(sources: tuple[str, ...], output: str, png_dir: str | None, base: str | None, scoring: dict) -> None:
     """Write an HTML report of one log (timelines, body map) or of several (a sortable summary).
 
@@ -59,20 +61,22 @@ def report(sources: tuple[str, ...], output: str, png_dir: str | None, base: str
     status = 0
     for e in [*entries, *([entries[0].base] if entries[0].base else [])]:
         if not e.ok:
-            click.echo(f"{PROG}: {e.record['error']}", err=True)
+            say(e.record['error'])
             status = 2
         for warning in e.record.get("warnings", []):
-            click.echo(f"{PROG}: warning: {e.name}: {warning}", err=True)
+            say(f"warning: {e.name}: {warning}")
     try:
         Path(output).write_text(report_page(entries), encoding="utf-8")
         if png_dir is not None:
             from injurycli.views.png import write_figures
             for path in write_figures(entries, Path(png_dir)):
-                click.echo(f"{PROG}: wrote {path}", err=True)
+                say(f"wrote {path}")
     except InjuryError as exc:
-        _say_error(exc)
+        say_error(exc)
         sys.exit(2)
     except OSError as exc:
-        click.echo(f"{PROG}: {exc.filename or output}: cannot write: {exc.strerror or exc}", err=True)
+        if exc.errno == errno.EPIPE:
+            raise  # -o /dev/stdout into a closed pipe: 141, quietly
+        say(f"{exc.filename or output}: cannot write: {exc.strerror or exc}")
         sys.exit(2)
     sys.exit(status)

@@ -12,7 +12,8 @@ from pathlib import Path
 import click
 
 from injurycli.core.errors import InjuryError
-from injurycli.cli.commands import complete_bundled_schema, _say_error
+from injurycli.cli.commands import complete_bundled_schema
+from injurycli.cli.exits import say_error
 
 MODELINE = "# yaml-language-server: $schema="
 
@@ -45,7 +46,7 @@ def show(name: str) -> None:
 
     bundled = bundled_schemas()
     if name not in bundled:
-        _say_error(InjuryError(f"not a bundled schema{did_you_mean(name, bundled)}; bundled: "
+        say_error(InjuryError(f"not a bundled schema{did_you_mean(name, bundled)}; bundled: "
                                f"{', '.join(bundled)}", key=name))
         sys.exit(2)
     lines = bundled[name].read_text(encoding="utf-8").splitlines(keepends=True)
@@ -73,7 +74,7 @@ def cmu(output: str, model: str | None) -> None:
         compiled = load_cmu_humanoid(model)
         text = to_yaml(build(compiled))
     except InjuryError as exc:
-        _say_error(exc)
+        say_error(exc)
         sys.exit(2)
     if output == "-":
         click.echo(text, nl=False)
@@ -82,5 +83,5 @@ def cmu(output: str, model: str | None) -> None:
         with open(output, "w", encoding="utf-8") as fh:
             fh.write(text)
     except OSError as exc:
-        _say_error(InjuryError(f"cannot write: {exc.strerror or exc}", file=output))
+        say_error(InjuryError(f"cannot write: {exc.strerror or exc}", file=output))
         sys.exit(2)
