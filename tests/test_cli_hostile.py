@@ -144,6 +144,28 @@ def test_a_newline_in_a_file_name_is_one_escaped_line(run, tmp_path):
     assert stderr_lines(result) == [f"injury-score: {str(name)!s}: no such file".replace("\n", "\\n")]
 
 
+@pytest.mark.parametrize("roles", ["error", "unavailable"])
+def test_csv_output_escapes_names_from_files_like_the_table(run, tmp_path, roles):
+    import csv
+
+    log = small_log()
+    log["attrs"] = {"schema": f"name: \"evil\\e]0;pwned\\a\\ninjury-score: ok\\u202e\"\nmissing_roles: {roles}\n"
+                              "segments: {head: {body: \"he\\nad\\e[2J\"}, chest: {body: chest}}\n"}
+    path = write_h5(tmp_path / "a\x1b[31m\r\n.h5", log)
+    result = run("-f", "csv", path)
+    assert not any(c in result.stdout for c in "\x1b\x07\r\u202e")
+    rows = list(csv.DictReader(result.stdout.splitlines()))  # a line per row: the names cannot break one
+    assert len(rows) == 1 and len(result.stdout.splitlines()) == 2
+    row = rows[0]
+    assert row["file"] == str(tmp_path) + "/a\\x1b[31m\\r\\n.h5"
+    body = "he\\nad\\x1b[2J"
+    if roles == "error":
+        assert row["error"].startswith(f"{row['file']}: bodies/{body}/acceleration: missing channel")
+    else:
+        assert row["schema"] == "evil\\x1b]0;pwned\\x07\\ninjury-score: ok\\u202e"
+        assert float(row["D_C"]) == pytest.approx(30 / 60) and row["warnings"].endswith(": head")  # 30 g of 60
+
+
 # --------------------------------------------------------------------------- signals and streams
 
 

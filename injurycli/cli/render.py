@@ -102,13 +102,15 @@ def csv_header(check: bool = False) -> list[str]:
 
 
 def _cell(value: Any) -> str:
+    """A csv cell: names and messages escaped as for the terminal (a line break in a name
+    would otherwise start a row of its own for line-based tools)."""
     if value is None:
         return ""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
-    return str(value)
+    return escape(value)
 
 
 def csv_row(record: Record, check: bool = False) -> list[str]:
