@@ -43,14 +43,21 @@ def per_call(fn: Callable[[], object], calls: int) -> float:
     return (time.perf_counter() - t0) / calls
 
 
-def report(name: str, unit: str, scale: float, pairs: list[tuple[float, float]], base: str) -> None:
-    """Print best and median of a figure, its baseline and their ratio."""
+def report(name: str, unit: str, scale: float, pairs: list[tuple[float, float]], base: str, *,
+           invert: bool = False, target: str = "") -> None:
+    """Print best and median of a figure, its baseline and their ratio.
+
+    ``pairs`` are (ours, baseline) seconds from one run each; the ratio is baseline / ours
+    (how many times faster), or ours / baseline with ``invert`` (how many times the cost).
+    """
     ours = [p[0] for p in pairs]
     theirs = [p[1] for p in pairs]
-    ratios = [b / a for a, b in pairs]
+    ratios = [a / b if invert else b / a for a, b in pairs]
+    best = min(ratios) if invert else max(ratios)
+    aim = f" (target {target})" if target else ""
     print(f"{name}: best {min(ours) * scale:.1f} {unit}, median {statistics.median(ours) * scale:.1f} {unit}; "
           f"{base}: best {min(theirs) * scale:.1f} {unit}, median {statistics.median(theirs) * scale:.1f} "
-          f"{unit}; ratio best {max(ratios):.2f}x, median {statistics.median(ratios):.2f}x")
+          f"{unit}; ratio best {best:.2f}x, median {statistics.median(ratios):.2f}x{aim}")
 
 
 def monitor_feed(batch: int | None, steps: int, seed: int = 0) -> tuple[Monitor, Callable[[], None]]:
@@ -89,7 +96,23 @@ def bench_monitor(repeat: int) -> None:
     report("monitor, B = 1024 in one update", "ms/step", 1e3, batched, "1024 single updates")
 
 
+def interleaved(first: Callable[[], object], second: Callable[[], object], steps: int,
+                chunk: int = 50) -> tuple[float, float]:
+    """Seconds per call of ``first`` and ``second``, timed in alternating chunks of calls.
+
+    Load on a shared machine comes and goes; alternating every ``chunk`` calls puts the
+    same load on both, so their ratio holds even when the absolute figures wander.
+    """
+    a = b = 0.0
+    for _ in range(steps // chunk):
+        a += per_call(first, chunk)
+        b += per_call(second, chunk)
+    return a / (steps // chunk), b / (steps // chunk)
+
+
 def bench_recorder(repeat: int) -> None:
+    import copy
+
     import mujoco
 
     from injurycli.apps.study import FallSimulator, draw_falls
@@ -97,36 +120,28 @@ def bench_recorder(repeat: int) -> None:
 
     fall = draw_falls(1, 1)[0]
     sim = FallSimulator()
-    m, d = sim.model, sim.data
+    m = sim.model
     steps = 3000
     alone, attached = [], []
     for _ in range(repeat):
+        # Twin simulations of one fall (the recorder leaves the motion alone): the plain
+        # steps and the recorded ones meet the same contacts at the same time.
         sim.reset(fall)
-        plain = per_call(lambda: mujoco.mj_step(m, d), steps)
-        sim.reset(fall)
-        rec = MujocoRecorder(m, d, "cmu-humanoid", capacity=steps + 1)
-        recorded = per_call(rec.step, steps)
+        plain_d, rec_d, live_d = sim.data, copy.copy(sim.data), copy.copy(sim.data)
+        rec = MujocoRecorder(m, rec_d, "cmu-humanoid", capacity=steps + 1)
+        recorded, plain = interleaved(rec.step, lambda: mujoco.mj_step(m, plain_d), steps)
         alone.append((recorded, plain))
-        sim.reset(fall)
-        lean = MujocoRecorder(m, d, "cmu-humanoid")
-        monitor = lean.attach(keep=False)
-        live = per_call(lean.step, steps)
+        lean = MujocoRecorder(m, live_d, "cmu-humanoid")
+        lean.attach(keep=False)
         _, feed = monitor_feed(None, 400)
         for _ in range(200):
             feed()
-        update = per_call(feed, 200)
+        live, update = interleaved(lean.step, feed, 200)
         attached.append((live, recorded + update))
-        del monitor
-    ratios = [a / b for a, b in alone]
-    print(f"recorder step (logging every sample): best {min(a for a, _ in alone) * 1e6:.0f} us/step, "
-          f"median {statistics.median(a for a, _ in alone) * 1e6:.0f}; plain mj_step: best "
-          f"{min(b for _, b in alone) * 1e6:.0f} us/step, median {statistics.median(b for _, b in alone) * 1e6:.0f}"
-          f"; recorder / plain: best {min(ratios):.2f}x, median {statistics.median(ratios):.2f}x "
-          "(target <= 1.3x)")
-    over = [a / b for a, b in attached]
-    print(f"recorder with a monitor attached: best {min(a for a, _ in attached) * 1e6:.0f} us/step; "
-          f"recorder + monitor update measured apart: best {min(b for _, b in attached) * 1e6:.0f} us/step; "
-          f"attached / apart: best {min(over):.2f}x, median {statistics.median(over):.2f}x (target ~1)")
+    report("recorder step (logging every sample)", "us/step", 1e6, alone,
+           "plain mj_step", invert=True, target="<= 1.3x")
+    report("recorder with a monitor attached", "us/step", 1e6, attached,
+           "recorder + monitor update measured apart", invert=True, target="~1x")
 
 
 def bench_batch(repeat: int, rollouts: int) -> None:

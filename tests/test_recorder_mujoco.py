@@ -281,20 +281,23 @@ def test_sample_holds_forces_orientation_and_time_of_the_same_step():
     data.qvel[3:6] = omega_local
     mass = model.body_mass[1]
     rng = np.random.default_rng(0)
-    forces = rng.normal(scale=50.0, size=(60, 3))
-    rec = MujocoRecorder(model, data, {"segments": {"head": {"body": "ball"}}})
+    n = 600  # samples are staged and picked out in bulk: cross stage boundaries and regrow
+    forces = rng.normal(scale=50.0, size=(n, 3))
+    rec = MujocoRecorder(model, data, {"segments": {"head": {"body": "ball"}}}, capacity=3)
     q0 = data.qpos[3:7].copy()
-    for f in forces:
+    for i, f in enumerate(forces):
         data.xfrc_applied[1, :3] = f
         rec.step()
+        if i == 300:  # reading part-way through a stage changes nothing
+            assert len(rec.arrays().time) == 301
     out = rec.arrays()
     dt = model.opt.timestep
-    np.testing.assert_allclose(out.time, dt * np.arange(60), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.time, dt * np.arange(n), rtol=0, atol=1e-12)
     np.testing.assert_allclose(out.bodies["ball"]["acceleration"], forces / mass, rtol=0, atol=1e-9)
     angle = np.linalg.norm(omega_local) * out.time
     axis = omega_local / np.linalg.norm(omega_local)
     exp_local = np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
-    want = np.empty((60, 4))
+    want = np.empty((n, 4))
     for i, e in enumerate(exp_local):
         mujoco.mju_mulQuat(want[i], q0, e)
     np.testing.assert_allclose(out.bodies["ball"]["orientation"], want, atol=1e-9)

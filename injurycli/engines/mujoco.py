@@ -62,6 +62,8 @@ from injurycli.engines.recorder import Recorder, Recording, gravity_problems
 from injurycli.files.schema import JointSpec
 
 _INITIAL_CAPACITY = 1024
+_STAGE = 256
+"""Samples copied whole from MjData before the recorded bodies are picked out, in bulk."""
 
 
 def _import_mujoco() -> Any:
@@ -225,8 +227,12 @@ class MujocoRecorder(Recorder):
         self._first_ids = np.array([c.first_body for c in self.joint_chains.values()], dtype=int)
         self._force_ids = np.concatenate([self._child_ids, self._first_ids]).astype(int)
         d = self.data
-        self._sources = (d.cvel, d.cacc, d.xipos, d.subtree_com, d.xquat, d.cfrc_int[:, 3:],
-                         self._body_ids, self._root_ids)
+        # Views of MjData made once (its arrays never move), and which of their rows are kept.
+        self._sources = (d.cvel, d.cacc, d.xipos, d.subtree_com, d.xquat, d.cfrc_int[:, 3:])
+        self._picks = (self._body_ids, self._body_ids, self._body_ids, self._root_ids, self._body_ids,
+                       self._force_ids)
+        self._stage = tuple(np.empty((_STAGE,) + src.shape) for src in self._sources)
+        self._staged = 0
         self.body_index = {b: i for i, b in enumerate(self.body_names)}
         self.joint_index = {j: i for i, j in enumerate(self.joint_names)}
 
@@ -275,7 +281,7 @@ class MujocoRecorder(Recorder):
         return (self._time, self._cvel, self._cacc, self._xipos, self._com, self._quat, self._force)
 
     def _grow(self) -> None:
-        n = self._n
+        n = self._n  # the staged samples' rows are filled in later (:meth:`_flush`)
         old = self._buffers()
         self._allocate(2 * len(self._time))
         for new, prev in zip(self._buffers(), old):
@@ -289,7 +295,7 @@ class MujocoRecorder(Recorder):
 
     def clear(self) -> None:
         """Drop all samples (e.g. after ``mj_resetData``); an attached monitor starts over."""
-        self._n = 0
+        self._n = self._staged = 0
         self._last = None
         if self._monitor is not None:
             self._monitor.reset()
@@ -334,27 +340,37 @@ class MujocoRecorder(Recorder):
             )
 
     def _read(self, t: float) -> None:
-        """Store the sample at ``t`` from the forward-pass quantities ``data`` holds now."""
+        """Store the sample at ``t`` from the forward-pass quantities ``data`` holds now.
+
+        Each quantity is copied whole (one plain copy, the cheapest read of MjData) into a
+        stage of :data:`_STAGE` samples; the recorded bodies are picked out of a full stage
+        in one call per quantity (:meth:`_flush`), and at once when a monitor is attached.
+        """
         if self._n == len(self._time):
             self._grow()
-        k = self._n
-        # One copy per quantity, from views of MjData made once (its arrays never move).
-        cvel, cacc, xipos, com, xquat, force, ids, roots = self._sources
-        np.take(cvel, ids, axis=0, out=self._cvel[k])
-        np.take(cacc, ids, axis=0, out=self._cacc[k])
-        np.take(xipos, ids, axis=0, out=self._xipos[k])
-        np.take(com, roots, axis=0, out=self._com[k])
-        np.take(xquat, ids, axis=0, out=self._quat[k])
-        # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force part
-        # does not depend on the reference point. Below the parent body, minus it.
-        np.take(force, self._force_ids, axis=0, out=self._force[k])
+        k, s = self._n, self._staged
+        for stage, src in zip(self._stage, self._sources):
+            stage[s] = src
         self._time[k] = t
         self._last = t
+        self._n, self._staged = k + 1, s + 1
+        if self._staged == _STAGE or self._monitor is not None:
+            self._flush()
         if self._monitor is not None:
             rec = self._arrays(slice(k, k + 1))
             self._feed(t, rec["acceleration"][0], self._quat[k], rec["force_on_parent"][0],
                        rec["force_on_child"][0])
-        self._n = k + 1 if self._keep else 0
+            if not self._keep:
+                self._n = 0
+
+    def _flush(self) -> None:
+        """Move the staged samples' recorded rows into the buffers."""
+        s, n = self._staged, self._n
+        # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force part
+        # does not depend on the reference point. Below the parent body, minus it.
+        for dst, stage, rows in zip(self._buffers()[1:], self._stage, self._picks):
+            np.take(stage[:s], rows, axis=1, out=dst[n - s:n])
+        self._staged = 0
 
     def _arrays(self, rows: slice) -> dict[str, np.ndarray]:
         """Derived channels of the samples ``rows``: (n, bodies, 3) and (n, joints, 3)."""
@@ -425,6 +441,7 @@ class MujocoRecorder(Recorder):
 
     def arrays(self) -> Recording:
         """Return copies of the recorded arrays (SI, proper acceleration, ``wxyz``)."""
+        self._flush()
         n = self._n
         rec = Recording(time=self._time[:n].copy())
         derived = self._arrays(slice(0, n))
