@@ -119,6 +119,10 @@ def startup_rows(repeat: int) -> list[Row]:
     def run(*args: str) -> Callable[[], object]:
         return lambda: subprocess.run([sys.executable, *args], capture_output=True, check=True)
 
+    # As installed (pip compiles every module): with byte code, which an editable checkout run
+    # with PYTHONDONTWRITEBYTECODE=1 would otherwise lack, compiling injurycli at each start.
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "injurycli")], check=True)
+
     base = best_of(run("-c", "import numpy, h5py"), repeat)
     score = best_of(run("-m", "injurycli", str(SAMPLE)), repeat)
     version = best_of(run("-m", "injurycli", "--version"), repeat)

@@ -11,18 +11,20 @@ from __future__ import annotations
 import os
 import warnings as warnings_module
 from dataclasses import dataclass, field, replace
-from typing import Any, BinaryIO, Callable
+from typing import TYPE_CHECKING, Any, BinaryIO, Callable
 
 from injurycli.files.assemble import Assembled, assemble, fit_warnings
 from injurycli.core.criteria import apply_overrides
 from injurycli.core.errors import InjuryError, InjuryWarning, LogError, SchemaError
 from injurycli.files.logcheck import check_sampling
 from injurycli.files.readers import LogData, display_name, read_log
-from injurycli.core.monitor import Event, Levels, Monitor
 from injurycli.core.report import Report
 from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
 from injurycli.core.reasons import DISABLED
 from injurycli.core.scoring import require_all_available, score_character
+
+if TYPE_CHECKING:  # pragma: no cover - imported by monitor(): scoring a file needs none of it
+    from injurycli.core.monitor import Event, Levels, Monitor
 
 DEFAULT_SCHEMA = "canonical"
 
@@ -302,6 +304,8 @@ def monitor(schema: Schema | Source, *, batch: int | None = None, hic: str | Non
     >>> m.batch, len(m.ids)
     (4, 17)
     """
+    from injurycli.core.monitor import Monitor
+
     s = load_schema(schema)
     m_si = s.factor("mass")
     segments = {role: {"mass": None if spec.mass is None else spec.mass * m_si,

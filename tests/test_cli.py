@@ -251,12 +251,35 @@ def test_version_starts_without_numpy_or_h5py():
         "    main(['--version'])\n"
         "except SystemExit as exc:\n"
         "    assert exc.code in (0, None), exc.code\n"
-        "heavy = [m for m in ('numpy', 'h5py', 'yaml', 'jsonschema', 'importlib.metadata') if m in sys.modules]\n"
+        "heavy = [m for m in ('numpy', 'h5py', 'yaml', 'jsonschema', 'importlib.metadata', 'tomllib',\n"
+        "         'multiprocessing', 'injurycli.core.catalogue', 'injurycli.cli.render',\n"
+        "         'injurycli.files.readers') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == f"injury-score, version {__version__}"
+
+
+def test_scoring_one_log_imports_only_what_it_uses():
+    """One log: no worker pool, no monitor, and no jsonschema for a log that embeds a bundled
+    schema (the recorded samples do, under their recorder's header comment)."""
+    import subprocess
+    sample = Path(__file__).resolve().parent.parent / "samples" / "head_first.h5"
+    code = (
+        "import sys\n"
+        "from injurycli.cli import main\n"
+        "try:\n"
+        f"    main([{str(sample)!r}])\n"
+        "except SystemExit as exc:\n"
+        "    assert exc.code in (0, 1), exc.code\n"
+        "unused = [m for m in ('jsonschema', 'multiprocessing', 'concurrent.futures', 'injurycli.core.monitor',\n"
+        "          'numpy.ma') if m in sys.modules]\n"
+        "assert not unused, unused\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "D_H" in out.stdout
 
 
 def test_importing_the_package_imports_nothing_numeric_until_a_name_is_used():

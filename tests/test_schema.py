@@ -4,6 +4,7 @@ reported at once with file and key path, did-you-mean, and the schema's effect."
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import jsonschema
@@ -241,10 +242,34 @@ def test_schema_text_is_parsed_and_validated_once_per_text(monkeypatch):
     first = parse_schema(text, source="once.yaml")
     assert parse_schema(text, source="once.yaml") is first
     assert calls == [text]
+    other = parse_schema("# another header comment\n\n" + text, source="log.h5 (schema attribute)")
+    assert calls == [text]  # the same schema embedded in another log (another name, header comment)
+    assert other == replace(first, source="log.h5 (schema attribute)")
+    assert other.text.startswith("# another")
     with pytest.raises(SchemaError):  # errors are not cached away: each call reports them
         parse_schema("segments: {hed: {body: skull}}", source="bad.yaml")
     with pytest.raises(SchemaError):
         parse_schema("segments: {hed: {body: skull}}", source="bad.yaml")
+    with pytest.raises(SchemaError) as exc:  # a YAML error's line counts the header comment lines
+        parse_schema("# made by hand\n#\n\nname: x\nsegments: [\n", source="c.yaml")
+    assert exc.value.problems[0].startswith("c.yaml: line 6, column 1: invalid YAML")
+
+
+def test_a_log_embedding_a_bundled_schema_with_its_own_header_skips_the_json_schema(tmp_path):
+    import subprocess
+    import sys
+
+    from injurycli.files.schema import bundled_schemas
+    text = bundled_schemas()["canonical"].read_text("utf-8")
+    embedded = "# written by a recorder\n" + text.split("\nname:", 1)[1].join(["name:", ""])
+    code = ("import sys\n"
+            "from injurycli.files.schema import parse_schema\n"
+            f"s = parse_schema({embedded!r}, source='log.h5')\n"
+            "assert s.name == 'canonical' and s.source == 'log.h5', s\n"
+            "assert 'jsonschema' not in sys.modules\n"
+            f"parse_schema({embedded.replace('name: canonical', 'name: edited')!r}, source='log.h5')\n"
+            "assert 'jsonschema' in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_scoring_with_a_bundled_schema_does_not_import_jsonschema(logs):

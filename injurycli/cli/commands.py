@@ -17,18 +17,20 @@ import os
 import sys
 import warnings
 from dataclasses import dataclass
-from typing import Any, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import click
 
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
-from injurycli.core import catalogue
-from injurycli.core.criteria import apply_overrides, default_criteria
 from injurycli.core.errors import InjuryError
-from injurycli.files.readers import display_name
-from injurycli.cli import render
 from injurycli.cli.exits import EXIT_ABOVE, EXIT_BUG, EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, PROG, bug, run, say, say_error
+
+if TYPE_CHECKING:  # pragma: no cover
+    from injurycli.cli import render
+
+# Imported when first needed, so that ``--version`` and ``--help`` import no more than click:
+# injurycli.core.catalogue (measure ids and regions), injurycli.cli.render, the readers.
 
 EXAMPLES = """\b
 Examples (in a clone of the repository, which bundles these samples and schemas):
@@ -70,7 +72,6 @@ class Threshold:
 
 def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequence[str]) -> list[Threshold]:
     out = []
-    known = [*catalogue.ids(), *catalogue.regions(), *AGGREGATES, "any"]
     for text in values:
         target, sep, number = text.rpartition("=")
         target = target.strip() if sep else None
@@ -81,6 +82,7 @@ def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequenc
         if not math.isfinite(limit):
             raise click.BadParameter(f"{text!r}: expected a finite number X or NAME=X", ctx=ctx,
                                      param=param) from None
+        known = _targets()
         if target is not None and target not in known:
             from injurycli.files.schema import did_you_mean
             raise click.BadParameter(
@@ -88,6 +90,13 @@ def _parse_threshold(ctx: click.Context, param: click.Parameter, values: Sequenc
                 f"an aggregate or 'any'", ctx=ctx, param=param)
         out.append(Threshold(target, limit))
     return out
+
+
+def _targets() -> list[str]:
+    """What ``--fail-above NAME=X`` may name: measure ids, regions, aggregates and ``any``."""
+    from injurycli.core import catalogue
+
+    return [*catalogue.ids(), *catalogue.regions(), *AGGREGATES, "any"]
 
 
 def above(value: float, limit: float) -> bool:
@@ -120,6 +129,8 @@ def _tested(record: dict[str, Any], th: Threshold) -> tuple[str | None, float]:
         if value is None:
             raise Unevaluable(f"the {method} aggregate has no value (no measure is available)")
         return None, value
+    from injurycli.core import catalogue
+
     if th.target in catalogue.regions():
         value = record["regions"].get(th.target)
         if value is None:
@@ -194,10 +205,12 @@ class FormatChoice(click.Choice):
     """``--format``: the names of :data:`injurycli.cli.render.RENDERERS`, read when asked."""
 
     def __init__(self) -> None:
-        super().__init__(list(render.RENDERERS))
+        super().__init__([])
 
     @property  # type: ignore[override]
     def choices(self) -> tuple[str, ...]:
+        from injurycli.cli import render
+
         return tuple(render.RENDERERS)
 
     @choices.setter
@@ -358,6 +371,7 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
     warnings are errors here: a report is never built from a NaN or an overflow.
     """
     from injurycli.api import check_file, score_file
+    from injurycli.files.readers import display_name
 
     name = display_name(source)
     stdin = sys.stdin.buffer
@@ -398,6 +412,9 @@ def _judge(record: dict[str, Any], thresholds: Sequence[Threshold], name: str) -
 def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Threshold], color: bool) -> int:
     """Attempt every log; each gets one record whatever happens to it. The summary line
     (several logs) and the JSON array always come, also after Ctrl-C."""
+    from injurycli.cli import render
+    from injurycli.files.readers import display_name
+
     several = len(logs) > 1
     status = failed = above_count = done = 0
     interrupted = False
@@ -446,7 +463,7 @@ def _attempts(logs: Sequence[str], options: Options) -> Iterator[tuple[dict[str,
                 bar is None or bar.update(1)
 
 
-def _echo(text: str | None, out: render.Renderer) -> None:
+def _echo(text: str | None, out: "render.Renderer") -> None:
     if text is not None:
         click.echo(text, color=out.color if out.ansi else None)
 
@@ -454,6 +471,7 @@ def _echo(text: str | None, out: render.Renderer) -> None:
 def _list_schemas(fmt: str) -> int:
     import shutil
 
+    from injurycli.cli import render
     from injurycli.files.schema import bundled_schemas, load_schema
 
     items = []
@@ -470,7 +488,8 @@ def _list_schemas(fmt: str) -> int:
 
 
 def _show_criteria(fmt: str, schema: str | None, extra: tuple[str, ...] = ()) -> int:
-    from injurycli.core.criteria import criteria_table
+    from injurycli.cli import render
+    from injurycli.core.criteria import apply_overrides, criteria_table
     from injurycli.core.scoring import extra_measures
 
     table = criteria_table(extra_measures(extra))

@@ -19,7 +19,6 @@ from typing import Any, Callable, Sequence
 import click
 
 from injurycli.core.errors import InjuryError, SchemaError
-from injurycli.cli import render
 
 PROG = "injury-score"
 
@@ -30,6 +29,8 @@ BUG = "internal error, this is a bug in injurycli (please report it{how})"
 
 def say(line: str) -> None:
     """One diagnostic line on stderr, ``injury-score: ...``, control characters escaped."""
+    from injurycli.cli import render  # here: ``--version`` needs no renderer (nor its catalogue)
+
     click.echo(f"{PROG}: {render.escape(line)}", err=True)
 
 

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import contextlib
 import io
-import multiprocessing
 import os
 import sys
 from collections import deque
-from concurrent.futures import Future, ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
+
+if TYPE_CHECKING:  # pragma: no cover - imported when workers start (one log needs none)
+    from concurrent.futures import Future, ProcessPoolExecutor
 
 Outcome = tuple[dict[str, Any], int, str]
 """A log's record, its exit status and the text it wrote to stderr."""
@@ -57,12 +57,16 @@ def _worker_start() -> None:
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
+    from concurrent.futures import ProcessPoolExecutor
+
     return ProcessPoolExecutor(max_workers=workers, mp_context=worker_context(), initializer=_worker_start)
 
 
 def worker_context() -> Any:
     """The multiprocessing context for workers: fork where there is one (a worker starts in
     milliseconds with the parent's modules already imported)."""
+    import multiprocessing
+
     methods = multiprocessing.get_all_start_methods()
     return multiprocessing.get_context("fork" if "fork" in methods else None)
 
@@ -82,6 +86,8 @@ def outcomes(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], logs: Se
     bug : int
         The exit status of a log whose worker died.
     """
+    from concurrent.futures.process import BrokenProcessPool
+
     _warm()
     start = 0
     while start < len(logs):
@@ -122,6 +128,8 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 def _alone(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], source: str, options: Any, *,
            bug: int) -> Outcome:
+    from concurrent.futures.process import BrokenProcessPool
+
     with _pool(1) as pool:
         try:
             return pool.submit(captured, attempt, source, options).result()

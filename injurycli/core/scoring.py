@@ -218,12 +218,13 @@ def check_windows(criteria: Mapping[str, Mapping[str, Any]] | None, time: np.nda
     """Raise :class:`CriteriaError` for a window set in ``criteria`` that the log cannot hold:
     longer than the log or shorter than its typical (median) step. Such a window is
     almost always given in the wrong unit (36 meant as ms, read as s)."""
+    windows = {mid: change.get("window") for mid, change in (criteria or {}).items() if isinstance(change, Mapping)}
+    windows = {mid: w for mid, w in windows.items() if isinstance(w, (int, float)) and not isinstance(w, bool)}
+    if not windows:
+        return
     duration = float(time[-1] - time[0])
     step = float(np.median(np.diff(time)))
-    for mid, change in (criteria or {}).items():
-        window = change.get("window") if isinstance(change, Mapping) else None
-        if not isinstance(window, (int, float)) or isinstance(window, bool):
-            continue
+    for mid, window in windows.items():
         hint = "; is it in the right unit? (a schema's windows are in its units.time, or write '36 ms')"
         if window > duration * (1 + WINDOW_RTOL):
             raise CriteriaError(f"window {window:g} s is longer than the log ({duration:.6g} s){hint}",

@@ -23,7 +23,7 @@ import math
 import os
 import stat
 import string
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -363,29 +363,87 @@ def parse_schema(text: str, *, source: str = "<schema text>", default_name: str 
     injurycli.core.errors.SchemaError: x.yaml: segments.head.mass: must be > 0, found 0
     x.yaml: units.force: must be one of N, kN, lbf, found 'kn' (did you mean 'kN'?)
     """
-    return _parse(text, source, default_name, shipped=False, measures=catalogue.version())
+    return _parse(text, source, default_name, shipped=_body(text) in _shipped_bodies(),
+                  measures=catalogue.version())
+
+
+def _body(text: str) -> str:
+    """Schema text without its leading comment and blank lines (a recorder's note on how it
+    was made): lines before any content that start with ``#`` are comments whatever follows."""
+    start = 0
+    while start < len(text):
+        end = text.find("\n", start)
+        end = len(text) if end < 0 else end + 1
+        line = text[start:end].strip()
+        if line and not line.startswith("#"):
+            break
+        start = end
+    return text[start:]
+
+
+@lru_cache(maxsize=1)
+def _shipped_bodies() -> frozenset[str]:
+    """The bodies (:func:`_body`) of the bundled schemas' texts: a log that embeds one of them
+    (as recorders do, with their own header comment) holds a schema known to pass the JSON Schema."""
+    out = set()
+    for path in bundled_schemas().values():
+        try:
+            out.add(_body(path.read_text("utf-8")))
+        except (OSError, UnicodeDecodeError):
+            pass  # read, and said, when that schema is loaded by name
+    return frozenset(out)
 
 
 @lru_cache(maxsize=128)
 def _parse(text: str, source: str, default_name: str | None, *, shipped: bool, measures: int) -> Schema:
-    """:func:`parse_schema`, cached (``measures``, the catalogue's version, is part of the key:
-    a measure registered later makes the same text mean something else). A ``shipped`` schema (bundled with the package, and checked
-    against the JSON Schema by the package's tests) skips the JSON Schema pass, and with it
-    the import of jsonschema; its semantic checks still run."""
+    """:func:`parse_schema`, cached; parsed and validated once per text without its leading
+    comments (:func:`_body`): logs that embed one schema, each under its own file name
+    (``source``), parse and validate it once."""
+    body = _body(text)
+    try:
+        schema = _parsed(body, default_name, shipped=shipped, measures=measures)
+    except _Invalid as exc:
+        skipped = text[: len(text) - len(body)].count("\n")  # lines are counted in the whole text
+        where = "" if exc.line is None else f"line {exc.line + skipped + 1}, column {exc.column + 1}: "
+        raise SchemaError([f"{source}: {where}{p}" for p in exc.problems]) from None
+    return replace(schema, source=source, text=text)
+
+
+class _Invalid(Exception):
+    """The problems of a schema text, without the name of where it came from; for invalid
+    YAML, the line (0-based, in the text parsed) and column of the problem."""
+
+    def __init__(self, problems: list[str], line: int | None = None, column: int = 0) -> None:
+        super().__init__(problems)
+        self.problems, self.line, self.column = problems, line, column
+
+
+@lru_cache(maxsize=128)
+def _parsed(text: str, default_name: str | None, *, shipped: bool, measures: int) -> Schema:
+    """A schema text parsed and validated (``measures``, the catalogue's version, is part of
+    the key: a measure registered later makes the same text mean something else). A ``shipped``
+    schema (bundled with the package, and checked against the JSON Schema by the package's
+    tests) skips the JSON Schema pass, and with it the import of jsonschema; its semantic
+    checks still run.
+
+    Raises
+    ------
+    _Invalid
+        Every problem found.
+    """
     try:
         data = load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SchemaError([f"{source}: {where}invalid YAML: {problem}"]) from None
+        raise _Invalid([f"invalid YAML: {problem}"], *((mark.line, mark.column) if mark else ())) from None
     if not isinstance(data, dict):
         found = "an empty document" if data is None else f"a {type(data).__name__}"
-        raise SchemaError([f"{source}: a schema must be a YAML mapping, found {found}"])
-    problems = [f"{source}: {p}" for p in validate_schema_data(data, structure=not shipped)]
+        raise _Invalid([f"a schema must be a YAML mapping, found {found}"])
+    problems = validate_schema_data(data, structure=not shipped)
     if problems:
-        raise SchemaError(problems)
-    return _build(data, source, default_name, text)
+        raise _Invalid(problems)
+    return _build(data, "", default_name, text)
 
 
 def validate_schema_data(data: Mapping[str, Any], *, structure: bool = True) -> list[str]:

@@ -70,7 +70,7 @@ def hdf5_error(exc: BaseException, name: str, key: str | None = None) -> LogErro
 class Datasets(Mapping[str, np.ndarray]):
     """The datasets of an open HDF5 log, by path, each read from the file when looked up.
 
-    Nothing is read until asked for, and nothing is cached: a dataset the schema does
+    Nothing is read until asked for, and no data are cached (only where each path leads): a dataset the schema does
     not map costs nothing however large it is (or with whatever filter it is stored).
     A path is followed link by link: hard and soft links inside the file are followed;
     an external link or a virtual dataset (whose data live in other files, which may
@@ -81,6 +81,7 @@ class Datasets(Mapping[str, np.ndarray]):
     def __init__(self, fh: Any, name: str) -> None:
         self._fh, self._name = fh, name
         self._names: list[str] | None = None
+        self._nodes: dict[tuple[str, ...], Any] = {}
 
     def dataset(self, path: str) -> Any:
         """The h5py dataset at ``path`` (for reading a slice of it, ``ds[i:j]``), or None if there is none.
@@ -92,25 +93,7 @@ class Datasets(Mapping[str, np.ndarray]):
             virtual dataset.
         """
         h5py = _h5py()
-        node, parts = self._fh, path.strip("/").split("/")
-        try:
-            for k, part in enumerate(parts):
-                here = "/".join(parts[: k + 1])
-                if not isinstance(node, h5py.Group) or not part:
-                    return None
-                link = node.get(part, getlink=True)
-                if link is None:
-                    return None
-                if isinstance(link, h5py.ExternalLink):
-                    raise LogError(f"an external link to {link.filename}:{link.path}; external links are not "
-                                   "followed (export the data into the log itself)", file=self._name, key=here)
-                target = node.get(part)
-                if target is None:
-                    raise LogError(f"a soft link to {getattr(link, 'path', '?')}, which is not in the file",
-                                   file=self._name, key=here)
-                node = target
-        except (OSError, RuntimeError, ValueError) as exc:
-            raise hdf5_error(exc, self._name, path) from None
+        node = self._node(tuple(path.strip("/").split("/")), path)
         if not isinstance(node, h5py.Dataset):
             return None
         if node.is_virtual:
@@ -118,6 +101,32 @@ class Datasets(Mapping[str, np.ndarray]):
             raise LogError(f"a virtual dataset (its data are in {', '.join(sources)}); virtual datasets are not "
                            "read, as a missing source reads as zeros (export the data into the log itself)",
                            file=self._name, key=path)
+        return node
+
+    def _node(self, parts: tuple[str, ...], path: str) -> Any:
+        """The object at ``parts``, followed link by link, or None; each prefix is looked up once
+        per open file (a schema's channels share their groups, and each is asked for several times)."""
+        known = self._nodes.get(parts, self)
+        if known is not self:
+            return known
+        h5py = _h5py()
+        parent = self._fh if len(parts) == 1 else self._node(parts[:-1], path)
+        part, here = parts[-1], "/".join(parts)
+        node = None
+        if isinstance(parent, h5py.Group) and part:
+            try:
+                link = parent.get(part, getlink=True)
+                if isinstance(link, h5py.ExternalLink):
+                    raise LogError(f"an external link to {link.filename}:{link.path}; external links are not "
+                                   "followed (export the data into the log itself)", file=self._name, key=here)
+                if link is not None:
+                    node = parent.get(part)
+                    if node is None:
+                        raise LogError(f"a soft link to {getattr(link, 'path', '?')}, which is not in the file",
+                                       file=self._name, key=here)
+            except (OSError, RuntimeError, ValueError) as exc:
+                raise hdf5_error(exc, self._name, path) from None
+        self._nodes[parts] = node
         return node
 
     def __getitem__(self, path: str) -> np.ndarray:
