@@ -6,7 +6,7 @@
 # joint that spans several bodies (the recorder follows the body tree between).
 name: cmu-humanoid
 description: dm_control CMU humanoid (MuJoCo, suite/humanoid_CMU.xml)
-units: {time: s, acceleration: m/s^2, force: N, mass: kg}
+units: {time: s, acceleration: m/s^2, force: N, mass: kg, moment: N*m}
 acceleration: proper
 gravity: [0.0, 0.0, -9.81]
 quaternion: wxyz
@@ -30,3 +30,5 @@ joints:
   wrist_r: {joint: rwrist, parent_body: rradius, child_body: rhand}
   ankle_l: {joint: lankle, parent_body: ltibia, child_body: lfoot}
   ankle_r: {joint: rankle, parent_body: rtibia, child_body: rfoot}
+  knee_l:  {joint: lknee, parent_body: lfemur, child_body: ltibia}
+  knee_r:  {joint: rknee, parent_body: rfemur, child_body: rtibia}

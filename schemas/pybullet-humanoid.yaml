@@ -5,7 +5,8 @@
 # above the neck joint, i.e. the head; "*_hip" are the thighs, "*_knee" the shanks,
 # "*_ankle" the feet (boxes), "*_elbow" the forearms, "*_wrist" the hands (spheres on fixed
 # joints); "root" is the pelvis (the URDF's "base" is a 0.1 g dummy link under it).
-# All 13 segment roles and all 5 joint roles are mapped.
+# All 13 segment roles and all 7 joint roles are mapped; the recorder logs each joint's
+# forces and its moments about the joint (the child link's frame origin).
 #
 # Masses are the URDF's (getDynamicsInfo reports them unchanged for any globalScaling).
 # Long axes are in each link's centre-of-mass frame, which for this URDF is parallel to its
@@ -21,11 +22,11 @@
 name: pybullet-humanoid
 description: >-
   PyBullet's pybullet_data humanoid (humanoid/humanoid.urdf), 45 kg, recorded with
-  injurycli.engines.pybullet. All 13 segment roles and 5 joint roles are mapped: the
+  injurycli.engines.pybullet. All 13 segment roles and 7 joint roles are mapped: the
   head is the link named "neck", hands and feet are the "*_wrist" spheres and
   "*_ankle" boxes, the wrists are fixed joints. The model has no separate neck
   segment and no toes; forearms, hands and feet are coarse (one sphere or box each).
-units: {time: s, acceleration: m/s^2, force: N, mass: kg}
+units: {time: s, acceleration: m/s^2, force: N, mass: kg, moment: N*m}
 acceleration: proper
 gravity: [0, 0, -9.80665]
 quaternion: xyzw
@@ -49,3 +50,5 @@ joints:
   wrist_r: {joint: right_wrist}
   ankle_l: {joint: left_ankle}
   ankle_r: {joint: right_ankle}
+  knee_l:  {joint: left_knee}
+  knee_r:  {joint: right_knee}

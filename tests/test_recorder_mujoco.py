@@ -87,8 +87,9 @@ HANGING_SCHEMA = {
 
 def sensed_leg(worldbody: str, shank: str, foot: str) -> str:
     """A model of ``worldbody`` at 1 ms steps, with accelerometers at the sites
-    ``<shank>_com`` and ``<foot>_com`` (named ``acc_<body>``) and a force sensor
-    ``f_ankle`` at the site ``<foot>_joint``."""
+    ``<shank>_com`` and ``<foot>_com`` (named ``acc_<body>``), a force sensor
+    ``f_ankle`` at the site ``<foot>_joint`` and a torque sensor ``t_ankle`` at the
+    site ``<foot>_anchor``, placed on the foot's joint."""
     return f"""
 <mujoco>
   <option timestep="0.001"/>
@@ -97,6 +98,7 @@ def sensed_leg(worldbody: str, shank: str, foot: str) -> str:
     <accelerometer name="acc_{shank}" site="{shank}_com"/>
     <accelerometer name="acc_{foot}" site="{foot}_com"/>
     <force name="f_ankle" site="{foot}_joint"/>
+    <torque name="t_ankle" site="{foot}_anchor"/>
   </sensor>
 </mujoco>
 """
@@ -115,6 +117,7 @@ PENDULUM_XML = sensed_leg("""
         <inertial pos="0 0.03 -0.2" quat="0.9 0.1 0.3 0" mass="0.8" diaginertia="0.02 0.015 0.01"/>
         <site name="lower_com" pos="0 0.03 -0.2" euler="-60 10 5"/>
         <site name="lower_joint" pos="0.05 0 0.02" euler="0 90 30"/>
+        <site name="lower_anchor" pos="0 0 0" euler="30 -20 10"/>
       </body>
     </body>
 """, "upper", "lower")
@@ -131,6 +134,7 @@ CHAIN_XML = sensed_leg("""
         <geom type="box" pos="0.05 0 -0.02" size="0.08 0.04 0.02" density="1000"/>
         <site name="foot_com" pos="0.05 0 -0.02" euler="-30 0 70"/>
         <site name="foot_joint" pos="0 0 0" euler="45 45 0"/>
+        <site name="foot_anchor" pos="0 0 0" euler="-10 60 20"/>
       </body>
     </body>
 """, "shin", "foot")
@@ -217,12 +221,13 @@ def compare_with_sensors(xml, shank, foot, setup, steps):
         "joints": {"ankle_l": {"joint": "ankle"}},
     }
     bodies, joints = {shank: f"acc_{shank}", foot: f"acc_{foot}"}, {"ankle": "f_ankle"}
+    moments = {"ankle": "t_ankle"}
     model, data = compile_(xml)
     twin = mujoco.MjData(model)
     setup(model, data)
     setup(model, twin)
     rec = MujocoRecorder(model, data, schema, capacity=4)  # also exercises growth
-    expected = {name: [] for name in list(bodies.values()) + list(joints.values())}
+    expected = {name: [] for name in [*bodies.values(), *joints.values(), *moments.values()]}
     for _ in range(steps):
         rec.step()
         # mj_step computes its sensors on the state before integrating, the one
@@ -240,6 +245,11 @@ def compare_with_sensors(xml, shank, foot, setup, steps):
         got, want = out.joints[joint]["force_on_child"], np.array(expected[sensor])
         np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.abs(want).max())
         np.testing.assert_array_equal(out.joints[joint]["force_on_parent"], -got)
+    for joint, sensor in moments.items():  # the torque sensor sits on the joint's anchor
+        got, want = out.joints[joint]["moment_on_child"], np.array(expected[sensor])
+        assert np.abs(want).max() > 0.1  # a real load, not a zero matched by zero
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.abs(want).max())
+        np.testing.assert_array_equal(out.joints[joint]["moment_on_parent"], -got)
     return out, expected
 
 
@@ -429,7 +439,7 @@ def test_saved_log_has_canonical_layout(tmp_path, dtype, compression):
                 assert ds.compression == compression
                 np.testing.assert_allclose(ds[:], out.bodies[body][chan], rtol=1e-6, atol=1e-5)
         for joint in ("ankle", "neck"):
-            for chan in ("force_on_parent", "force_on_child"):
+            for chan in ("force_on_parent", "force_on_child", "moment_on_parent", "moment_on_child"):
                 ds = f["joints"][joint][chan]
                 assert ds.shape == (50, 3) and ds.dtype == np.dtype(dtype)
                 np.testing.assert_allclose(ds[:], out.joints[joint][chan], rtol=1e-6, atol=1e-4)
@@ -655,3 +665,125 @@ def test_cmu_schema_command_writes_the_bundled_file(tmp_path, monkeypatch):
     broken = runner.invoke(main, ["schema", "cmu", "--model", "bad.xml"])
     assert broken.exit_code == 2 and broken.stderr.startswith("injury-score: bad.xml: not a MuJoCo model: ")
     assert len(broken.stderr.splitlines()) == 1
+
+
+# -- joint moments ------------------------------------------------------------------------
+
+# b is welded to the world; c hangs on a hinge about x whose anchor is 0.1 m from c's
+# origin; d is welded to c. Every centre of mass lies on the x axis through the anchors,
+# so gravity's moments are about y, which the hinge holds: the chain stays at rest.
+OFFSET_XML = """
+<mujoco>
+  <option gravity="0 0 -9.81"/>
+  <worldbody>
+    <body name="b" pos="0 0 1">
+      <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+      <body name="c" pos="0 0 0">
+        <joint type="hinge" axis="1 0 0" pos="0.1 0 0"/>
+        <inertial pos="0.4 0 0" mass="2" diaginertia="0.01 0.01 0.01"/>
+        <body name="d" pos="0.5 0 0">
+          <inertial pos="0.2 0 0" mass="3" diaginertia="0.01 0.01 0.01"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_static_moments_about_the_joint_anchor_balance_the_weight_beyond_it():
+    """Moments about each joint's anchor, by hand: the parent holds the weight's moment
+    sum m_i g (x_i - p) about the anchor p; for the neck role (b -> c -> d) both moments
+    are about d's anchor (its origin: d has no joint)."""
+    model, data = compile_(OFFSET_XML)
+    schema = {"segments": {"lower_leg_l": {"body": "b"}, "foot_l": {"body": "c"},
+                           "chest": {"body": "b"}, "head": {"body": "d"}},
+              "joints": {"ankle_l": {"joint": "ankle"}, "neck": {"joint": "neck"}}}
+    rec = MujocoRecorder(model, data, schema)
+    rec.step(3)
+    joints = rec.arrays().joints
+    y = np.array([0.0, 1.0, 0.0])
+    # ankle, anchor x = 0.1: c (2 kg at x 0.4) and d (3 kg at x 0.7)
+    ankle = (2 * 0.3 + 3 * 0.6) * G * y
+    np.testing.assert_allclose(joints["ankle"]["moment_on_child"], np.tile(-ankle, (3, 1)), atol=1e-9)
+    np.testing.assert_allclose(joints["ankle"]["moment_on_parent"], np.tile(ankle, (3, 1)), atol=1e-9)
+    # neck, anchor x = 0.5: d alone on the child; c (x 0.4) and d (x 0.7) pull on b
+    np.testing.assert_allclose(joints["neck"]["moment_on_child"], np.tile(-3 * 0.2 * G * y, (3, 1)), atol=1e-9)
+    np.testing.assert_allclose(joints["neck"]["moment_on_parent"],
+                               np.tile((2 * -0.1 + 3 * 0.2) * G * y, (3, 1)), atol=1e-9)
+    np.testing.assert_allclose(joints["neck"]["force_on_parent"], np.tile([0, 0, -5 * G], (3, 1)), atol=1e-9)
+
+
+def test_cmu_neck_knee_and_ankle_moments_match_torque_sensors_through_a_fall():
+    """MuJoCo's own torque sensors at sites on the joints' anchors (the head's, the
+    tibia's and the foot's joint centres, and the lower neck's for the neck's parent side),
+    through a fall onto the floor: the recorder's moments, rotated into the world frame,
+    are theirs. The sensor on the lower neck reads about its own anchor: moved to the
+    head's, as the recorder reports a chain's parent side, by (p_lowerneck - p_head) x f."""
+    from injurycli.engines.models import CMU_HUMANOID_XML
+
+    spec = mujoco.MjSpec.from_file(str(CMU_HUMANOID_XML))
+    sensed = {"head": "neck", "ltibia": "lknee", "lfoot": "lankle", "rtibia": "rknee", "lowerneck": None}
+    for body in sensed:
+        spec.body(body).add_site(name=f"{body}_anchor", pos=[0, 0, 0], euler=[0.3, -0.5, 0.7])
+        spec.add_sensor(name=f"t_{body}", type=mujoco.mjtSensor.mjSENS_TORQUE,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{body}_anchor")
+        spec.add_sensor(name=f"f_{body}", type=mujoco.mjtSensor.mjSENS_FORCE,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{body}_anchor")
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.qvel[:3] = [1.0, 0.0, -2.0]
+    data.qvel[6:] = np.random.default_rng(2).normal(scale=1.0, size=model.nv - 6)
+    rec = MujocoRecorder(model, data, SCHEMAS / "cmu-humanoid.yaml")
+    want = {body: [] for body in sensed}
+    lowerneck_force, anchors = [], []
+    for _ in range(400):  # 0.8 s: lands and tumbles
+        data.ctrl[:] = 0.3 * np.sin(np.arange(model.nu) + 7 * data.time)
+        rec.step()  # mj_step's sensors read the state before integrating: this sample's
+        for body in sensed:
+            want[body].append(sensor_world(model, data, f"t_{body}"))
+        lowerneck_force.append(sensor_world(model, data, "f_lowerneck"))
+        anchors.append(data.site_xpos[model.site("lowerneck_anchor").id] - data.site_xpos[model.site("head_anchor").id])
+    joints = rec.arrays().joints
+    assert np.linalg.norm(want["lfoot"], axis=1).max() > 20.0  # the fall loaded the legs
+    for body, joint in sensed.items():
+        if joint is None:
+            continue
+        expected = np.array(want[body])
+        np.testing.assert_allclose(joints[joint]["moment_on_child"], expected, rtol=1e-6,
+                                   atol=1e-6 * np.abs(expected).max(), err_msg=joint)
+    parent_side = -(np.array(want["lowerneck"]) + np.cross(np.array(anchors), np.array(lowerneck_force)))
+    np.testing.assert_allclose(joints["neck"]["moment_on_parent"], parent_side, rtol=1e-6,
+                               atol=1e-6 * np.abs(parent_side).max())
+
+
+def test_saved_moments_follow_the_schema_units_and_columns(tmp_path):
+    model, data = compile_(OFFSET_XML)
+    schema = ("segments: {lower_leg_l: {body: b}, foot_l: {body: c}}\n"
+              "units: {moment: N*mm, force: kN}\n"
+              "joints: {ankle_l: {joint: ankle, columns: {moment_on_child: [mx, my, mz]}}}\n")
+    rec = MujocoRecorder(model, data, schema)
+    rec.step(2)
+    rec.save(tmp_path / "log.h5")
+    held = (2 * 0.3 + 3 * 0.6) * G  # N*m about the hinge's anchor, as in the static test
+    with h5py.File(tmp_path / "log.h5", "r") as f:
+        np.testing.assert_allclose(f["my"][:], [-1000 * held] * 2, rtol=1e-12)
+        np.testing.assert_allclose(f["joints/ankle/moment_on_parent"][:, 1], [1000 * held] * 2, rtol=1e-12)
+        np.testing.assert_allclose(f["joints/ankle/force_on_child"][:, 2], [5 * G / 1000] * 2, rtol=1e-12)
+        assert "moment_on_child" not in f["joints/ankle"]
+
+
+def test_moments_of_a_joint_in_another_tree_than_its_segments():
+    """The joint's own tree root is then read for it (not the segments')."""
+    xml = OFFSET_XML.replace("  </worldbody>", '    <body name="e" pos="3 0 1"><freejoint/>'
+                             '<inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body>\n'
+                             "  </worldbody>")
+    model, data = compile_(xml)
+    model.opt.gravity[:] = [0, 0, -G]
+    schema = {"segments": {"lower_leg_l": {"body": "e"}, "foot_l": {"body": "e"}},
+              "joints": {"ankle_l": {"joint": "ankle", "parent_body": "b", "child_body": "c"}}}
+    rec = MujocoRecorder(model, data, schema)
+    assert rec._jcom_cols is None  # the joint root is kept on its own
+    rec.step(2)
+    held = (2 * 0.3 + 3 * 0.6) * G
+    np.testing.assert_allclose(rec.arrays().joints["ankle"]["moment_on_child"], [[0, -held, 0]] * 2, atol=1e-9)

@@ -316,6 +316,7 @@ def test_saved_log_has_canonical_layout_and_attributes(client, tmp_path):
         assert set(f["joints"]) == {"wrist"}
         assert f["joints/wrist/force_on_parent"].shape == (30, 3)
         np.testing.assert_array_equal(f["joints/wrist/force_on_parent"][:], -f["joints/wrist/force_on_child"][:])
+        np.testing.assert_array_equal(f["joints/wrist/moment_on_parent"][:], -f["joints/wrist/moment_on_child"][:])
         attrs = f.attrs
         assert attrs["engine"] == "pybullet"
         assert attrs["engine_version"].count(".") >= 1
@@ -498,3 +499,58 @@ def test_saved_log_follows_the_schema_units_order_and_kind(client, tmp_path):
     np.testing.assert_allclose(pelvis.acceleration, acc - np.array([0, 0, -G]), atol=1e-9)
     np.testing.assert_allclose(pelvis.orientation, orn[:, [3, 0, 1, 2]], atol=1e-12)
     assert pelvis.mass == pytest.approx(mass)
+
+
+# -- joint moments ------------------------------------------------------------------
+
+def test_static_moments_about_the_joint_anchor_balance_the_weight_beyond_it(client, tmp_path):
+    """The chain held still: about each joint's anchor p the parent holds the moment of
+    the weight beyond it, -sum (x_i - p) x m_i g (the sensor's own reading is about the
+    child's centre of mass, where a lone welded link reads zero)."""
+    m1, m2 = 2.0, 0.7
+    body = load_urdf(tmp_path, client, CHAIN_URDF.format(m1=m1, m2=m2, kind="fixed"))
+    schema = {"name": "chain", "segments": {"chest": {"body": "mount"}, "head": {"body": "upper"},
+                                            "lower_arm_l": {"body": "upper"}, "hand_l": {"body": "lower"}},
+              "joints": {"neck": {"joint": "shoulder"}, "wrist_l": {"joint": "wrist"}}}
+    rec = PyBulletRecorder(body, schema, client=client)
+    rec.step(20)
+    joints = rec.arrays().joints
+    state = {j: p.getLinkState(body, j, computeForwardKinematics=1, physicsClientId=client) for j in (0, 1)}
+    com = {j: np.array(state[j][0]) for j in (0, 1)}
+    anchor = {j: np.array(state[j][4]) for j in (0, 1)}
+    weight = {0: np.array([0, 0, -m1 * G]), 1: np.array([0, 0, -m2 * G])}
+    for name, link, beyond in (("shoulder", 0, (0, 1)), ("wrist", 1, (1,))):
+        held = -sum(np.cross(com[i] - anchor[link], weight[i]) for i in beyond)
+        assert np.linalg.norm(held) > 0.5  # the anchors are off the centres of mass
+        np.testing.assert_allclose(joints[name]["moment_on_child"][-1], held, atol=1e-6)
+        np.testing.assert_allclose(joints[name]["moment_on_parent"][-1], -held, atol=1e-6)
+
+
+OFF_AXIS_PENDULUM_URDF = PENDULUM_URDF.replace('<origin xyz="0 0 -{r}"/>', '<origin xyz="0 {e} -{r}"/>')
+
+
+def test_swinging_moments_obey_euler_about_the_hinge(client, tmp_path):
+    """A free hinge about y carries no moment about y; off the axis the moment about the
+    anchor is (com - p) x F (isotropic inertia, rotation about y only): with the bob's
+    centre of mass 0.2 m along the axis, centripetal and tangential loads both show."""
+    dt, m, r, e, icm = 1 / 2000, 2.0, 0.5, 0.2, 0.05
+    p.setTimeStep(dt, physicsClientId=client)
+    body = load_urdf(tmp_path, client, OFF_AXIS_PENDULUM_URDF.format(m=m, r=r, e=e, icm=icm))
+    relax_joints(body, client)
+    p.resetJointState(body, 0, 2.0, physicsClientId=client)
+    schema = {"name": "pendulum", "segments": {"chest": {"body": "pivot"}, "head": {"body": "bob"}},
+              "joints": {"neck": {"joint": "hinge"}}}
+    rec = PyBulletRecorder(body, schema, client=client)
+    lever = []
+    for _ in range(600):
+        rec.step(1)
+        state = p.getLinkState(body, 0, computeForwardKinematics=1, physicsClientId=client)
+        lever.append(np.array(state[0]) - np.array(state[4]))
+    hinge = rec.arrays().joints["hinge"]
+    moment, force = hinge["moment_on_child"], hinge["force_on_child"]
+    want = np.cross(np.array(lever), force)
+    scale = np.abs(want).max()
+    assert scale > 3.0  # about m (g + w^2 r) e
+    np.testing.assert_allclose(moment[:, 1], 0.0, atol=1e-6 * scale)
+    np.testing.assert_allclose(moment[:, [0, 2]], want[:, [0, 2]], atol=1e-6 * scale)
+    np.testing.assert_array_equal(hinge["moment_on_parent"], -moment)

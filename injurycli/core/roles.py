@@ -16,5 +16,7 @@ JOINT_ROLES: dict[str, tuple[str, str]] = {
     "wrist_r": ("lower_arm_r", "hand_r"),
     "ankle_l": ("lower_leg_l", "foot_l"),
     "ankle_r": ("lower_leg_r", "foot_r"),
+    "knee_l": ("upper_leg_l", "lower_leg_l"),
+    "knee_r": ("upper_leg_r", "lower_leg_r"),
 }
 """The joint roles of the model, each with its (parent, child) segment roles."""

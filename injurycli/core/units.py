@@ -1,6 +1,6 @@
 """Physical constants and unit conversion to SI.
 
-Inside injurycli everything is SI (s, m/s², N, kg); measures are reported in g
+Inside injurycli everything is SI (s, m/s², N, kg, N·m); measures are reported in g
 (standard gravity) and kN. A schema's ``units`` name these units; the boundary
 (:class:`injurycli.core.character.CharacterCheck`) converts with the factors of :data:`UNITS`.
 """
@@ -21,6 +21,7 @@ UNITS: dict[str, dict[str, float]] = {
     "acceleration": {"m/s^2": 1.0, "mm/s^2": 1e-3, "g": STANDARD_GRAVITY},
     "force": {"N": 1.0, "kN": 1e3, "lbf": LBF},
     "mass": {"kg": 1.0, "g": 1e-3, "lb": LB},
+    "moment": {"N*m": 1.0, "N*mm": 1e-3, "kN*m": 1e3},
 }
 """For each quantity, the known unit names and the factor that converts to SI."""
 

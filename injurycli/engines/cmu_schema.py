@@ -10,7 +10,9 @@ Mapping of dm_control's ``humanoid_CMU.xml`` (bundled in ``injurycli.engines.mod
   lower leg = ``tibia``, foot = ``foot``;
 - joints: the neck spans thorax -> lowerneck -> upperneck -> head, the wrist
   radius -> wrist -> hand (the model's ``wrist`` body sits between them), the
-  ankle is tibia -> foot.
+  ankle is tibia -> foot, the knee femur -> tibia. The recorder logs each joint's
+  forces and its moments about the joint's anchor (the child body's joint centre;
+  for the neck the head-neck joint).
 
 Long axis of femur and tibia: the direction from the body's origin to its
 child body's origin (tibia, foot) in the body's local frame, normalised.
@@ -44,6 +46,8 @@ JOINTS: dict[str, tuple[str, str, str]] = {
     "wrist_r": ("rwrist", "rradius", "rhand"),
     "ankle_l": ("lankle", "ltibia", "lfoot"),
     "ankle_r": ("rankle", "rtibia", "rfoot"),
+    "knee_l": ("lknee", "lfemur", "ltibia"),
+    "knee_r": ("rknee", "rfemur", "rtibia"),
 }
 """Joint role -> (log joint name, parent body, child body)."""
 
@@ -112,7 +116,7 @@ def build(model: Any) -> dict[str, Any]:
     return {
         "name": "cmu-humanoid",
         "description": "dm_control CMU humanoid (MuJoCo, suite/humanoid_CMU.xml)",
-        "units": {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg"},
+        "units": {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg", "moment": "N*m"},
         "acceleration": "proper",
         "gravity": [float(x) for x in model.opt.gravity],
         "quaternion": "wxyz",

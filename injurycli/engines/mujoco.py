@@ -20,7 +20,11 @@ What is logged, for each segment body and each sample (all world frame, SI):
 
 and for each joint role the constraint force (3,) N that the joint applies to
 its parent segment (``force_on_parent``) and to its child segment
-(``force_on_child``).
+(``force_on_child``), and the moments (3,) N·m that go with them
+(``moment_on_parent``, ``moment_on_child``), both about the joint's anchor: the
+child body's (first) joint position, ``xanchor`` (its origin if it has no joint).
+For a role spanning a chain of bodies the moment on the parent is taken about
+that same point (so the two differ by the chain's own inertia and weight).
 
 Schema keys used here, beyond docs/model.md §6
 -------------------------------------
@@ -59,7 +63,7 @@ from injurycli.core.inputs import JOINT_ROLES
 from injurycli.engines.loading import SchemaLike, load_recorder_schema, raise_problems
 from injurycli.core.rotation import cross
 from injurycli.engines.recorder import Recorder, Recording, gravity_problems
-from injurycli.files.schema import JointSpec
+from injurycli.files.schema import JOINT_CHANNELS, JointSpec
 
 _INITIAL_CAPACITY = 1024
 _STAGE = 256
@@ -226,11 +230,24 @@ class MujocoRecorder(Recorder):
         self._child_ids = np.array([c.child_body for c in self.joint_chains.values()], dtype=int)
         self._first_ids = np.array([c.first_body for c in self.joint_chains.values()], dtype=int)
         self._force_ids = np.concatenate([self._child_ids, self._first_ids]).astype(int)
-        d = self.data
+        m, d = self.model, self.data
+        # The joint's anchor: the child body's first joint (xanchor), else its origin (xpos).
+        jnt = np.asarray(m.body_jntadr)[self._child_ids] if len(self._child_ids) else np.zeros(0, int)
+        self._welded = np.flatnonzero(jnt < 0)
+        joint_roots = np.asarray(m.body_rootid)[self._child_ids]
+        # cfrc_int's torque is about the root's subtree com: the segments' samples hold it
+        # when the joints' roots are theirs (a character is one tree); else it is kept too.
+        roots = list(self._root_ids)
+        self._jcom_cols = (np.array([roots.index(r) for r in joint_roots], dtype=int)
+                           if set(joint_roots) <= set(roots) else None)
         # Views of MjData made once (its arrays never move), and which of their rows are kept.
-        self._sources = (d.cvel, d.cacc, d.xipos, d.subtree_com, d.xquat, d.cfrc_int[:, 3:])
+        self._sources = (d.cvel, d.cacc, d.xipos, d.subtree_com, d.xquat, d.cfrc_int, d.xanchor,
+                         *((d.xpos,) if len(self._welded) else ()),
+                         *((d.subtree_com,) if self._jcom_cols is None else ()))
         self._picks = (self._body_ids, self._body_ids, self._body_ids, self._root_ids, self._body_ids,
-                       self._force_ids)
+                       self._force_ids, np.maximum(jnt, 0),
+                       *((self._child_ids,) if len(self._welded) else ()),
+                       *((joint_roots,) if self._jcom_cols is None else ()))
         self._stage = tuple(np.empty((_STAGE,) + src.shape) for src in self._sources)
         self._staged = 0
         self.body_index = {b: i for i, b in enumerate(self.body_names)}
@@ -275,10 +292,15 @@ class MujocoRecorder(Recorder):
         self._xipos = np.empty((capacity, nb, 3))
         self._com = np.empty((capacity, nb, 3))
         self._quat = np.empty((capacity, nb, 4))
-        self._force = np.empty((capacity, 2 * nj, 3))
+        self._wrench = np.empty((capacity, 2 * nj, 6))  # cfrc_int: [torque; force] at the root's com
+        self._anchor = np.empty((capacity, nj, 3))
+        self._origin = np.empty((capacity, nj, 3) if len(self._welded) else (0, nj, 3))
+        self._jcom = np.empty((capacity, nj, 3) if self._jcom_cols is None else (0, nj, 3))
 
     def _buffers(self) -> tuple[np.ndarray, ...]:
-        return (self._time, self._cvel, self._cacc, self._xipos, self._com, self._quat, self._force)
+        return (self._time, self._cvel, self._cacc, self._xipos, self._com, self._quat, self._wrench,
+                self._anchor, *((self._origin,) if len(self._welded) else ()),
+                *((self._jcom,) if self._jcom_cols is None else ()))
 
     def _grow(self) -> None:
         n = self._n  # the staged samples' rows are filled in later (:meth:`_flush`)
@@ -366,8 +388,9 @@ class MujocoRecorder(Recorder):
     def _flush(self) -> None:
         """Move the staged samples' recorded rows into the buffers."""
         s, n = self._staged, self._n
-        # cfrc_int[b] is [torque; force] that b's parent exerts on b; the force part
-        # does not depend on the reference point. Below the parent body, minus it.
+        # cfrc_int[b] is [torque; force] that b's parent exerts on b, the torque about the
+        # root's subtree com (moved to the joint's anchor by :meth:`_moments`); the force
+        # part does not depend on the reference point. Below the parent body, minus it.
         for dst, stage, rows in zip(self._buffers()[1:], self._stage, self._picks):
             np.take(stage[:s], rows, axis=1, out=dst[n - s:n])
         self._staged = 0
@@ -376,8 +399,24 @@ class MujocoRecorder(Recorder):
         """Derived channels of the samples ``rows``: (n, bodies, 3) and (n, joints, 3)."""
         nj = len(self.joint_names)
         acc = proper_acceleration(self._cvel[rows], self._cacc[rows], self._xipos[rows] - self._com[rows])
-        force = self._force[rows]
+        force = self._wrench[rows, :, 3:]
         return {"acceleration": acc, "force_on_child": force[:, :nj].copy(), "force_on_parent": -force[:, nj:]}
+
+    def _moments(self, rows: slice) -> dict[str, np.ndarray]:
+        """Moments (n, joints, 3) N·m on child and parent about each joint's anchor.
+
+        ``cfrc_int``'s torque is about the root's subtree com c: about the anchor p it
+        is ``tau + (c - p) x f``.
+        """
+        nj = len(self.joint_names)
+        wrench, anchor = self._wrench[rows], self._anchor[rows].copy()
+        if len(self._welded):
+            anchor[:, self._welded] = self._origin[rows][:, self._welded]
+        jcom = self._jcom[rows] if self._jcom_cols is None else self._com[rows][:, self._jcom_cols]
+        lever = np.concatenate([jcom - anchor] * 2, axis=1)
+        shape = lever.shape
+        moment = wrench[..., :3] + cross(lever.reshape(-1, 3), wrench[..., 3:].reshape(-1, 3)).reshape(shape)
+        return {"moment_on_child": moment[:, :nj], "moment_on_parent": -moment[:, nj:]}
 
     def step(self, n: int = 1) -> None:
         """Record the current state, then ``mj_step``; ``n`` times.
@@ -444,7 +483,7 @@ class MujocoRecorder(Recorder):
         self._flush()
         n = self._n
         rec = Recording(time=self._time[:n].copy())
-        derived = self._arrays(slice(0, n))
+        derived = {**self._arrays(slice(0, n)), **self._moments(slice(0, n))}
         for i, body in enumerate(self.body_names):
             rec.bodies[body] = {
                 "acceleration": derived["acceleration"][:, i],
@@ -453,10 +492,7 @@ class MujocoRecorder(Recorder):
             }
             rec.masses[body] = float(self.model.body_mass[self._body_ids[i]])
         for j, name in enumerate(self.joint_names):
-            rec.joints[name] = {
-                "force_on_parent": derived["force_on_parent"][:, j],
-                "force_on_child": derived["force_on_child"][:, j],
-            }
+            rec.joints[name] = {kind: derived[kind][:, j] for kind in JOINT_CHANNELS}
         return rec
 
     def attributes(self) -> dict[str, Any]:

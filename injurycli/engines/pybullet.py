@@ -11,7 +11,9 @@ each link that the schema maps onto a segment role,
 - the angular velocity, world frame, rad/s,
 
 and for each joint that the schema maps onto a joint role the constraint force
-the joint applies to its child link and to its parent link, world frame, N.
+the joint applies to its child link and to its parent link, world frame, N, and
+the moments that go with them about the joint's anchor (the child link's frame
+origin, where the URDF puts the joint), world frame, N·m.
 :meth:`PyBulletRecorder.save` writes them in the canonical HDF5 layout with the
 schema and the engine settings as root attributes, so that ``injury-score
 log.h5`` needs no other input.
@@ -34,7 +36,10 @@ link by the parent link**, expressed in the child link's **centre-of-mass
 (inertial) frame** (not the URDF link frame, where a URDF gives the inertial
 origin a rotation). The recorder rotates it into the world frame with the
 child's ``getLinkState(...)[1]`` orientation; ``force_on_parent`` is its
-negative. Read after step ``k`` it is the force of that same step: for a link
+negative. ``[3:]`` is the moment on the child about the child's **centre of mass**,
+in the same frame (measured: a welded link hanging at rest reads zero there); the
+recorder moves it to the joint's anchor ``p`` (``getLinkState(...)[4]``),
+``M_p = M_com + (com - p) x F``, and ``moment_on_parent`` is its negative. Read after step ``k`` it is the force of that same step: for a link
 whose only other loads are gravity it equals ``m * a_proper`` of the recorded
 acceleration (see ``tests/test_recorder_pybullet.py``).
 
@@ -292,6 +297,7 @@ class PyBulletRecorder(Recorder):
         self._orn: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
         self._omega: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
         self._force: dict[str, list[np.ndarray]] = {j: [] for j in self._plan.joints}
+        self._moment: dict[str, list[np.ndarray]] = {j: [] for j in self._plan.joints}
         self._v_prev = self._velocities(self._link_states())
 
     # -- sampling -----------------------------------------------------------------
@@ -302,7 +308,7 @@ class PyBulletRecorder(Recorder):
         if self._links:
             rows = pb.getLinkStates(self.body, self._links, computeLinkVelocity=1,
                                     computeForwardKinematics=1, physicsClientId=self.client)
-            states = {i: (row[0], row[1], row[6], row[7]) for i, row in zip(self._links, rows)}
+            states = {i: (row[0], row[1], row[6], row[7], row[4]) for i, row in zip(self._links, rows)}
         if -1 in self._plan.bodies.values():
             pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
             lin, ang = pb.getBaseVelocity(self.body, physicsClientId=self.client)
@@ -336,8 +342,12 @@ class PyBulletRecorder(Recorder):
             children = list(self._plan.joints.values())
             rows = self._pb.getJointStates(self.body, children, physicsClientId=self.client)
             for (name, child), row in zip(self._plan.joints.items(), rows):
-                local = np.asarray(row[2][:3], dtype=float)
-                self._force[name].append(_rotation(self._pb, states[child][1]) @ local)
+                com, orn, _, _, anchor = states[child]
+                rot = _rotation(self._pb, orn)
+                force = rot @ np.asarray(row[2][:3], dtype=float)
+                lever = np.asarray(com, dtype=float) - np.asarray(anchor, dtype=float)
+                self._force[name].append(force)
+                self._moment[name].append(rot @ np.asarray(row[2][3:], dtype=float) + np.cross(lever, force))
         self._v_prev = velocities
         self._time += dt
         self._times.append(self._time)
@@ -355,7 +365,8 @@ class PyBulletRecorder(Recorder):
                    {j: -f for j, f in force.items()}, force)
         if not self._keep:
             for series in (self._times, self._steps, self._gravity, *self._acc.values(),
-                           *self._orn.values(), *self._omega.values(), *self._force.values()):
+                           *self._orn.values(), *self._omega.values(), *self._force.values(),
+                           *self._moment.values()):
                 series.pop()
 
     def step(self, n: int = 1) -> None:
@@ -378,7 +389,8 @@ class PyBulletRecorder(Recorder):
             ``time`` (N,) s; ``bodies`` {body: {``acceleration`` (N, 3) m/s²
             proper, ``orientation`` (N, 4) unit quaternion body -> world
             ``wxyz``, ``angular_velocity`` (N, 3) rad/s}}; ``joints`` {joint:
-            {``force_on_child``, ``force_on_parent`` (N, 3) N}}; ``masses``
+            {``force_on_child``, ``force_on_parent`` (N, 3) N, ``moment_on_child``,
+            ``moment_on_parent`` (N, 3) N·m about the joint's anchor}}; ``masses``
             {body: kg} from ``getDynamicsInfo``.
         """
         n = len(self._times)
@@ -393,7 +405,9 @@ class PyBulletRecorder(Recorder):
                            "angular_velocity": stack(self._omega[name], 3)}
                     for name in self._plan.bodies},
             joints={name: {"force_on_child": stack(self._force[name], 3),
-                           "force_on_parent": -stack(self._force[name], 3)}
+                           "force_on_parent": -stack(self._force[name], 3),
+                           "moment_on_child": stack(self._moment[name], 3),
+                           "moment_on_parent": -stack(self._moment[name], 3)}
                     for name in self._plan.joints},
             masses={name: float(self._pb.getDynamicsInfo(self.body, i, physicsClientId=self.client)[0])
                     for name, i in self._plan.bodies.items()},

@@ -59,7 +59,9 @@ class Recording:
         all world frame. The schema's ``acceleration`` kind and ``quaternion`` order apply
         to the saved log only.
     joints : dict of joint name -> dict of channel -> array
-        ``force_on_parent``, ``force_on_child`` (N, 3) N, world frame.
+        ``force_on_parent``, ``force_on_child`` (N, 3) N, and ``moment_on_parent``,
+        ``moment_on_child`` (N, 3) N·m about the joint's anchor, all world frame: what
+        the child exerts on the parent and the parent on the child (docs/model.md §7).
     masses : dict of body name -> float, kg
         From the engine's model.
     """

@@ -118,7 +118,9 @@ def write_log(
         ``angular_velocity`` (N, 3) rad/s; all world frame. Every body a
         segment of ``schema`` names must be here.
     joints : mapping of joint name -> mapping of channel -> array
-        ``force_on_parent``, ``force_on_child`` (N, 3) N, world frame.
+        ``force_on_parent``, ``force_on_child`` (N, 3) N, world frame; optionally
+        ``moment_on_parent``, ``moment_on_child`` (N, 3) N·m, world frame, about the
+        joint's anchor (written where given, in ``units.moment``).
     masses : mapping of body name -> float, kg
         Written as the ``mass`` attribute of each body's group.
     schema : Schema
@@ -168,7 +170,9 @@ def write_log(
         filters["compression_opts"] = compression_level
         filters["shuffle"] = True  # byte-shuffling helps gzip on float data
     body_attrs = body_attrs or {}
-    t_si, a_si, f_si, m_si = (schema.factor(q) for q in ("time", "acceleration", "force", "mass"))
+    t_si, a_si, m_si = (schema.factor(q) for q in ("time", "acceleration", "mass"))
+    to_unit = {"force_on_parent": schema.factor("force"), "force_on_child": schema.factor("force"),
+               "moment_on_parent": schema.factor("moment"), "moment_on_child": schema.factor("moment")}
 
     with h5py.File(path, "w") as f:
         written: set[str] = set()
@@ -195,7 +199,8 @@ def write_log(
                 group.attrs[key] = value
         for role, spec in schema.joints.items():
             for kind in JOINT_CHANNELS:
-                put(schema.joint_channel(role, kind), joints[spec.joint][kind] / f_si)
+                if kind in joints[spec.joint]:  # moments are optional
+                    put(schema.joint_channel(role, kind), joints[spec.joint][kind] / to_unit[kind])
         for key, value in root_attrs.items():
             f.attrs[key] = value
         f.attrs["schema"] = schema.text

@@ -43,9 +43,11 @@ Channel = str | tuple[str, ...]
 or one name per component (each an (N,) dataset or CSV column), in array order."""
 
 SEGMENT_CHANNELS: tuple[str, ...] = ("acceleration", "orientation", "angular_velocity")
-JOINT_CHANNELS: tuple[str, ...] = ("force_on_parent", "force_on_child")
+JOINT_CHANNELS: tuple[str, ...] = ("force_on_parent", "force_on_child", "moment_on_parent", "moment_on_child")
+MOMENT_CHANNELS: tuple[str, ...] = ("moment_on_parent", "moment_on_child")
+"""Optional joint channels: moments about the joint's anchor (docs/model.md §7)."""
 
-DEFAULT_UNITS: dict[str, str] = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg"}
+DEFAULT_UNITS: dict[str, str] = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg", "moment": "N*m"}
 DEFAULT_CHANNELS: dict[str, Channel] = {
     "time": "time",
     "body": "bodies/{body}",
@@ -54,6 +56,8 @@ DEFAULT_CHANNELS: dict[str, Channel] = {
     "angular_velocity": "bodies/{body}/angular_velocity",
     "force_on_parent": "joints/{joint}/force_on_parent",
     "force_on_child": "joints/{joint}/force_on_child",
+    "moment_on_parent": "joints/{joint}/moment_on_parent",
+    "moment_on_child": "joints/{joint}/moment_on_child",
 }
 """The canonical layout of docs/model.md §7, as channel templates."""
 
@@ -161,7 +165,7 @@ class Schema:
         return _fill(self.channels["body"], "{body}", self.segments[role].body)  # type: ignore[return-value]
 
     def joint_channel(self, role: str, kind: str) -> Channel:
-        """The log name of a joint role's force channel."""
+        """The log name of a joint role's force or moment channel."""
         spec = self.joints[role]
         return _fill(spec.columns.get(kind, self.channels[kind]), "{joint}", spec.joint)
 
