@@ -303,3 +303,16 @@ def test_every_measure_in_the_report_in_table_order(time):
     r = score_arrays(time, {})
     assert list(r.measures) == list(catalogue.ids())
     assert r.value is None and all(v is None for v in r.regions.values())
+
+
+@pytest.mark.parametrize("width", [3, 4])
+def test_row_norm_is_numpy_norm_to_the_last_bit(width):
+    """The column-at-a-time row length equals numpy.linalg.norm(axis=1) bit for bit, at every scale."""
+    from injurycli.core.rotation import row_norm
+
+    rng = np.random.default_rng(width)
+    for scale in (1e-150, 1e-8, 1.0, 3.7, 1e8, 1e150):
+        a = rng.normal(size=(997, width)) * scale * rng.choice([1e-3, 1.0, 1e3], size=(997, width))
+        a[::7, 0] = 0.0
+        assert np.array_equal(row_norm(a), np.linalg.norm(a, axis=1))
+    assert np.array_equal(row_norm(np.zeros((0, width))), np.zeros(0))

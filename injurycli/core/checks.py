@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from injurycli.core.errors import InputArrayError
+from injurycli.core.rotation import row_norm
 
 QUATERNION_TOLERANCE = 0.01
 """How far from 1 a quaternion's length may be before it is rejected (engines
@@ -124,7 +125,7 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
     ...
     injurycli.core.errors.InputArrayError: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
     """
-    norm = np.linalg.norm(np.clip(q, -2.0, 2.0), axis=1)  # clipped: no overflow, and still far from 1
+    norm = row_norm(np.clip(q, -2.0, 2.0))  # clipped: no overflow, and still far from 1
     bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
     if bad.size:
         i = int(bad[0])

@@ -19,13 +19,8 @@ import numpy as np
 from injurycli.core.catalogue import Measure, Needs, Signal, axis_frame_segment
 from injurycli.core.character import Character
 from injurycli.core.reduction import HIC
-from injurycli.core.rotation import rotate
+from injurycli.core.rotation import rotate, row_norm
 from injurycli.core.units import STANDARD_GRAVITY
-
-
-def row_norm(a: np.ndarray) -> np.ndarray:
-    """Length of each row of an (N, 3) array: :func:`numpy.linalg.norm`'s arithmetic, less overhead."""
-    return np.sqrt(np.add.reduce(a * a, axis=1))
 
 
 def _once(ch: Character, key: tuple[str, str], compute: Callable[[], Any]) -> Any:

@@ -61,7 +61,9 @@ def check_plausible(values: np.ndarray, quantity: str, *, time: np.ndarray | Non
     """
     limit = bounds()[quantity]
     arr = np.asarray(values, dtype=float)
-    if arr.size == 0 or not np.any(np.abs(arr) > limit):
+    if arr.size == 0 or (arr.max() <= limit and arr.min() >= -limit):  # no |value| past it (no temporaries)
+        return
+    if not np.any(np.abs(arr) > limit):
         return
     flat = np.abs(arr).reshape(arr.shape[0], -1) if arr.ndim else np.abs(arr).reshape(1, 1)
     i = int(np.flatnonzero(np.any(flat > limit, axis=1))[0])

@@ -26,10 +26,26 @@ def to_wxyz(q: np.ndarray, order: str) -> np.ndarray:
     elif order != "wxyz":
         raise InputArrayError(f"unknown quaternion order {order!r} (known: wxyz, xyzw)",
                               key="quaternion")
-    norm = np.linalg.norm(q, axis=1, keepdims=True)
+    norm = row_norm(q)[:, None]
     if np.any(norm == 0) or not np.all(np.isfinite(norm)):
         raise InputArrayError("quaternions must be finite and non-zero", key="orientation")
     return q / norm
+
+
+def row_norm(a: np.ndarray) -> np.ndarray:
+    """Length of each row of an (N, k) array, k <= 8: the arithmetic of
+    ``numpy.linalg.norm(a, axis=1)`` (squares summed left to right), a column at a time.
+
+    Examples
+    --------
+    >>> row_norm(np.array([[3.0, 4.0], [0.0, 0.0]]))
+    array([5., 0.])
+    """
+    squares = a * a
+    total = squares[:, 0].copy()
+    for k in range(1, a.shape[1]):
+        total += squares[:, k]
+    return np.sqrt(total, out=total)
 
 
 def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:

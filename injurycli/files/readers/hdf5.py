@@ -82,6 +82,7 @@ class Datasets(Mapping[str, np.ndarray]):
         self._fh, self._name = fh, name
         self._names: list[str] | None = None
         self._nodes: dict[tuple[str, ...], Any] = {}
+        self._datasets: dict[str, Any] = {}
 
     def dataset(self, path: str) -> Any:
         """The h5py dataset at ``path`` (for reading a slice of it, ``ds[i:j]``), or None if there is none.
@@ -92,15 +93,19 @@ class Datasets(Mapping[str, np.ndarray]):
             The path goes through an external link or a dangling soft link, or ends at a
             virtual dataset.
         """
+        known = self._datasets.get(path, self)
+        if known is not self:
+            return known
         h5py = _h5py()
         node = self._node(tuple(path.strip("/").split("/")), path)
         if not isinstance(node, h5py.Dataset):
-            return None
-        if node.is_virtual:
+            node = None
+        elif node.is_virtual:
             sources = sorted({v.file_name for v in node.virtual_sources()})
             raise LogError(f"a virtual dataset (its data are in {', '.join(sources)}); virtual datasets are not "
                            "read, as a missing source reads as zeros (export the data into the log itself)",
                            file=self._name, key=path)
+        self._datasets[path] = node
         return node
 
     def _node(self, parts: tuple[str, ...], path: str) -> Any:
@@ -111,23 +116,31 @@ class Datasets(Mapping[str, np.ndarray]):
             return known
         h5py = _h5py()
         parent = self._fh if len(parts) == 1 else self._node(parts[:-1], path)
-        part, here = parts[-1], "/".join(parts)
         node = None
-        if isinstance(parent, h5py.Group) and part:
-            try:
-                link = parent.get(part, getlink=True)
-                if isinstance(link, h5py.ExternalLink):
-                    raise LogError(f"an external link to {link.filename}:{link.path}; external links are not "
-                                   "followed (export the data into the log itself)", file=self._name, key=here)
-                if link is not None:
-                    node = parent.get(part)
-                    if node is None:
-                        raise LogError(f"a soft link to {getattr(link, 'path', '?')}, which is not in the file",
-                                       file=self._name, key=here)
-            except (OSError, RuntimeError, ValueError) as exc:
-                raise hdf5_error(exc, self._name, path) from None
+        if isinstance(parent, h5py.Group) and parts[-1]:
+            node = _hard_link(h5py, parent, parts[-1])
+            if node is None:
+                node = self._link(h5py, parent, parts[-1], "/".join(parts), path)
         self._nodes[parts] = node
         return node
+
+    def _link(self, h5py: Any, parent: Any, part: str, here: str, path: str) -> Any:
+        """The object ``part`` of ``parent`` names: None if there is none; a soft link followed;
+        an external or dangling link refused."""
+        try:
+            link = parent.get(part, getlink=True)
+            if link is None:
+                return None
+            if isinstance(link, h5py.ExternalLink):
+                raise LogError(f"an external link to {link.filename}:{link.path}; external links are not "
+                               "followed (export the data into the log itself)", file=self._name, key=here)
+            target = parent.get(part)
+            if target is None:
+                raise LogError(f"a soft link to {getattr(link, 'path', '?')}, which is not in the file",
+                               file=self._name, key=here)
+            return target
+        except (OSError, RuntimeError, ValueError) as exc:
+            raise hdf5_error(exc, self._name, path) from None
 
     def __getitem__(self, path: str) -> np.ndarray:
         node = self.dataset(path)
@@ -177,6 +190,22 @@ class Datasets(Mapping[str, np.ndarray]):
                 pass  # a damaged part of the file: list what was found
             self._names = names
         return self._names
+
+
+def _hard_link(h5py: Any, parent: Any, part: str) -> Any:
+    """The group or dataset a hard link ``part`` of ``parent`` leads to, opened through h5py's
+    low-level calls (a tenth of the cost of ``Group.get``); None for anything else (no such
+    name, a soft or external link, an odd name), which :meth:`Datasets._link` then judges."""
+    try:
+        name = part.encode("utf-8")
+        if name not in parent.id or parent.id.links.get_info(name).type != h5py.h5l.TYPE_HARD:
+            return None
+        oid = h5py.h5o.open(parent.id, name)
+    except (OSError, RuntimeError, ValueError, KeyError, UnicodeError):
+        return None
+    if isinstance(oid, h5py.h5g.GroupID):
+        return h5py.Group(oid)
+    return h5py.Dataset(oid) if isinstance(oid, h5py.h5d.DatasetID) else None
 
 
 class TooLarge:
