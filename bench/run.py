@@ -5,8 +5,8 @@ Run: ``python bench/run.py`` (``--small`` for small sizes, as CI does to keep it
 project's figure, the baseline's figure from the same run, and their ratio. Ratios, not
 absolute times, are what to compare between machines; on a loaded machine repeat the run.
 
-The CSV row's baseline is pandas, which injurycli does not depend on: install it into the
-bench's environment (``pip install pandas``) to get that row; without it the row says so.
+The CSV rows' baseline is pandas, which injurycli does not depend on: it is the ``bench``
+extra (``pip install -e '.[bench]'``, included in ``all``).
 """
 
 from __future__ import annotations
@@ -154,25 +154,29 @@ def batch_rows(count: int) -> list[Row]:
             (f"{count} sample logs: -j 2 wall time (vs -j 1)", ms(wall2), ms(wall1), f"{wall1 / wall2:.2f}x faster")]
 
 
-def csv_row(megabytes: float, repeat: int) -> Row:
+def csv_rows(megabytes: float, repeat: int) -> list[Row]:
+    """The CSV reader's time against ``pandas.read_csv`` on one file (a canonical log of
+    white-noise channels, ``bench_hostile``'s), and the peak resident memory of
+    ``injury-score`` scoring it, end to end in its own process, against the file's size."""
+    import pandas
+    from bench_hostile import _csv, _run
+
     from injurycli.files.readers import read_log
 
-    rows = int(megabytes * 1e6 / 200)
-    rng = np.random.default_rng(2)
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "big.csv"
-        columns = ["time"] + [f"bodies/b{k}/acceleration.{c}" for k in range(3) for c in "xyz"]
-        data = rng.normal(size=(rows, len(columns)))
-        data[:, 0] = np.arange(rows) * 1e-4
-        np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
-        size = path.stat().st_size / 1e6
+        path = _csv(Path(tmp) / "big.csv", megabytes)
+        size = path.stat().st_size
+        label = f"CSV log, {size / 1e6:.0f} MB"
         ours = best_of(lambda: dict(read_log(path).arrays), repeat)
-        try:
-            import pandas
-        except ImportError:
-            return (f"CSV log, {size:.0f} MB (vs pandas.read_csv)", ms(ours), "pandas not installed", "-")
-        base = best_of(lambda: pandas.read_csv(path), repeat)
-    return (f"CSV log, {size:.0f} MB (vs pandas.read_csv)", ms(ours), ms(base), f"{ours / base:.1f}x pandas")
+        base = best_of(lambda: pandas.read_csv(path, skiprows=1), repeat)
+        runs = [_run([str(path)]) for _ in range(repeat)]
+    peak, status = min(r[1] for r in runs), max(r[2] for r in runs)  # MiB; exit status
+    mib = size / 2 ** 20
+    if status != 0:
+        return [(f"{label}: injury-score failed (exit {status})", "-", "-", "-")]
+    return [(f"{label}: read (vs pandas.read_csv)", ms(ours), ms(base), f"{ours / base:.2f}x pandas"),
+            (f"{label}: injury-score peak RSS (vs the file's size)", f"{peak:.0f} MiB", f"{mib:.0f} MiB",
+             f"{peak / mib:.2f}x its size")]
 
 
 def huge_row() -> Row:
@@ -193,7 +197,7 @@ def main(argv: list[str] | None = None) -> None:
     rows += startup_rows(repeat)
     rows += batch_rows(4 if small else 200)
     rows.append(huge_row())
-    rows.append(csv_row(0.2 if small else 200, repeat))
+    rows += csv_rows(0.2 if small else 200, repeat)
     widths = [max(len(r[i]) for r in rows + [("what", "injurycli", "baseline", "ratio")]) for i in range(4)]
     for row in [("what", "injurycli", "baseline", "ratio"), tuple("-" * w for w in widths), *rows]:
         print("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip())

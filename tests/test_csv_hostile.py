@@ -93,10 +93,14 @@ def test_blank_lines_and_crlf_are_read():
     assert log.arrays["a"].tolist() == [1.0, 2.0]
 
 
-def test_reading_holds_about_the_table_beyond_the_text():
+def test_reading_holds_about_the_table_beyond_the_text(monkeypatch):
     """Read from bytes: beyond the text itself, the reader holds the float table (8 bytes a
     cell) and one block of lines. The old reader held a list of strings per cell and a
-    fixed-width string array: ten times the text and more."""
+    fixed-width string array: ten times the text and more. (Read by this process alone,
+    so that tracemalloc sees every array: shared memory for workers is not traced.)"""
+    from injurycli.files.readers import csv as reader
+
+    monkeypatch.setattr(reader, "PARALLEL_BYTES", 1 << 60)
     rng = np.random.default_rng(3)
     rows, cols = 200_000, 10
     buf = io.StringIO()

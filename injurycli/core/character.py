@@ -124,12 +124,16 @@ class CharacterCheck:
 
     A reader that finds a log's channels one role after another (the files
     layer) runs the same checks through this: :meth:`time` first, then
-    :meth:`segment` and :meth:`joint` for each role as it is found.
+    :meth:`segment` and :meth:`joint` for each role as it is found. With
+    ``owned=True`` the float64 arrays it is given become the checked ones, converted in
+    place, not copied (arrays read for it alone, no two sharing memory).
     """
 
     def __init__(self, *, acceleration: AccelerationKind = "proper",
                  gravity: ArrayLike = (0.0, 0.0, -9.80665), quaternion: QuaternionOrder = "wxyz",
-                 units: Units | None = None, names: Mapping[str, str] | None = None) -> None:
+                 units: Units | None = None, names: Mapping[str, str] | None = None,
+                 owned: bool = False) -> None:
+        self.owned = owned  # the arrays given are the check's to keep and convert in place (a reader's)
         if acceleration not in ("proper", "kinematic"):
             raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
                                   key="acceleration")
@@ -155,9 +159,10 @@ class CharacterCheck:
 
     def series(self, value: ArrayLike, width: int, t: np.ndarray, key: str,
                quantity: str | None = None) -> np.ndarray:
-        """A checked (N, width) float copy; with a ``quantity``, in SI and plausible."""
+        """A checked (N, width) float copy (or, owned, the array itself); with a ``quantity``,
+        in SI and plausible."""
         name = self.name(key)
-        arr = checks.check_series(value, width, t, name)
+        arr = checks.check_series(value, width, t, name, copy=not self.owned)
         if quantity is not None:
             factor = self.units.get(quantity, 1.0)
             if factor != 1.0:
@@ -177,7 +182,7 @@ class CharacterCheck:
         if seg.orientation is not None:
             q = self.series(seg.orientation, 4, t, f"{key}.orientation")
             checks.check_quaternions(q, t, self.name(f"{key}.orientation"))
-            out.orientation = to_wxyz(q, quaternion)
+            out.orientation = to_wxyz(q, quaternion, overwrite=True)  # q: a copy, or owned
         if seg.mass is not None:
             name = self.name(f"{key}.mass")
             out.mass = checks.check_mass(seg.mass * self.units.get("mass", 1.0), name)

@@ -70,7 +70,7 @@ def check_time(time: ArrayLike, key: str = "time") -> np.ndarray:
     return t
 
 
-def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str) -> np.ndarray:
+def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, copy: bool = True) -> np.ndarray:
     """One (N, width) channel: numbers, the right shape and length, all finite.
 
     Parameters
@@ -81,10 +81,12 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str) -> np
         3 for vectors, 4 for quaternions.
     time : (N,) float, s
         The checked time, for the length and to name bad samples.
+    copy : bool
+        False: a float64 ``value`` is returned itself, not copied.
 
     Returns
     -------
-    (N, width) float64 array, a copy (the caller may scale it in place)
+    (N, width) float64 array, a copy unless ``copy`` is False (the caller may scale it in place)
 
     Examples
     --------
@@ -105,7 +107,7 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str) -> np
         raise InputArrayError(f"wrong shape: expected ({n}, {width}), found {arr.shape}", key=key)
     if arr.shape[0] != n:
         raise InputArrayError(f"has {arr.shape[0]} samples, time has {n}", key=key)
-    arr = arr.astype(float)
+    arr = arr.astype(float, copy=copy)
     finite = np.isfinite(arr)
     if not finite.all():
         i = int(np.flatnonzero(~finite.all(axis=1))[0])

@@ -7,7 +7,7 @@ import numpy as np
 from injurycli.core.errors import InputArrayError
 
 
-def to_wxyz(q: np.ndarray, order: str) -> np.ndarray:
+def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False) -> np.ndarray:
     """Return quaternions ``(N, 4)`` in ``wxyz`` order, normalised to unit length.
 
     Parameters
@@ -15,6 +15,8 @@ def to_wxyz(q: np.ndarray, order: str) -> np.ndarray:
     q : (N, 4) float
         Quaternions in ``order``.
     order : {"wxyz", "xyzw"}
+    overwrite : bool
+        Normalise ``q`` itself (a float array the caller owns) rather than a copy.
 
     Examples
     --------
@@ -22,13 +24,16 @@ def to_wxyz(q: np.ndarray, order: str) -> np.ndarray:
     array([[1., 0., 0., 0.]])
     """
     if order == "xyzw":
-        q = q[:, [3, 0, 1, 2]]
+        q, overwrite = q[:, [3, 0, 1, 2]], True
     elif order != "wxyz":
         raise InputArrayError(f"unknown quaternion order {order!r} (known: wxyz, xyzw)",
                               key="quaternion")
     norm = row_norm(q)[:, None]
     if np.any(norm == 0) or not np.all(np.isfinite(norm)):
         raise InputArrayError("quaternions must be finite and non-zero", key="orientation")
+    if overwrite:
+        q /= norm
+        return q
     return q / norm
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Mapping
 
@@ -121,8 +122,8 @@ def _closest_name(channel: str, names: list[str]) -> str:
     return f" (did you mean '{best}'?)" if best else ""
 
 
-def mapped_channels(schema: Schema) -> set[str]:
-    """Every log name the schema reads (paths, and each name of a per-component channel)."""
+def _schema_channels(schema: Schema) -> list[Channel]:
+    """Every channel the schema maps, once per role that maps it."""
     channels: list[Channel] = [schema.channels["time"]]
     for role in schema.segments:
         channels += [schema.segment_channel(role, kind) for kind in ("acceleration", "orientation",
@@ -131,7 +132,12 @@ def mapped_channels(schema: Schema) -> set[str]:
         channels += [schema.joint_channel(role, kind) for kind in ("force_on_parent", "force_on_child")]
         axis = schema.axis_channel(role)
         channels += [axis] if axis is not None else []
-    return {name for c in channels for name in ([c] if isinstance(c, str) else c)}
+    return channels
+
+
+def mapped_channels(schema: Schema) -> set[str]:
+    """Every log name the schema reads (paths, and each name of a per-component channel)."""
+    return {name for c in _schema_channels(schema) for name in ([c] if isinstance(c, str) else c)}
 
 
 def fit_warnings(log: LogData, schema: Schema, *, explicit: bool) -> list[str]:
@@ -173,8 +179,8 @@ def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[n
     Returns
     -------
     array or None, str
-        The array as stored (unchecked), or None if no part of it is in the log;
-        and the channel's name for messages.
+        The array as stored (unchecked; the log's own array, or its columns stacked), or
+        None if no part of it is in the log; and the channel's name for messages.
 
     Examples
     --------
@@ -188,6 +194,9 @@ def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[n
     if isinstance(channel, str):
         if channel in arrays:
             return arrays[channel], channel
+        stored = log.vectors.get(channel)
+        if stored is not None and stored[0] == tuple(components):
+            return stored[1], channel  # a CSV reader's columns, already side by side
         columns = tuple(f"{channel}.{c}" for c in components)
     else:
         columns = tuple(channel)
@@ -276,7 +285,8 @@ class _Found:
         units = {q: schema.factor(q) for q in ("time", "acceleration", "force", "mass")}
         self.check = CharacterCheck(acceleration=schema.acceleration,  # type: ignore[arg-type]
                                     gravity=schema.gravity_si(), quaternion=schema.quaternion,  # type: ignore[arg-type]
-                                    units=units, names={"time": time_channel})
+                                    units=units, names={"time": time_channel}, owned=True)
+        self.uses = Counter(_label(c) for c in _schema_channels(schema))
         self.time = self.check.time(log.arrays[time_channel])
         self.segments: dict[str, SegmentArrays] = {}
         self.joints: dict[str, JointArrays] = {}
@@ -290,7 +300,14 @@ class _Found:
         self.check.names[key] = name
         if raw is not None and quantity is not None:
             check_recorded_unit(self.log, _columns(self.log, channel, components), quantity, self.schema)
-        return raw
+        return None if raw is None else self.own(raw, name)
+
+    def own(self, raw: np.ndarray, name: str) -> np.ndarray:
+        """A log's array for the check, which converts it in place (the check owns what the
+        readers read for it): a copy if another role maps the same channel (two roles on
+        one body) or it is read-only."""
+        raw = np.asarray(raw)
+        return np.array(raw) if self.uses[name] > 1 or not raw.flags.writeable else raw
 
     def segment(self, role: str) -> None:
         log, schema, key = self.log, self.schema, f"segments.{role}"

@@ -61,12 +61,17 @@ class LogData:
     attrs : mapping of str -> dict
         Attributes by group or dataset path; ``""`` is the root (``schema``,
         ``engine``, ...). In CSV they come from leading ``# path: value`` lines.
+    vectors : mapping of str -> (tuple of str, ndarray)
+        CSV: a vector channel whose columns ``<path>.x``, ``<path>.y``, ... the reader
+        stores side by side as one (N, k) array: path -> (the suffixes in column order,
+        the array); the columns in ``arrays`` are views of it.
     """
 
     file: str
     format: str
     arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
     attrs: Mapping[str, dict[str, Any]] = field(default_factory=dict)
+    vectors: Mapping[str, tuple[tuple[str, ...], np.ndarray]] = field(default_factory=dict)
     closer: Callable[[], None] | None = field(default=None, repr=False, compare=False)
 
     def close(self) -> None:
@@ -171,7 +176,9 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
     if path.is_dir():
         return _read_dir(path, name)
     reader = file_reader(path, name)
-    if reader is not None and reader.read_path is not None:
+    if reader is None:  # the fallback's (CSV's, which also reads a gzipped file) unless the suffix claims one
+        reader = _fallback(path.suffix.lower(), name)
+    if reader.read_path is not None:
         return reader.read_path(path, name)
     return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
 

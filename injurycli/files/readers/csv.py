@@ -1,4 +1,4 @@
-"""CSV logs (docs/model.md §7): one header row, one row per sample, parsed with the stdlib csv module.
+"""CSV logs (docs/model.md §7): one header row, one row per sample.
 
 A vector channel is the columns ``<path>.x``, ``<path>.y``, ``<path>.z`` (and
 ``.w`` for quaternions). Optional lines before the header of the form
@@ -11,16 +11,31 @@ that the header row uses most (with ``;`` or tab, a decimal comma ``9,81`` is re
 ``9.81``), and a row of units right under the header (no cell a number: ``s;g;g;g`` or
 ``[s]``) is kept as each column's ``unit`` attribute, which the schema's units are then
 checked against.
+
+How it is read (docs/extending.md, "CSV"): the samples are cut into blocks of whole lines
+of about :data:`BLOCK` bytes, counted once, and each block is parsed by numpy's C reader
+straight into one float64 array per channel (a vector channel's columns side by side, an
+(N, k) array the scoring takes as it is), so that reading holds the channels and a block
+or two, whatever a cell's length, in time linear in rows and columns. A large file's
+blocks are parsed by as many processes as there are cores, into shared memory. Only a
+block with an error is read again, line by line, to name the first bad row or cell. The
+same blocks stream a log too long for memory (:class:`CsvSource`).
 """
 
 from __future__ import annotations
 
 import csv
+import gzip
 import io
+import mmap
+import os
+import threading
 import warnings
+import zlib
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO, Iterator
+from typing import Any, BinaryIO, Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -30,6 +45,14 @@ from injurycli.files.yamlio import load_yaml
 
 DELIMITERS = (",", ";", "\t")
 """The delimiters a CSV log may use; the header row's most frequent wins (ties: comma)."""
+BLOCK = 1 << 20
+"""Bytes of samples parsed at a time (1 MiB)."""
+PARALLEL_BYTES = 16 << 20
+"""Samples of at least this many bytes are parsed by several processes (where there are
+cores, ``os.fork`` and no other thread)."""
+GZIP_SIGNATURE = b"\x1f\x8b"
+VECTOR_SUFFIXES = ("x", "y", "z", "w")
+_GZIP_ERRORS = (EOFError, OSError, zlib.error)
 
 
 def read_csv_bytes(data: bytes, name: str) -> LogData:
@@ -43,56 +66,445 @@ def read_csv_bytes(data: bytes, name: str) -> LogData:
     """
     if b"\x00" in data[:4096]:
         raise LogError("not an HDF5 or CSV file (binary content)", file=name)
-    return _read(io.BytesIO(data), name, rows=data.count(b"\n") + 1)
+    return CsvSource(io.BytesIO(data), name).log()
 
 
 def read_csv_path(path: Path, name: str) -> LogData:
-    """Read a CSV log file a block at a time, never holding its text whole (a gzipped one
-    is decompressed in memory first)."""
-    with path.open("rb") as fh:
+    """Read a CSV log file (or a gzipped one) a block at a time, never holding its text whole."""
+    source = open_csv_source(path, name)
+    if source is None:  # gzipped content of another format
+        from injurycli.files.readers import read_bytes
+        return read_bytes(path.read_bytes(), name)
+    with source:
+        return source.log()
+
+
+def open_csv_source(path: Path, name: str) -> CsvSource | None:
+    """A CSV log file (``.csv`` or gzipped) as a :class:`CsvSource`; None for gzipped
+    content that is not CSV text (read whole by its own reader).
+
+    Raises
+    ------
+    LogError
+        Binary content, a bad header, a corrupt gzip stream.
+    """
+    fh: BinaryIO = path.open("rb")
+    try:
         head = fh.read(4096)
         if head[:2] == GZIP_SIGNATURE:
-            from injurycli.files.readers import read_bytes
-            return read_bytes(path.read_bytes(), name)
-        if b"\x00" in head:
+            fh.close()
+            fh = _Gunzip(path, name)
+            head = fh.read(4096)
+            if not head or b"\x00" in head or _claimed(head):
+                fh.close()
+                return None
+        elif b"\x00" in head:
             raise LogError("not an HDF5 or CSV file (binary content)", file=name)
         fh.seek(0)
-        rows = sum(block.count(b"\n") for block in iter(lambda: fh.read(BLOCK), b"")) + 1
-        fh.seek(0)
-        return _read(fh, name, rows=rows)
+        return CsvSource(fh, name, close=fh.close)
+    except BaseException:
+        fh.close()
+        raise
 
 
-BLOCK = 1 << 20
-"""Bytes of samples parsed at a time (1 MiB): reading holds the float table and one block."""
-GZIP_SIGNATURE = b"\x1f\x8b"
+def _claimed(head: bytes) -> bool:
+    """Whether a reader that sniffs (HDF5, ISO-MME) recognises this start of a content."""
+    from injurycli.files.readers import readers
+
+    return any(r.sniff is not None and r.sniff(io.BytesIO(head), len(head)) for r in readers())
 
 
-def _read(fh: BinaryIO, name: str, *, rows: int) -> LogData:
-    """A log from a binary stream at its start; ``rows`` is at least its number of lines.
+class _Gunzip(gzip.GzipFile):
+    """A gzipped file whose corruption is a LogError naming it."""
 
-    The samples are parsed by numpy's C reader a block of lines at a time into one float
-    table allocated once, so that reading holds about the table and one block, with no
-    limit on a cell's length, in time linear in rows and columns. Only a block with an
-    error is read again, line by line, to name the first bad row or cell.
+    def __init__(self, path: Path, name: str) -> None:
+        super().__init__(path, "rb")
+        self._log_name = name
+
+    def read(self, size: int = -1) -> bytes:
+        try:
+            return super().read(size)
+        except _GZIP_ERRORS as exc:
+            raise LogError(f"truncated or corrupt gzip file ({exc})", file=self._log_name) from None
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """A block of whole lines of samples: where it starts, its length in bytes, its lines
+    (at least its samples: a blank line is none)."""
+
+    offset: int
+    length: int
+    lines: int
+
+
+@dataclass(frozen=True)
+class _Group:
+    """Header columns ``[start, stop)`` stored as one (N, stop - start) array: a vector
+    channel's ``<stem>.x``, ``.y``, ... side by side, or one column alone (``stem`` None)."""
+
+    start: int
+    stop: int
+    stem: str | None
+
+
+class CsvSource:
+    """A CSV log read a block of samples at a time.
+
+    The header, comment lines and units row are read when it is made, and the samples'
+    blocks are cut and their lines counted (one pass over the text). :meth:`log` parses
+    the whole log; :meth:`blocks` streams it in blocks of a given number of samples,
+    holding O(that) memory; :meth:`layout` counts the samples exactly (one more pass).
+
+    Parameters
+    ----------
+    fh : seekable binary file
+        The log's bytes (a file, a :class:`gzip.GzipFile`, a :class:`io.BytesIO`), at 0.
+    name : str
+        The file, for messages.
+    close : callable, optional
+        Called by :meth:`close`.
+
+    Raises
+    ------
+    LogError
+        No header, fewer than two columns, a duplicate column, no samples.
     """
-    if fh.read(3) != b"\xef\xbb\xbf":
-        fh.seek(0)
-    attrs: dict[str, dict] = {"": {}}
-    header_line = _header(fh, name, attrs)
-    delimiter = max(DELIMITERS, key=header_line.count)
-    header = [h.strip() for h in _cells(header_line, delimiter, name, "the header row")]
-    if len(header) < 2:
-        raise LogError("not an HDF5 or CSV log (the first row has no comma-, semicolon- or tab-separated "
-                       "columns)", file=name)
-    dupes = sorted(h for h, k in Counter(header).items() if k > 1)
-    if dupes:
-        raise LogError("column appears more than once in the header", file=name, key=dupes[0])
-    first = _unit_row(fh, header, delimiter, name, attrs)
-    table = _parse(_blocks(fh, first), delimiter, header, name, rows)
-    log = LogData(file=name, format="csv", attrs=attrs)
-    for j, column in enumerate(header):
-        log.arrays[column] = table[:, j]
-    return log
+
+    format = "csv"
+
+    def __init__(self, fh: BinaryIO, name: str, *, close: Callable[[], None] | None = None) -> None:
+        self.file, self._fh, self._closer = name, fh, close
+        self.attrs: dict[str, dict[str, Any]] = {"": {}}
+        if fh.read(3) != b"\xef\xbb\xbf":
+            fh.seek(0)
+        header_line = _header(fh, name, self.attrs)
+        self.delimiter = max(DELIMITERS, key=header_line.count)
+        self.header = [h.strip() for h in _cells(header_line, self.delimiter, name, "the header row")]
+        if len(self.header) < 2:
+            raise LogError("not an HDF5 or CSV log (the first row has no comma-, semicolon- or tab-separated "
+                           "columns)", file=name)
+        dupes = sorted(h for h, k in Counter(self.header).items() if k > 1)
+        if dupes:
+            raise LogError("column appears more than once in the header", file=name, key=dupes[0])
+        self._index = {column: j for j, column in enumerate(self.header)}
+        self._pieces = _count(fh, _unit_row(fh, self.header, self.delimiter, name, self.attrs))
+        if not self._pieces:
+            raise LogError("no samples (a header but no rows)", file=name)
+        self._rows: int | None = None
+
+    def names(self) -> list[str]:
+        """Every column, in header order."""
+        return list(self.header)
+
+    def layout(self, name: str) -> tuple[np.dtype, tuple[int, ...]] | None:
+        """A column's dtype (float64) and shape ``(N,)``, or None if the log has no such column."""
+        if name not in self._index:
+            return None
+        if self._rows is None:
+            self._rows = sum(_samples(self._bytes(p)) for p in self._pieces)
+            if self._rows == 0:
+                raise LogError("no samples (a header but no rows)", file=self.file)
+        return np.dtype(float), (self._rows,)
+
+    def blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
+        """The named columns, ``rows`` samples at a time from sample 0 (the last block fewer).
+
+        Raises
+        ------
+        LogError
+            The first bad row or cell of the log, when the block holding it is parsed.
+        """
+        columns = [(n, self._index[n]) for n in names]
+        for table in _rechunk(self._tables(), max(1, rows)):
+            yield {n: table[:, j] for n, j in columns}
+        if not self._rows:
+            self._rows = self._seen
+
+    def log(self) -> LogData:
+        """The whole log, each vector channel one (N, k) array (:attr:`LogData.vectors`).
+
+        Raises
+        ------
+        LogError
+            The first bad row or cell.
+        """
+        groups, workers = _groups(self.header), self._workers()
+        lines = sum(p.lines for p in self._pieces)
+        arrays = [_empty((lines, g.stop - g.start), workers > 1) for g in groups]
+        counts, bad = self._parse_all(list(zip(groups, arrays)), workers)
+        if bad is not None:
+            self._raise(bad, before=sum(counts[:bad]))
+        n = _compact(self._pieces, counts, arrays)
+        if n == 0:
+            raise LogError("no samples (a header but no rows)", file=self.file)
+        arrays = [a[:n] for a in arrays]
+        log = LogData(file=self.file, format="csv", attrs=self.attrs)
+        for group, array in zip(groups, arrays):
+            for j in range(group.start, group.stop):
+                log.arrays[self.header[j]] = array[:, j - group.start]
+            if group.stem is not None:
+                suffixes = tuple(self.header[j].rpartition(".")[2] for j in range(group.start, group.stop))
+                log.vectors[group.stem] = (suffixes, array)
+        return log
+
+    def close(self) -> None:
+        if self._closer is not None:
+            self._closer()
+            self._closer = None
+
+    def __enter__(self) -> "CsvSource":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # Parsing -----------------------------------------------------------------------------
+
+    def _bytes(self, piece: _Piece) -> bytes:
+        fileno = getattr(self._fh, "fileno", None)
+        if isinstance(self._fh, io.BufferedReader) and fileno is not None:
+            return os.pread(fileno(), piece.length, piece.offset)
+        self._fh.seek(piece.offset)
+        return self._fh.read(piece.length)
+
+    def _table(self, piece: _Piece) -> np.ndarray | None:
+        """A block's samples as a (samples, width) float array, or None if it has an error."""
+        return _parse(self._bytes(piece), self.delimiter, len(self.header), piece.lines)
+
+    def _tables(self) -> Iterator[np.ndarray]:
+        self._seen = 0
+        for k, piece in enumerate(self._pieces):
+            table = self._table(piece)
+            if table is None:
+                self._raise(k, before=self._seen)
+            self._seen += table.shape[0]
+            yield table
+
+    def _raise(self, k: int, *, before: int) -> None:
+        """The error of block ``k``, after ``before`` samples."""
+        _diagnose(self._bytes(self._pieces[k]), self.delimiter, self.header, self.file, before=before,
+                  last=k == len(self._pieces) - 1)
+
+    def _workers(self) -> int:
+        """How many processes parse the log (1: this one alone)."""
+        size = sum(p.length for p in self._pieces)
+        if (size < PARALLEL_BYTES or not hasattr(os, "fork") or isinstance(self._fh, gzip.GzipFile)
+                or threading.active_count() > 1):
+            return 1
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        return max(1, min(cores, len(self._pieces) // 4))
+
+    def _parse_range(self, first: int, stop: int, out: list[tuple[_Group, np.ndarray]]
+                     ) -> tuple[list[int], int | None]:
+        """Parse blocks ``[first, stop)`` into ``out``, each at the row its lines start on;
+        each block's samples, up to the first bad block, and that block's index (or None)."""
+        row = sum(p.lines for p in self._pieces[:first])
+        counts: list[int] = []
+        for k in range(first, stop):
+            table = self._table(self._pieces[k])
+            if table is None:
+                return counts, k
+            m = table.shape[0]
+            for group, array in out:
+                array[row:row + m] = table[:, group.start:group.stop]
+            counts.append(m)
+            row += self._pieces[k].lines
+        return counts, None
+
+    def _parse_all(self, out: list[tuple[_Group, np.ndarray]], workers: int) -> tuple[list[int], int | None]:
+        """Parse every block into ``out`` (by ``workers`` processes, this one and forked ones:
+        then ``out`` is in shared memory), as :meth:`_parse_range` does all of them."""
+        cuts = _split(self._pieces, workers)
+        ranges = list(zip(cuts[1:-1], cuts[2:]))
+        children = [_fork(lambda a=a, b=b: self._parse_range(a, b, out)) for a, b in ranges]
+        try:
+            counts, bad = self._parse_range(cuts[0], cuts[1], out)
+        except BaseException:
+            for child in children:
+                child.kill()
+            raise
+        for child, (a, b) in zip(children, ranges):
+            if bad is not None:  # an error before the worker's blocks: its work is not needed
+                child.kill()
+                continue
+            result = child.result()
+            theirs, bad = result if result is not None else self._parse_range(a, b, out)  # it died: here
+            counts += theirs
+        return counts, bad
+
+
+def _split(pieces: list[_Piece], parts: int) -> list[int]:
+    """Block indices cutting ``pieces`` into ``parts`` runs of about equal bytes."""
+    total = sum(p.length for p in pieces) or 1
+    cuts, done = [0], 0
+    for k, piece in enumerate(pieces):
+        done += piece.length
+        if len(cuts) < parts and done >= total * len(cuts) / parts:
+            cuts.append(k + 1)
+    return cuts + [len(pieces)] if cuts[-1] != len(pieces) else cuts
+
+
+class _Child:
+    """A forked worker: its result (block counts and a bad block) comes back through a pipe."""
+
+    def __init__(self, pid: int, fd: int) -> None:
+        self.pid, self.fd = pid, fd
+
+    def result(self) -> tuple[list[int], int | None] | None:
+        """What the worker returned, or None if it did not finish."""
+        with os.fdopen(self.fd, "rb") as pipe:
+            message = pipe.read()
+        _, status = os.waitpid(self.pid, 0)
+        if status != 0 or not message:
+            return None
+        counts, _, bad = message.decode().partition("|")
+        return [int(c) for c in counts.split()], None if bad == "-" else int(bad)
+
+    def kill(self) -> None:
+        import signal
+
+        try:
+            os.kill(self.pid, signal.SIGKILL)
+        except ProcessLookupError:  # pragma: no cover - already gone
+            pass
+        os.close(self.fd)
+        os.waitpid(self.pid, 0)
+
+
+def _fork(work: Callable[[], tuple[list[int], int | None]]) -> _Child:
+    """Run ``work`` in a forked process (sharing this one's memory copy-on-write; the
+    arrays it fills are shared mappings) and return a handle to its result."""
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the worker process (its outcome is tested through the parent)
+        code = 1
+        try:
+            os.close(read_fd)
+            counts, bad = work()
+            message = " ".join(map(str, counts)) + "|" + ("-" if bad is None else str(bad))
+            with os.fdopen(write_fd, "wb") as pipe:
+                pipe.write(message.encode())
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(write_fd)
+    return _Child(pid, read_fd)
+
+
+def _empty(shape: tuple[int, int], shared: bool) -> np.ndarray:
+    """An uninitialised float64 array, in memory shared with forked workers if ``shared``."""
+    if not shared:
+        return np.empty(shape)
+    buffer = mmap.mmap(-1, max(1, shape[0] * shape[1] * 8))
+    return np.frombuffer(buffer, dtype=float, count=shape[0] * shape[1]).reshape(shape)
+
+
+def _groups(header: list[str]) -> list[_Group]:
+    """The header's columns as runs: ``<stem>.x``, ``<stem>.y``, ... side by side (each
+    suffix once) make one vector channel, any other column stands alone.
+
+    Examples
+    --------
+    >>> [(g.start, g.stop, g.stem) for g in _groups(["time", "a.x", "a.y", "a.z", "b.x", "c"])]
+    [(0, 1, None), (1, 4, 'a'), (4, 5, None), (5, 6, None)]
+    """
+    out: list[_Group] = []
+    j = 0
+    while j < len(header):
+        stem, dot, suffix = header[j].rpartition(".")
+        stop = j + 1
+        if dot and stem and suffix in VECTOR_SUFFIXES:
+            seen = {suffix}
+            while stop < len(header):
+                s, d, x = header[stop].rpartition(".")
+                if not (d and s == stem and x in VECTOR_SUFFIXES and x not in seen):
+                    break
+                seen.add(x)
+                stop += 1
+        out.append(_Group(j, stop, stem if stop - j > 1 else None))
+        j = stop
+    return out
+
+
+def _count(fh: BinaryIO, start: int) -> list[_Piece]:
+    """Cut the samples from byte ``start`` into blocks of whole lines, counting each one's lines."""
+    fh.seek(start)
+    pieces, offset, rest = [], start, b""
+    while True:
+        chunk = fh.read(BLOCK)
+        rest += chunk
+        cut = len(rest) if not chunk else rest.rfind(b"\n") + 1
+        if cut > 0:
+            block, rest = rest[:cut], rest[cut:]
+            lines = int(np.count_nonzero(np.frombuffer(block, np.uint8) == 10)) + (not block.endswith(b"\n"))
+            pieces.append(_Piece(offset, len(block), lines))
+            offset += len(block)
+        if not chunk:
+            return pieces
+
+
+def _samples(block: bytes) -> int:
+    """How many sample lines a block of whole lines holds: lines not empty (a ``\\r``
+    before the ``\\n`` is part of the line break)."""
+    if b"\n\n" in block or b"\n\r\n" in block or block.startswith((b"\n", b"\r\n")) or block.endswith(b"\r"):
+        return sum(1 for line in block.split(b"\n") if line not in (b"", b"\r"))
+    return block.count(b"\n") + (not block.endswith(b"\n"))
+
+
+def _compact(pieces: list[_Piece], counts: list[int], arrays: list[np.ndarray]) -> int:
+    """Move each block's rows, parsed at the row its lines start on, up to follow the
+    previous block's samples (blank lines are none); the number of samples."""
+    line = row = 0
+    for piece, m in zip(pieces, counts):
+        if row != line:
+            for array in arrays:
+                array[row:row + m] = array[line:line + m]
+        row, line = row + m, line + piece.lines
+    return row
+
+
+def _parse(block: bytes, delimiter: str, width: int, lines: int) -> np.ndarray | None:
+    """A block's (samples, width) floats, or None if any line is not ``width`` numbers
+    (``lines`` of them, some perhaps blank)."""
+    if delimiter != ",":
+        block = block.replace(b",", b".")  # a decimal comma
+    if block.count(b"\r") != block.count(b"\r\n"):
+        return None  # a lone carriage return: a line break numpy would see and this reader not
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": blank lines
+            table = np.loadtxt(io.StringIO(block.decode("utf-8")), delimiter=delimiter, dtype=float, ndmin=2,
+                               comments=None, quotechar='"' if b'"' in block else None)
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if table.size == 0:
+        table = np.empty((0, width))
+    if table.shape[1] != width or table.shape[0] != lines and table.shape[0] != _samples(block):
+        return None  # a quoted line break: each half has a stray quote
+    return table
+
+
+def _rechunk(tables: Iterator[np.ndarray], rows: int) -> Iterator[np.ndarray]:
+    """The rows of consecutive tables, ``rows`` at a time (the last fewer).
+
+    Examples
+    --------
+    >>> [t[:, 0].tolist() for t in _rechunk(iter([np.arange(3.0)[:, None], np.arange(3.0, 5)[:, None]]), 2)]
+    [[0.0, 1.0], [2.0, 3.0], [4.0]]
+    """
+    pending: list[np.ndarray] = []
+    have = 0
+    for table in tables:
+        pending.append(table)
+        have += table.shape[0]
+        while have >= rows:
+            whole = pending[0] if len(pending) == 1 else np.concatenate(pending)
+            yield whole[:rows]
+            rest = whole[rows:]
+            pending, have = ([rest] if rest.shape[0] else []), rest.shape[0]
+    if have:
+        yield pending[0] if len(pending) == 1 else np.concatenate(pending)
 
 
 def _text(line: bytes, name: str) -> str:
@@ -113,61 +525,22 @@ def _header(fh: BinaryIO, name: str, attrs: dict[str, dict]) -> str:
     raise LogError("empty file (no header row)", file=name)
 
 
-def _unit_row(fh: BinaryIO, header: list[str], delimiter: str, name: str, attrs: dict[str, dict]) -> bytes:
+def _unit_row(fh: BinaryIO, header: list[str], delimiter: str, name: str, attrs: dict[str, dict]) -> int:
     """Read a row of units right under the header (no cell a number) into ``attrs``; the
-    line read that is a sample's, else b"" (blank lines are skipped)."""
-    for raw in iter(fh.readline, b""):
+    offset where the samples start (blank lines are skipped)."""
+    while True:
+        start = fh.tell()
+        raw = fh.readline()
+        if not raw:
+            return start
         if not raw.strip():
             continue
         cells = _cells(_text(raw, name), delimiter, name, "the row under the header")
         if len(cells) == len(header) and not any(map(_is_number, cells)):
             for column, unit in zip(header, cells):
                 attrs.setdefault(column, {})["unit"] = unit.strip().strip("[]()").strip()
-            return b""
-        return raw
-    return b""
-
-
-def _blocks(fh: BinaryIO, first: bytes) -> Iterator[bytes]:
-    """Whole lines, about :data:`BLOCK` bytes at a time, starting with ``first``."""
-    rest = first
-    while True:
-        block = fh.read(BLOCK)
-        if not block:
-            if rest:
-                yield rest
-            return
-        rest += block
-        cut = rest.rfind(b"\n")
-        if cut >= 0:
-            yield rest[:cut + 1]
-            rest = rest[cut + 1:]
-
-
-def _parse(blocks: Iterator[bytes], delimiter: str, header: list[str], name: str, rows: int) -> np.ndarray:
-    """The samples as an (N, width) float array, or the first problem as a LogError."""
-    width = len(header)
-    table = np.empty((rows, width))
-    n = 0
-    upcoming = next(blocks, None)
-    while upcoming is not None:
-        block, upcoming = upcoming, next(blocks, None)
-        if delimiter != ",":
-            block = block.replace(b",", b".")  # a decimal comma
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)  # "input contained no data": blank lines
-                part = np.loadtxt(io.StringIO(block.decode("utf-8")), delimiter=delimiter, dtype=float,
-                                  ndmin=2, comments=None, quotechar='"')
-        except (ValueError, UnicodeDecodeError):
-            part = None
-        if part is None or (part.size and part.shape[1] != width):
-            _diagnose(block, delimiter, header, name, before=n, last=upcoming is None)
-        table[n:n + part.shape[0]] = part
-        n += part.shape[0]
-    if n == 0:
-        raise LogError("no samples (a header but no rows)", file=name)
-    return table[:n]
+            return fh.tell()
+        return start
 
 
 def _cells(line: str, delimiter: str, name: str, what: str) -> list[str]:
