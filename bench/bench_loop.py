@@ -64,15 +64,17 @@ def monitor_feed(batch: int | None, steps: int, seed: int = 0) -> tuple[Monitor,
     """A monitor of the full character and a function feeding it the next step."""
     shape = () if batch is None else (batch,)
     log = random_log(np.random.default_rng(seed), steps, shape)
+    if batch is not None:  # each step's (B, k) arrays contiguous, as a vector environment gives them
+        log = {g: {r: {k: np.ascontiguousarray(np.moveaxis(v, 1, 0)) for k, v in ch.items()}
+                   for r, ch in group.items()} for g, group in log.items()}
     segs, joints = constants()
     m = Monitor(segs, joints, batch=batch)
     index = {"i": 0}
 
     def feed() -> None:
         i = index["i"]
-        at = (slice(None), i) if batch is not None else i
-        m.update(i / RATE, {r: {k: v[at] for k, v in ch.items()} for r, ch in log["segments"].items()},
-                 {r: {k: v[at] for k, v in ch.items()} for r, ch in log["joints"].items()})
+        m.update(i / RATE, {r: {k: v[i] for k, v in ch.items()} for r, ch in log["segments"].items()},
+                 {r: {k: v[i] for k, v in ch.items()} for r, ch in log["joints"].items()})
         index["i"] = i + 1
 
     return m, feed

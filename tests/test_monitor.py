@@ -188,3 +188,85 @@ def test_bad_input_is_one_clear_error():
 def test_filtered_criteria_are_refused_online():
     with pytest.raises(InjuryError, match="criteria.D_C.filter: CFC filtering cannot be applied online"):
         Monitor({"chest": {}}, criteria={"D_C": {"filter": 180}})
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]),
+       rate=st.sampled_from([1e4, 3300.0, 2000.0, 1234.5]), n=st.integers(2, 160),
+       uneven_from=st.one_of(st.none(), st.integers(1, 150)))
+def test_uniform_steps_take_the_fast_path_and_still_equal_the_offline_scorer(seed, hic, rate, n, uneven_from):
+    # Uniform steps: windows of whole steps (10 kHz; 10 ms at 3.3 kHz) and of steps and a
+    # fraction (3 ms at 3.3 kHz); then, from ``uneven_from`` on, jittered steps.
+    from injurycli.core.online import UniformWindows
+
+    rng = np.random.default_rng(seed)
+    dt = np.full(n, 1.0 / rate)
+    if uneven_from is not None:
+        dt[uneven_from:] *= rng.uniform(0.5, 1.5, size=max(0, n - uneven_from))
+    t = 2.0 + np.concatenate([[0.0], np.cumsum(dt[1:])])
+    log = random_log(rng, n)
+    segs, joints = constants()
+    m = Monitor(segs, joints, hic=hic)
+    for i in range(n):
+        m.update(t[i], *sliced(log, i))
+        if i >= 1 and (i % 11 == 0 or i == n - 1):
+            assert_same(m.report(), offline(t[:i + 1], sliced_log(log, slice(0, i + 1)), hic))
+    if uneven_from is None or uneven_from >= n - 1:
+        assert isinstance(m._windows, UniformWindows)  # the fast path held throughout
+
+
+@settings(max_examples=6, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**32 - 1), other_rate=st.sampled_from([3300.0, 2000.0]))
+def test_a_uniform_batch_with_restarts_equals_its_characters_scored_alone(seed, other_rate):
+    # Character 1 starts over mid-way, stepping at its own (uniform) rate.
+    rng = np.random.default_rng(seed)
+    b, n, restart_at = 3, 150, 60
+    t = np.tile(np.arange(n) / 3300.0, (b, 1))
+    t[1, restart_at:] = np.arange(n - restart_at) / other_rate
+    log = random_log(rng, n, (b,))
+    segs, joints = constants()
+    m = Monitor(segs, joints, batch=b)
+    for i in range(n):
+        if i == restart_at:
+            m.reset(np.array([False, True, False]))
+        m.update(t[:, i], *sliced(log, (slice(None), i)))
+    for k in range(b):
+        lo = restart_at if k == 1 else 0
+        assert_same(m.report(k), offline(t[k, lo:], sliced_log(log, (k, slice(lo, n))), "standard"))
+
+
+def pelvis_over_chest(ch):
+    """|a_pelvis| + 0.5 |a_chest z| in g: a measure from outside the package, of no family."""
+    p, c = ch.segments["pelvis"].acceleration, ch.segments["chest"].acceleration
+    return (np.sqrt((p ** 2).sum(axis=1)) + 0.5 * np.abs(c[:, 2])) / G
+
+
+def test_options_and_an_outside_measure_equal_the_offline_scorer():
+    # Kinematic accelerations, xyzw quaternions, the neck's axis given in the world, one
+    # registered measure (computed by its own signal on the monitor's buffers).
+    from injurycli.core import catalogue
+    from injurycli.core.catalogue import Defaults, Measure, Needs
+
+    outside = Measure("D_XO", region="torso", unit="g", signal=pelvis_over_chest,
+                      needs=Needs(acceleration=("pelvis", "chest")), criteria=Defaults(window=0.004, iarv=50.0))
+    catalogue.register(outside)
+    try:
+        rng = np.random.default_rng(7)
+        n = 120
+        t = np.arange(n) / 3300.0
+        log = random_log(rng, n)
+        axis = rng.normal(size=(n, 3)) * 3.0
+        log["joints"]["neck"]["axis_world"] = axis
+        options = dict(acceleration="kinematic", quaternion="xyzw", gravity=(0.0, -9.8, 0.0))
+        segs, joints = constants()
+        m = Monitor(segs, joints, **options)
+        for i in range(n):
+            m.update(float(t[i]), *sliced(log, i))
+        s, j = sliced(log, slice(None))
+        ref = score_arrays(t, {r: {**segs[r], **s[r]} for r in s}, {r: {**joints[r], **j[r]} for r in j},
+                           **options)
+        assert ref.measures["D_XO"].available and ref.measures["D_NC"].available
+        assert_same(m.report(), ref)
+    finally:
+        catalogue.unregister("D_XO")

@@ -23,6 +23,57 @@ from injurycli.core.rotation import rotate, row_norm
 from injurycli.core.units import STANDARD_GRAVITY
 
 
+def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (..., 3) arrays, (...)."""
+    return np.einsum("...j,...j->...", a, b)
+
+
+# The signals' arithmetic on rows with any leading axes: one measure's (N, 3) inputs,
+# or several roles' stacked (K, N, 3) (the online monitor, :mod:`injurycli.core.stacked`).
+
+def resultant_of(a: np.ndarray) -> np.ndarray:
+    """|a| in g of proper accelerations (..., 3) m/s²."""
+    return row_norm(a) / STANDARD_GRAVITY
+
+
+def joint_load_of(on_parent: np.ndarray, on_child: np.ndarray) -> np.ndarray:
+    """|F_parent| + |F_child| in kN of forces (..., 3) N."""
+    return (row_norm(on_parent) + row_norm(on_child)) / 1e3
+
+
+def axial_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """m |a . u| in kN: mass kg (broadcast against (...)), accelerations and axes (..., 3)."""
+    return mass * np.abs(row_dot(a, u)) / 1e3
+
+
+def planar_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """m |a - (a . u) u| in kN, as :func:`axial_of`."""
+    along = row_dot(a, u)[..., None] * u
+    return mass * row_norm(a - along) / 1e3
+
+
+def neck_of(on_parent: np.ndarray, on_child: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F_head . y_N, F_chest . y_N) in kN from the neck's forces (..., 3) N and axis y_N (..., 3)."""
+    return row_dot(on_child, y) / 1e3, row_dot(on_parent, y) / 1e3
+
+
+def compression_of(on_head: np.ndarray, on_chest: np.ndarray) -> np.ndarray:
+    """max(F_head . y_N, 0) - min(F_chest . y_N, 0) in kN (eq. 4)."""
+    return np.maximum(on_head, 0.0) - np.minimum(on_chest, 0.0)
+
+
+def tension_of(on_head: np.ndarray, on_chest: np.ndarray) -> np.ndarray:
+    """max(F_chest . y_N, 0) - min(F_head . y_N, 0) in kN (eq. 5)."""
+    return np.maximum(on_chest, 0.0) - np.minimum(on_head, 0.0)
+
+
+def _family(signal: Signal, kind: str, role: str) -> Signal:
+    """Mark ``signal`` as the ``kind`` of signal of ``role``, which
+    :mod:`injurycli.core.stacked` computes for every role of that kind at once."""
+    signal.family = (kind, role)  # type: ignore[attr-defined]
+    return signal
+
+
 def _once(ch: Character, key: tuple[str, str], compute: Callable[[], Any]) -> Any:
     """``compute()`` once per character: paired measures read the same intermediate."""
     if key not in ch.shared:
@@ -33,9 +84,9 @@ def _once(ch: Character, key: tuple[str, str], compute: Callable[[], Any]) -> An
 def resultant_g(role: str) -> Signal:
     """|a_role| in g (eqs. 3, 6, 7, 13): the resultant proper acceleration of a segment."""
     def signal(ch: Character) -> np.ndarray:
-        return row_norm(ch.segments[role].acceleration) / STANDARD_GRAVITY
+        return resultant_of(ch.segments[role].acceleration)
     signal.__name__ = f"resultant_g[{role}]"
-    return signal
+    return _family(signal, "resultant_g", role)
 
 
 def neck_axis(ch: Character) -> np.ndarray:
@@ -53,10 +104,7 @@ def _neck_projections(ch: Character) -> tuple[np.ndarray, np.ndarray]:
 
 def _project_neck(ch: Character) -> tuple[np.ndarray, np.ndarray]:
     joint = ch.joints["neck"]
-    y = neck_axis(ch)
-    on_head = np.einsum("ij,ij->i", joint.force_on_child, y) / 1e3
-    on_chest = np.einsum("ij,ij->i", joint.force_on_parent, y) / 1e3
-    return on_head, on_chest
+    return neck_of(joint.force_on_parent, joint.force_on_child, neck_axis(ch))
 
 
 def neck_compression(ch: Character) -> np.ndarray:
@@ -67,23 +115,25 @@ def neck_compression(ch: Character) -> np.ndarray:
     forces are equal and opposite is counted twice, as the paper's IARVs were
     applied (docs/model.md §4).
     """
-    on_head, on_chest = _neck_projections(ch)
-    return np.maximum(on_head, 0.0) - np.minimum(on_chest, 0.0)
+    return compression_of(*_neck_projections(ch))
 
 
 def neck_tension(ch: Character) -> np.ndarray:
     """max(F_chest . y_N, 0) - min(F_head . y_N, 0) in kN (eq. 5)."""
-    on_head, on_chest = _neck_projections(ch)
-    return np.maximum(on_chest, 0.0) - np.minimum(on_head, 0.0)
+    return tension_of(*_neck_projections(ch))
+
+
+_family(neck_compression, "neck_compression", "neck")
+_family(neck_tension, "neck_tension", "neck")
 
 
 def joint_load(role: str) -> Signal:
     """|F_parent| + |F_child| at a joint, kN (eqs. 8, 12; the load counts twice)."""
     def signal(ch: Character) -> np.ndarray:
         joint = ch.joints[role]
-        return (row_norm(joint.force_on_parent) + row_norm(joint.force_on_child)) / 1e3
+        return joint_load_of(joint.force_on_parent, joint.force_on_child)
     signal.__name__ = f"joint_load[{role}]"
-    return signal
+    return _family(signal, "joint_load", role)
 
 
 def _bone(ch: Character, role: str) -> tuple[float, np.ndarray, np.ndarray]:
@@ -97,20 +147,17 @@ def _bone(ch: Character, role: str) -> tuple[float, np.ndarray, np.ndarray]:
 def axial_force(role: str) -> Signal:
     """m |a_local . u| in kN (eqs. 9, 11): a bone's axial inertial force."""
     def signal(ch: Character) -> np.ndarray:
-        m, a, u = _bone(ch, role)
-        return m * np.abs(np.einsum("ij,ij->i", a, u)) / 1e3
+        return axial_of(*_bone(ch, role))
     signal.__name__ = f"axial_force[{role}]"
-    return signal
+    return _family(signal, "axial_force", role)
 
 
 def planar_force(role: str) -> Signal:
     """m |a_local - (a_local . u) u| in kN (eq. 10): a bone's inertial force across its axis."""
     def signal(ch: Character) -> np.ndarray:
-        m, a, u = _bone(ch, role)
-        along = np.einsum("ij,ij->i", a, u)[:, None] * u
-        return m * row_norm(a - along) / 1e3
+        return planar_of(*_bone(ch, role))
     signal.__name__ = f"planar_force[{role}]"
-    return signal
+    return _family(signal, "planar_force", role)
 
 
 def _bone_needs(role: str) -> Needs:

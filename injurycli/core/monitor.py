@@ -12,10 +12,17 @@ controller optimisers use it.
 The signals are the measures' own (:mod:`injurycli.core.catalogue`), and so are
 their needs and reasons, so every measure means here exactly what it means offline.
 Of the reductions, the two built in (the windowed average and the HIC) run online.
+
+Each update copies the inputs into preallocated buffers and computes every
+signal with a few stacked calls (:mod:`injurycli.core.stacked`); the running
+maxima of all measures and characters are updated together
+(:mod:`injurycli.core.online`), on the uniform-step fast path while the steps
+allow it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -30,11 +37,12 @@ from injurycli.core.criteria import Criterion, apply_overrides
 from injurycli.core.errors import InjuryError, InputArrayError
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
                                    QuaternionOrder, Segment, as_joint, as_segment)
-from injurycli.core.online import Ring, RunningHic, RunningWindows
+from injurycli.core.online import Ring, RunningHic, UniformWindows
 from injurycli.core.reasons import DISABLED, Reason
 from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode
 from injurycli.core.report import Report
 from injurycli.core.rotation import to_wxyz
+from injurycli.core.stacked import Frame, signal_order
 from injurycli.core.scoring import (build_report, check_options, empty_result, fill_result,
                                     joint_constants, known_role, one_sided_notes, one_sided_warnings,
                                     segment_constants, short_log_warning, unit_rows)
@@ -212,8 +220,13 @@ class Monitor:
                 self._reasons[c.id] = why
             else:
                 live.append(c)
+        # Signals in the order they are computed together (:func:`signal_order`).
+        order = signal_order([catalogue.get(c.id) for c in live])
+        live = [live[i] for i in order]
         self._live = live
         self._measures = [catalogue.get(c.id) for c in live]
+        self._first = character
+        self._frames: dict[int, Frame] = {}
         # The channels the live measures read: convert only those.
         self._reads = {r for m in self._measures for r in _reads(m, character)}
         self._notes = {c.id: one_sided_notes(character, m) for c, m in zip(live, self._measures)}
@@ -222,16 +235,19 @@ class Monitor:
         hic_std = [k for k, m in enumerate(self._measures) if m.reduction is HIC and self.hic == "standard"]
         windowed = [k for k in range(len(live)) if k not in hic_std]
         self._windowed = np.array(windowed, dtype=np.int64)
-        self._windows = RunningWindows(self.ring, self._windowed,
-                                       np.array([live[k].window for k in windowed]))
+        self._windows: Any = UniformWindows(self.ring, self._windowed,
+                                            np.array([live[k].window for k in windowed]))
         self._hics = [(k, RunningHic(self.ring, k, live[k].window)) for k in hic_std]
+        self._banks = [self._windows] + [h for _, h in self._hics]
         self._cols = np.array([self.ids.index(c.id) for c in live], dtype=np.int64)
         self._length = np.array([c.window for c in live])
         self._iarv = np.array([c.iarv for c in live])
-        self._fixed_hic = np.array([self._measures[k].reduction is HIC for k in windowed], dtype=bool)
+        self._is_hic = np.array([m.reduction is HIC for m in self._measures], dtype=bool)
+        self._region_of = np.array([self.regions.index(c.region) for c in live], dtype=np.int64)
         self._member = np.array([[c.region == r for c in live] for r in self.regions], dtype=bool)
         self._crossed_m = np.zeros((self.batch, len(self.ids), self._levels[0].shape[1]), dtype=bool)
-        self._crossed_r = np.zeros((self.batch, len(self.regions), self._levels[0].shape[1]), dtype=bool)
+        self._crossed_r = np.zeros((self.batch, len(self.regions), self._levels[1].shape[1]), dtype=bool)
+        self._next_levels()
         self._started = True
 
     def reset(self, mask: ArrayLike | None = None) -> None:
@@ -242,10 +258,10 @@ class Monitor:
         if m.shape != (self.batch,):
             raise InputArrayError(f"expected shape ({self.batch},), found {m.shape}", key="mask")
         self.ring.restart(m)
-        self._windows.restart(m)
-        for _, h in self._hics:
-            h.restart(m)
+        for bank in self._banks:
+            bank.restart(m)
         self._crossed_m[m] = self._crossed_r[m] = False
+        self._next_levels()
         self._cache = None
 
     # -- updates --
@@ -279,33 +295,58 @@ class Monitor:
         """
         times = self._times(t)
         n = times.shape[1]
-        character, fed = self._character(segments, joints or {}, n,
-                                         self._reads if self._started else None)
+        joints = joints or {}
         if not self._started:
+            character, fed = self._character(segments, joints, n, None)
+            self._seg_keys = {r: frozenset(ch) for r, ch in segments.items()}
+            self._joint_keys = {r: frozenset(ch) for r, ch in joints.items()}
             self._start(fed, character)
-        elif fed != self._fed:
+        elif not self._same_channels(segments, joints):
+            _, fed = self._character(segments, joints, n, self._reads)
             raise InputArrayError(f"channels differ from the first update's: expected "
                                   f"{_listing(self._fed)}, found {_listing(fed)}", key="update")
         if self._live:
-            values = np.stack([m.signal(character) for m in self._measures],
-                              axis=-1).reshape(self.batch, n, len(self._live))
+            frame = self._frames.get(n) or self._frame(n)
+            frame.fill(segments, joints)
+            values = frame.signals(self.gravity if self.kinematic else None, self.quaternion == "xyzw")
             # Inputs are checked here, through the signals they feed (a NaN or an infinity
             # in a channel reaches its signal): once per update instead of once per channel.
-            if not np.isfinite(values).all():
-                self._blame(segments, joints or {}, n)
+            if values is None or not np.isfinite(values).all():
+                self._blame(segments, joints, n)
         else:
-            values = np.zeros((self.batch, n, 1))
+            values = np.zeros((1, self.batch * n))
         self._cache = None
-        banks: list[Any] = [self._windows] + [h for _, h in self._hics]
+        ring, banks = self.ring, self._banks
         for i in range(n):
-            self.ring.reserve(min(b.oldest() for b in banks))
-            self.ring.push(times[:, i], values[:, i])
+            ring.reserve(min(b.oldest() for b in banks))
+            ring.push(times[:, i], values[:, i::n] if n > 1 else values)
             for bank in banks:
                 bank.push()
+            if self._windows.broken:  # a step off the uniform case: the general form, for good
+                self._windows = banks[0] = self._windows.general()
+                self._windows.push()
         return self._events()
+
+    def _frame(self, n: int) -> Frame:
+        """The buffers for updates of ``n`` steps (kept for the few block sizes used)."""
+        if len(self._frames) >= 4:
+            self._frames.clear()
+        self._frames[n] = Frame(self._measures, self._first, self._reads, (self.batch, n), self.single)
+        return self._frames[n]
+
+    def _same_channels(self, segments: Mapping[str, Mapping[str, Any]],
+                       joints: Mapping[str, Mapping[str, Any]]) -> bool:
+        """Whether the roles and channels are the first update's."""
+        seg, jnt = self._seg_keys, self._joint_keys
+        if segments.keys() != seg.keys() or joints.keys() != jnt.keys():
+            return False
+        return (all(ch.keys() == seg[r] for r, ch in segments.items())
+                and all(ch.keys() == jnt[r] for r, ch in joints.items()))
 
     def _times(self, t: ArrayLike) -> np.ndarray:
         """Times as (B, n)."""
+        if t.__class__ is float and math.isfinite(t):  # one step at one time: the usual case
+            return np.full((self.batch, 1), t)
         arr = np.asarray(t, dtype=float)
         if self.single:
             arr = arr.reshape(1, -1) if arr.ndim <= 1 else arr
@@ -399,13 +440,14 @@ class Monitor:
         window, short = np.full((b, m, 2), np.nan), np.zeros((b, m), dtype=bool)
         if not self._started:
             return value, peak, window, short
-        cols = self._cols[self._windowed]
+        live = self._windows.columns  # the windowed signals, in the order the windows keep them
+        cols = self._cols[live]
         if cols.size:
-            avg, t0, sh = self._windows.current()
-            w = self._length[self._windowed]
-            hic = self._fixed_hic
-            peak[:, cols] = np.where(hic, w * np.abs(avg) ** 2.5, avg) if hic.any() else avg
-            window[:, cols, 0], window[:, cols, 1], short[:, cols] = t0, t0 + w, sh
+            avg, t0, sh = self._windows.current()  # (K, B)
+            w = self._length[live][:, None]
+            hic = self._is_hic[live]  # a HIC among the windowed signals is the fixed form
+            wide = np.where(hic[:, None], w * np.abs(avg) ** 2.5, avg) if hic.any() else avg
+            peak[:, cols], window[:, cols, 0], window[:, cols, 1], short[:, cols] = wide.T, t0.T, (t0 + w).T, sh.T
         for live_k, h in self._hics:
             i = self._cols[live_k]
             peak[:, i], window[:, i, 0], window[:, i, 1] = h.current()
@@ -422,7 +464,7 @@ class Monitor:
     def state(self) -> MonitorState:
         """Every character's measures, regions and aggregates on its samples so far."""
         value, peak, window, short = self._current()
-        live = [self.ids.index(c.id) for c in self._live] if self._started else []
+        live = sorted(self.ids.index(c.id) for c in self._live) if self._started else []
         by_region = self._regions(value) if self._started else np.full((self.batch, len(self.regions)), np.nan)
         regions = {r: by_region[:, k] for k, r in enumerate(self.regions)}
         aggs = {name: (fn(value[:, live]) if live else np.full(self.batch, np.nan))
@@ -465,11 +507,50 @@ class Monitor:
         return build_report(results, self.table, self.aggregate, warnings + self._warn_assumed,
                             file, schema)
 
+    def _next_levels(self) -> None:
+        """The lowest level not yet reached, per character and measure / region (+inf if none)."""
+        self._thresholds = None
+        self._next = tuple(np.where(crossed, np.inf, table[None]).min(axis=2)
+                           for crossed, table in ((self._crossed_m, self._levels[0]),
+                                                  (self._crossed_r, self._levels[1])))
+
+    def _quiet(self) -> bool:
+        """Whether surely no measure or region has reached a new level (checked on the
+        running maxima against each one's lowest level not yet reached, as an integral)."""
+        w = self._windows
+        if not isinstance(w, UniformWindows) or not w.settled:
+            return False
+        key = (id(w), w.whole)  # the order of the windowed signals is fixed once whole is known
+        if self._thresholds is None or self._thresholds[0] != key:
+            self._thresholds = (key, self._bounds(w.columns))
+        windowed, hics = self._thresholds[1]
+        if (w.best_e >= windowed).any() or (w.best_s >= windowed).any():
+            return False
+        return not any((h.best >= bound).any() for (_, h), bound in zip(self._hics, hics))
+
+    def _bounds(self, columns: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The running maxima (window integrals, HICs) at which a new level may be reached."""
+        cols, regions = self._cols, self._region_of
+        # The lowest level a measure or its region has yet to reach, in IARVs, (B, K).
+        level = np.minimum(self._next[0][:, cols], self._next[1][:, regions])
+        peak = level * self._iarv  # in the measure's unit
+        length = self._length
+        with np.errstate(all="ignore"):
+            # Fixed HIC: w * mean ** 2.5 >= peak where the integral >= w * (peak / w) ** 0.4.
+            integral = np.where(self._is_hic, length * (peak / length) ** 0.4, peak * length)
+            bound = np.where(level > 0, integral * (1.0 - 1e-9), -np.inf)  # rounding slack
+        hics = [np.where(level[:, k] > 0, peak[:, k] * (1.0 - 1e-9), -np.inf) for k, _ in self._hics]
+        return np.ascontiguousarray(bound[:, columns].T), hics
+
     def _events(self) -> list[Event]:
+        if self._quiet():
+            return []
         value = self._current()[0]
+        by_region = self._regions(value)
+        if not ((value >= self._next[0]).any() or (by_region >= self._next[1]).any()):
+            return []
         levels = self._levels
         events: list[Event] = []
-        by_region = self._regions(value)
         for kind, names, vals, crossed, table in (
                 ("measure", self.ids, value, self._crossed_m, levels[0]),
                 ("region", self.regions, by_region, self._crossed_r, levels[1])):
@@ -480,6 +561,7 @@ class Monitor:
             for b, i, k in zip(*np.nonzero(hit)):
                 events.append(Event(int(b), kind, names[i], float(table[i, k]), float(vals[b, i]),
                                     float(self.ring.t_last[b])))
+        self._next_levels()
         if self.on_event is not None:
             for e in events:
                 self.on_event(e)

@@ -7,18 +7,24 @@ offline scorer's (docs/model.md §2, §3), each evaluated with the same arithmet
 soon as no later sample can change it, so that the running maximum equals the
 offline result on the log so far:
 
-- a window that *ends* at sample j, ``[max(t_j - w, t_0), t_j]``, is final when
-  j arrives;
-- a window that *starts* at sample i, ``[t_i, t_i + w]``, is final once a
-  sample later than ``t_i + w`` has arrived; until then (when ``t_i + w`` is
-  within the length tolerance of the newest sample) it is evaluated anew
-  whenever a result is asked for, ending at the newest sample, as the offline
-  scorer would;
-- a HIC window (i, j) is final when j arrives.
+- on uniform steps with a window of whole steps (the offline scorer's
+  :func:`~injurycli.core.window.uniform_lag` case) a window is m steps, and the
+  one ending at sample j is final when j arrives (:class:`UniformWindows`: a
+  handful of array operations per step for every measure at once);
+- otherwise (:class:`RunningWindows`) a window that *ends* at sample j,
+  ``[max(t_j - w, t_0), t_j]``, is final when j arrives; a window that
+  *starts* at sample i, ``[t_i, t_i + w]``, is final once a sample later than
+  ``t_i + w`` has arrived; until then (when ``t_i + w`` is within the length
+  tolerance of the newest sample) it is evaluated anew whenever a result is
+  asked for, ending at the newest sample, as the offline scorer would. A
+  monitor starts uniform and moves to this form for good at the first step
+  that breaks the uniform case (:meth:`UniformWindows.general`);
+- a HIC window (i, j) is final when j arrives (:class:`RunningHic`).
 
-Every array has the batch of characters on axis 0; all characters take one
-sample per push (they step together), each with its own time and its own
-first sample (a character can start over with :meth:`Ring.restart`).
+Every array has the batch of characters on axis 0 (the signals' arrays have
+the signal first, then the batch); all characters take one sample per push
+(they step together), each with its own time and its own first sample (a
+character can start over with :meth:`Ring.restart`).
 """
 
 from __future__ import annotations
@@ -44,26 +50,31 @@ class Ring:
     Notes
     -----
     Sample indices are absolute and shared by the batch: the k-th push writes
-    index k for every character. ``first[b]`` is the index of character b's
-    first sample; ``c`` is the trapezoid integral from that sample, accumulated
-    in the order :func:`numpy.cumsum` uses, so it is the offline integral bit
-    for bit.
+    index k for every character, at slots ``k % capacity`` and
+    ``k % capacity + capacity`` of arrays twice the capacity long, so that
+    the last samples are always one contiguous slice (:meth:`last_samples`).
+    ``t`` is (2 capacity, B) s; ``v`` and ``c`` are (2 capacity, M, B): time
+    first, so that a push writes one contiguous block.
+    ``first[b]`` is the index of character b's first sample; ``c`` is the
+    trapezoid integral from that sample, accumulated in the order
+    :func:`numpy.cumsum` uses, so it is the offline integral bit for bit.
     """
 
     def __init__(self, batch: int, width: int, capacity: int = 64) -> None:
         self.batch, self.width, self.capacity = batch, width, capacity
-        self.t = np.zeros((batch, capacity))
-        self.v = np.zeros((batch, capacity, width))
-        self.c = np.zeros((batch, capacity, width))
+        self.t = np.zeros((2 * capacity, batch))
+        self.v = np.zeros((2 * capacity, width, batch))
+        self.c = np.zeros((2 * capacity, width, batch))
         self.last = -1
         self.first = np.zeros(batch, dtype=np.int64)
         self.t_first = np.zeros(batch)
         self.t_second = np.zeros(batch)
         self.t_last = np.zeros(batch)
-        self.v_last = np.zeros((batch, width))
-        self.c_last = np.zeros((batch, width))
+        self.v_last = np.zeros((width, batch))
+        self.c_last = np.zeros((width, batch))
+        self.t_prev, self.v_prev, self.c_prev = self.t_last, self.v_last, self.c_last
         self.rows = np.arange(batch)[:, None]
-        self.columns = np.arange(width)[None, :]
+        self.young = 2  # pushes until no character is at its first or second sample
 
     def count(self) -> np.ndarray:
         """Samples of each character since its first, (B,) int."""
@@ -72,6 +83,7 @@ class Ring:
     def restart(self, mask: np.ndarray) -> None:
         """Start the characters in ``mask`` (B,) bool afresh at the next sample."""
         self.first[mask] = self.last + 1
+        self.young = 2
 
     def reserve(self, oldest: int) -> None:
         """Make room for one more sample while keeping every index >= ``oldest``."""
@@ -81,41 +93,251 @@ class Ring:
         cap = self.capacity
         while cap < need:
             cap *= 2
-        keep = np.arange(max(oldest, self.last + 1 - self.capacity), self.last + 1)
-        old, new = keep % self.capacity, keep % cap
-        t, v, c = np.zeros((self.batch, cap)), np.zeros((self.batch, cap, self.width)), \
-            np.zeros((self.batch, cap, self.width))
-        t[:, new], v[:, new], c[:, new] = self.t[:, old], self.v[:, old], self.c[:, old]
+        keep = np.arange(max(oldest, self.last + 1 - self.capacity, 0), self.last + 1)
+        old = keep % self.capacity
+        t, v, c = (np.zeros((2 * cap,) + a.shape[1:]) for a in (self.t, self.v, self.c))
+        for new in (keep % cap, keep % cap + cap):
+            t[new], v[new], c[new] = self.t[old], self.v[old], self.c[old]
         self.t, self.v, self.c, self.capacity = t, v, c, cap
 
     def push(self, t: np.ndarray, v: np.ndarray) -> None:
-        """Append one sample per character: times (B,) s, values (B, M)."""
+        """Append one sample per character: times (B,) s, values (M, B)."""
         j = self.last + 1
-        fresh = self.first == j
-        if np.any(~fresh & ~(t > self.t_last)):
-            b = int(np.flatnonzero(~fresh & ~(t > self.t_last))[0])
-            raise InputArrayError(f"character {b}: not strictly increasing (t = {t[b]:.6g} s, "
-                                  f"after {self.t_last[b]:.6g} s)", key="time")
+        if self.young:
+            self._young(j, t)
+        elif not (t > self.t_last).all():
+            self._not_increasing(t, np.zeros(self.batch, dtype=bool))
         # The offline integral: C[i] = C[i-1] + 0.5 * (v[i] + v[i-1]) * (t[i] - t[i-1]).
-        c = self.c_last + 0.5 * (v + self.v_last) * (t - self.t_last)[:, None]
-        if fresh.any():
-            c[fresh] = 0.0
-            self.t_first[fresh] = t[fresh]
-        second = self.first == j - 1
-        if second.any():
-            self.t_second[second] = t[second]
+        c = 0.5 * (v + self.v_last)
+        c *= t - self.t_last
+        c += self.c_last
+        if self.young:
+            fresh = self.first == j
+            c[:, fresh] = 0.0
+            self.young -= 1
         slot = j % self.capacity
-        self.t[:, slot], self.v[:, slot], self.c[:, slot] = t, v, c
-        self.t_last, self.v_last, self.c_last, self.last = t.copy(), v.copy(), c, j
+        far = slot + self.capacity
+        self.t[slot] = self.t[far] = t
+        self.v[slot] = self.v[far] = v
+        self.c[slot] = self.c[far] = c
+        # The newest sample as views of the ring (the caller's arrays may be reused).
+        self.t_prev, self.v_prev, self.c_prev = self.t_last, self.v_last, self.c_last
+        self.t_last, self.v_last, self.c_last, self.last = self.t[slot], self.v[slot], self.c[slot], j
+
+    def _young(self, j: int, t: np.ndarray) -> None:
+        fresh = self.first == j
+        if not (fresh | (t > self.t_last)).all():
+            self._not_increasing(t, fresh)
+        self.t_first = np.where(fresh, t, self.t_first)
+        self.t_second = np.where(self.first == j - 1, t, self.t_second)
+
+    def _not_increasing(self, t: np.ndarray, fresh: np.ndarray) -> None:
+        b = int(np.flatnonzero(~fresh & ~(t > self.t_last))[0])
+        raise InputArrayError(f"character {b}: not strictly increasing (t = {t[b]:.6g} s, "
+                              f"after {self.t_last[b]:.6g} s)", key="time")
+
+    def last_samples(self, k: int) -> slice:
+        """The slots of the k samples before the newest (k < capacity), oldest first."""
+        lo = (self.last - k) % self.capacity
+        return slice(lo, lo + k)
 
     def time_at(self, index: np.ndarray) -> np.ndarray:
         """Times at absolute indices, (B, K) -> (B, K)."""
-        return self.t[self.rows, index % self.capacity]
+        return self.t[index % self.capacity, self.rows]
 
     def at(self, index: np.ndarray, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Values and integrals of signals ``columns`` (K,) at indices (B, K)."""
+        """Values and integrals of signals ``columns`` (K,) at indices (B, K), as (B, K)."""
         slot = index % self.capacity
-        return self.v[self.rows, slot, columns], self.c[self.rows, slot, columns]
+        return self.v[slot, columns, self.rows], self.c[slot, columns, self.rows]
+
+
+class UniformWindows:
+    """The largest window average of signals ``columns`` while every step is uniform.
+
+    While each character's steps are uniform, every candidate window of the
+    offline scorer sits at a fixed place relative to the newest sample, so
+    each push evaluates the ones that have just become final, for every
+    signal and character at once:
+
+    - a window of a whole number m of steps (``t[i + m] - t[i]`` within
+      :data:`WINDOW_RTOL` of w: the offline :func:`~injurycli.core.window.uniform_lag`
+      case) is final when its last sample arrives, and the running maximum is
+      the offline result bit for bit;
+    - a window of m steps and a fraction has one window ending at the new
+      sample (its start interpolated in the step m + 1 back) and one starting
+      at the sample m + 1 back (its end interpolated in the newest step), each
+      with the offline arithmetic.
+
+    Each push checks that the windows really are where the uniform steps put
+    them (the same comparisons the general form makes); :attr:`broken` turns
+    true at the first step that breaks this, and the caller carries on with
+    :meth:`general`. Signals whose windows are whole come first in
+    :attr:`columns`, once the first character's step is known.
+
+    Parameters
+    ----------
+    ring : Ring
+    columns : (K,) int
+        Which of the ring's signals.
+    windows : (K,) float, s
+        Each signal's window length w.
+    """
+
+    def __init__(self, ring: Ring, columns: np.ndarray, windows: np.ndarray) -> None:
+        self.ring, self.columns = ring, np.asarray(columns, dtype=np.int64)
+        self.w = np.asarray(windows, dtype=float)[:, None]
+        self.tol = WINDOW_RTOL * self.w
+        shape = (self.columns.size, ring.batch)
+        self.m = np.full(shape, -1, dtype=np.int64)  # steps in a window; -1 until a character's 2nd sample
+        self.best_s, self.best_e = np.full(shape, -np.inf), np.full(shape, -np.inf)
+        self.t0_s, self.t0_e = np.zeros(shape), np.zeros(shape)
+        self.whole: int | None = None  # how many signals' windows are whole (they come first)
+        self.broken = False
+        self.settled = False  # every character has seen a whole window since its first sample
+        self.rows = np.arange(ring.batch)[None, :]
+
+    def restart(self, mask: np.ndarray) -> None:
+        """Forget the characters in ``mask`` (B,) bool (call after :meth:`Ring.restart`)."""
+        self.m[:, mask] = -1
+        self.best_s[:, mask] = self.best_e[:, mask] = -np.inf
+        self.settled = False
+
+    def oldest(self) -> int:
+        """The oldest sample index still needed."""
+        # The next sample's window, and two more for :meth:`general` to start from.
+        return self.ring.last - 2 - int(self.m.max(initial=0))
+
+    def _lags(self, j: int, tj: np.ndarray) -> None:
+        """Each character's window in steps, from its first step (at its second sample)."""
+        r = self.ring
+        second = r.count() == 2
+        if not second.any():
+            return
+        steps = self.w / (tj - r.t_first)[second]  # (K, S)
+        lag = np.rint(steps)
+        whole = (np.abs(lag - steps) * (tj - r.t_first)[second] <= self.tol) & (lag >= 1)
+        if self.whole is None:  # the first character's step decides the order of the signals
+            if (whole != whole[:, :1]).any():
+                self.broken = True
+                return
+            order = np.argsort(~whole[:, 0], kind="stable")
+            self.columns, self.w, self.tol = self.columns[order], self.w[order], self.tol[order]
+            whole = whole[order]
+            lag, steps = lag[order], steps[order]
+            self.whole = int(whole[:, 0].sum())
+        if (whole != (np.arange(len(whole)) < self.whole)[:, None]).any():
+            self.broken = True  # a later character whose windows are whole for other signals
+            return
+        self.m[:, second] = np.where(whole, lag, np.floor(steps)).astype(np.int64)
+
+    def push(self) -> None:
+        """Take in the sample the ring has just appended."""
+        r = self.ring
+        j, tj = r.last, r.t_last
+        full = None
+        if not self.settled:
+            self._lags(j, tj)
+            if self.broken:
+                return
+            count = r.count()
+            ok = (count >= 2) & (self.m >= 0)
+            n = self.whole or 0
+            reach = self.m + np.where(np.arange(len(self.m)) < n, 0, 1)[:, None]
+            full = ok & (count - 1 >= reach)
+            if (ok & ~full & (tj - r.t_first >= self.w - self.tol)).any():
+                self.broken = True  # as long as the window in fewer steps: not uniform
+                return
+            self.settled = bool(full.all())
+            if not full.any():
+                return
+        with np.errstate(all="ignore"):  # entries not yet full may hold anything
+            if self.whole:
+                self._whole(j, tj, full)
+            if not self.broken and self.whole is not None and self.whole < len(self.m):
+                self._fraction(j, tj, full)
+
+    def _update(self, best: np.ndarray, t0: np.ndarray, value: np.ndarray, at: np.ndarray,
+                full: np.ndarray | None) -> None:
+        better = value > best
+        if full is not None:
+            better &= full
+        np.copyto(best, value, where=better)
+        np.copyto(t0, at, where=better)
+
+    def _whole(self, j: int, tj: np.ndarray, full: np.ndarray | None) -> None:
+        """Windows of m steps ending at the new sample: ``c[j] - c[j - m]``."""
+        r, n = self.ring, self.whole
+        cols = self.columns[:n, None]
+        slot = (j - self.m[:n]) % r.capacity
+        t_lag = r.t[slot, self.rows]
+        span = tj - t_lag
+        span -= self.w[:n]
+        off = np.abs(span) > self.tol[:n]
+        if (off if full is None else off & full[:n]).any():
+            self.broken = True
+            return
+        ib = r.c_last[cols, self.rows] - r.c[slot, cols, self.rows]
+        self._update(self.best_e[:n], self.t0_e[:n], ib, t_lag, None if full is None else full[:n])
+
+    def _fraction(self, j: int, tj: np.ndarray, full: np.ndarray | None) -> None:
+        """The window ending at the new sample and the one starting m + 1 samples back."""
+        r, n = self.ring, self.whole
+        cols = self.columns[n:, None]
+        w, tol = self.w[n:], self.tol[n:]
+        s1 = (j - 1 - self.m[n:]) % r.capacity  # the step [t1, t2] that holds both edges' other end
+        s2 = s1 + 1
+        t1, t2 = r.t[s1, self.rows], r.t[s2, self.rows]
+        x, xs, tp = tj - w, t1 + w, r.t_prev
+        # The general form would find these steps: x in [t1, t2), xs in [t_prev, t_j), and the
+        # next start not yet final nor within tolerance of the newest sample.
+        off = ~((t1 <= x) & (x < t2) & (tp <= xs) & (xs < tj) & (t2 + w > tj + tol))
+        if (off if full is None else off & full[n:]).any():
+            self.broken = True
+            return
+        v1, v2, c1 = r.v[s1, cols, self.rows], r.v[s2, cols, self.rows], r.c[s1, cols, self.rows]
+        dx = x - t1
+        vx = v1 + (v2 - v1) * (dx / (t2 - t1))
+        ib = r.c_last[cols, self.rows] - (c1 + 0.5 * dx * (v1 + vx))
+        vp, vj = r.v_prev[cols, self.rows], r.v_last[cols, self.rows]
+        dx = xs - tp
+        vx = vp + (vj - vp) * (dx / (tj - tp))
+        ia = r.c_prev[cols, self.rows] + 0.5 * dx * (vp + vx) - c1
+        mask = None if full is None else full[n:]
+        self._update(self.best_e[n:], self.t0_e[n:], ib, x, mask)
+        self._update(self.best_s[n:], self.t0_s[n:], ia, t1, mask)
+
+    def general(self) -> "RunningWindows":
+        """The same maxima carried on by a :class:`RunningWindows`, for any steps from now on.
+
+        Called after the ring took the sample that broke the uniform case and
+        before that sample is pushed to the windows: the windows final before
+        it are the ones seen here; the general form takes over from the first
+        start whose window was not final.
+        """
+        r = self.ring
+        g = RunningWindows(r, self.columns, self.w[:, 0])
+        prev = r.last - 1  # the sample before the one that broke the case
+        first = r.first[:, None]
+        whole = (np.arange(len(self.m)) < (self.whole or 0))[None, :]
+        lag = np.maximum(self.m.T, 0)
+        start = np.maximum(first, prev - lag + np.where(whole, 1, 0))
+        g.start, g.start_end = start, start.copy()
+        g.end_start = np.maximum(first, prev - lag - 2)
+        g.best_end, g.t0_end = self.best_e.T.copy(), self.t0_e.T.copy()
+        g.best_start = np.where(whole, self.best_e.T, self.best_s.T)
+        g.t0_start = np.where(whole, self.t0_e.T, self.t0_s.T)
+        return g
+
+    def current(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`RunningWindows.current`, (K, B) arrays."""
+        r = self.ring
+        ok = r.count() >= 2
+        use_start = self.best_s >= self.best_e
+        best = np.where(use_start, self.best_s, self.best_e)
+        short = ok & (best == -np.inf)
+        average = np.where(short, r.c_last[self.columns] / self.w, best / self.w)
+        start = np.where(short, r.t_first, np.where(use_start, self.t0_s, self.t0_e))
+        return np.where(ok, average, np.nan), start, short
 
 
 def _advance(ring: Ring, k: np.ndarray, x: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -154,6 +376,8 @@ class RunningWindows:
         Each signal's window length w.
     """
 
+    broken = False  # holds for any steps (:class:`UniformWindows` sets it when it must hand over)
+
     def __init__(self, ring: Ring, columns: np.ndarray, windows: np.ndarray) -> None:
         self.ring, self.columns = ring, np.asarray(columns, dtype=np.int64)
         self.w = np.asarray(windows, dtype=float)[None, :]
@@ -182,7 +406,7 @@ class RunningWindows:
         j = r.last
         tj, t0 = r.t_last[:, None], r.t_first[:, None]
         ok = (r.count() >= 2)[:, None]
-        cj = r.c_last[:, cols]
+        cj = r.c_last[cols].T
         # The window ending at this sample (the offline scorer's ``first_end`` rule).
         ends = ok & (tj >= t0 + w - self.tol)
         if ends.any():
@@ -211,11 +435,11 @@ class RunningWindows:
 
         Returns
         -------
-        average : (B, K) float
+        average : (K, B) float
             Peak window average (NaN with fewer than 2 samples).
-        t0 : (B, K) float, s
+        t0 : (K, B) float, s
             Where the peak window starts (it ends at ``t0 + w``).
-        short : (B, K) bool
+        short : (K, B) bool
             The log is shorter than the window (the missing time counts as zero).
         """
         r, w, cols = self.ring, self.w, self.columns
@@ -241,13 +465,17 @@ class RunningWindows:
         use_start = best >= self.best_end
         best = np.where(use_start, best, self.best_end)
         start = np.where(use_start, start, self.t0_end)
-        average = np.where(short, r.c_last[:, cols] / w, best / w)
+        average = np.where(short, r.c_last[cols].T / w, best / w)
         start = np.where(short, np.broadcast_to(t0, start.shape), start)
-        return np.where(ok, average, np.nan), start, short
+        return np.where(ok, average, np.nan).T, start.T, short.T
 
 
 class RunningHic:
     """The standard HIC (FMVSS 208) of signal ``column`` of a ring, as samples arrive.
+
+    Every window ending at the new sample and no longer than W is evaluated
+    at once for the whole batch, on the ring's contiguous last samples; the
+    candidates are bounded by W, not by the episode.
 
     Parameters
     ----------
@@ -259,11 +487,13 @@ class RunningHic:
     """
 
     def __init__(self, ring: Ring, column: int, window: float) -> None:
-        self.ring, self.column = ring, np.array([column])
+        self.ring, self.column = ring, column
         self.limit = window * (1.0 + WINDOW_RTOL)
-        self.first = np.zeros((ring.batch, 1), dtype=np.int64)  # earliest start within W
+        self.first = np.zeros(ring.batch, dtype=np.int64)  # earliest start within W
         self.best = np.full(ring.batch, -np.inf)
         self.t1, self.t2 = np.zeros(ring.batch), np.zeros(ring.batch)
+        self.rows = np.arange(ring.batch)
+        self.two = np.array([[0], [1]])
 
     def restart(self, mask: np.ndarray) -> None:
         """Forget the characters in ``mask`` (B,) bool (call after :meth:`Ring.restart`)."""
@@ -277,31 +507,36 @@ class RunningHic:
     def push(self) -> None:
         """Take in the sample the ring has just appended: every window ending at it."""
         r = self.ring
-        j = r.last
-        tj = r.t_last[:, None]
-        first = np.maximum(self.first, r.first[:, None])
-        while True:
-            late = (first < j) & (tj - r.time_at(first) > self.limit)
-            if not late.any():
+        j, tj = r.last, r.t_last
+        first = np.maximum(self.first, r.first)
+        while True:  # the brute force's criterion: t_j - t_i <= W (1 + rtol)
+            # The first two starts at once: on even steps the window moves one sample a push.
+            ahead = tj - r.t[(first + self.two) % r.capacity, self.rows] > self.limit
+            ahead &= first + self.two < j
+            if not ahead[1].any():
+                first += ahead[0]
                 break
-            first = first + late
+            first += ahead[0]
         self.first = first
-        lags = int(np.max(j - first))
+        lags = int(j - first.min())
         if lags <= 0:
             return
-        index = j - np.arange(1, lags + 1)  # (K,) the same for every character
-        slot = index % r.capacity
-        ti, ci = r.t[:, slot], r.c[:, slot, self.column[0]]
+        span = r.last_samples(lags)
+        ti = r.t[span]  # (lags, B)
         with np.errstate(all="ignore"):
             length = tj - ti
-            h = length * ((r.c_last[:, self.column] - ci) / length) ** 2.5
-        h = np.where(index[None, :] >= first, h, -np.inf)
-        k = np.argmax(h, axis=1)
-        top = h[np.arange(r.batch), k]
+            h = r.c_last[self.column] - r.c[span, self.column]
+            h /= length
+            h **= 2.5
+            h *= length
+        if lags > j - int(first.max()):  # some characters' windows start later than others'
+            h[np.arange(j - lags, j)[:, None] < first] = -np.inf
+        k = np.argmax(h, axis=0)
+        top = h[k, self.rows]
         better = top > self.best
-        self.best = np.where(better, top, self.best)
-        self.t1 = np.where(better, ti[np.arange(r.batch), k], self.t1)
-        self.t2 = np.where(better, r.t_last, self.t2)
+        np.copyto(self.best, top, where=better)
+        np.copyto(self.t1, ti[k, self.rows], where=better)
+        np.copyto(self.t2, tj, where=better)
 
     def current(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """HIC (B,), and its window's t1 (B,) and t2 (B,) s; NaN with fewer than 2 samples."""

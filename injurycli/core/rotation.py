@@ -38,8 +38,8 @@ def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False) -> np.ndarray
 
 
 def row_norm(a: np.ndarray) -> np.ndarray:
-    """Length of each row of an (N, k) array, k <= 8: the arithmetic of
-    ``numpy.linalg.norm(a, axis=1)`` (squares summed left to right), a column at a time.
+    """Length of each row of an (..., k) array, k <= 8: the arithmetic of
+    ``numpy.linalg.norm(a, axis=-1)`` (squares summed left to right), a column at a time.
 
     Examples
     --------
@@ -47,9 +47,9 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     array([5., 0.])
     """
     squares = a * a
-    total = squares[:, 0].copy()
-    for k in range(1, a.shape[1]):
-        total += squares[:, k]
+    total = squares[..., 0].copy()
+    for k in range(1, a.shape[-1]):
+        total += squares[..., k]
     return np.sqrt(total, out=total)
 
 
@@ -81,6 +81,51 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     v = np.broadcast_to(v, u.shape)
     uv = cross(u, v)
     return v + 2.0 * (w * uv + cross(u, uv))
+
+
+def rotation_form(v: np.ndarray) -> np.ndarray:
+    """The quadratic form that rotates body vectors ``v`` (K, 3): (K, 16, 3).
+
+    For a unit quaternion q = (w, x, y, z), ``R(q) v`` is quadratic in q; with
+    ``qq`` the (..., 16) products ``q[a] q[b]``, ``qq @ form`` is the rotated
+    vector, the same as :func:`rotate` to rounding: one product for many
+    quaternions and vectors (see :func:`rotate_by_form`).
+    """
+    v = np.asarray(v, dtype=float).reshape(-1, 3)
+    form = np.zeros((v.shape[0], 4, 4, 3))
+    basis = np.eye(4)
+    for a in range(4):
+        for b in range(4):
+            # q_a q_b's coefficient: the polarised rotation of v, halved (each pair counted twice).
+            qa, qb = basis[a], basis[b]
+            form[:, a, b] = 0.5 * (_sandwich(qa, qb, v) + _sandwich(qb, qa, v))
+    return form.reshape(v.shape[0], 16, 3)
+
+
+def _sandwich(p: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The vector part of p (0, v) q*, for quaternions p, q (4,) and vectors v (K, 3)."""
+    def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        w1, x1 = a[..., :1], a[..., 1:]
+        w2, x2 = b[..., :1], b[..., 1:]
+        return np.concatenate([w1 * w2 - np.sum(x1 * x2, axis=-1, keepdims=True),
+                               w1 * x2 + w2 * x1 + np.cross(x1, x2)], axis=-1)
+    pure = np.concatenate([np.zeros((v.shape[0], 1)), v], axis=1)
+    conj = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return mul(mul(np.broadcast_to(p, pure.shape), pure), np.broadcast_to(conj, pure.shape))[:, 1:]
+
+
+def rotate_by_form(q_wxyz: np.ndarray, form: np.ndarray) -> np.ndarray:
+    """Rotate by unit quaternions (K, N, 4) the body vectors whose :func:`rotation_form` is
+    ``form`` (K, 16, 3): (K, N, 3), world frame.
+
+    Examples
+    --------
+    >>> s = np.sqrt(0.5)
+    >>> np.round(rotate_by_form(np.array([[[s, 0, 0, s]]]), rotation_form([1.0, 0, 0])), 12) + 0.0
+    array([[[0., 1., 0.]]])
+    """
+    qq = q_wxyz[..., :, None] * q_wxyz[..., None, :]
+    return np.matmul(qq.reshape(qq.shape[:-2] + (16,)), form)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
