@@ -151,3 +151,20 @@ def test_the_check_takes_the_readers_arrays_and_converts_them_in_place(tmp_path)
     head, chest = character.segments["head"].acceleration, character.segments["chest"].acceleration
     assert not np.shares_memory(head, chest)
     assert head.tolist() == chest.tolist() == (acc * G).tolist()
+
+
+@pytest.mark.parametrize("gzipped", [False, True])
+def test_a_csv_file_streams_as_a_chunk_source_that_agrees_with_the_whole_log(tmp_path, small_blocks, gzipped):
+    from injurycli.files.chunks import LogSource, open_source
+    from test_stream import check_source
+
+    data = table(2500)
+    text = text_of(data, blanks=30)
+    path = tmp_path / ("log.csv.gz" if gzipped else "log.csv")
+    path.write_bytes(gzip.compress(text) if gzipped else text)
+    rng = np.random.default_rng(8)
+    with open_source(path) as source, LogSource(read_log(path)) as reference:
+        assert isinstance(source, reader.CsvSource) and source.attrs == {"": {}}
+        for rows in (1, 2500, 4000, *rng.integers(2, 600, size=4)):
+            check_source(source, reference, HEADER.split(","), int(rows))
+        assert np.array_equal(source.log().vectors["bodies/head/acceleration"][1], data[:, 1:4])

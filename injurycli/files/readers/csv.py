@@ -607,4 +607,4 @@ def _comment_attr(line: str, attrs: dict[str, dict]) -> None:
     attrs.setdefault(group, {})[attr] = value
 
 
-READER = Reader(name="csv", read_bytes=read_csv_bytes, read_path=read_csv_path)
+READER = Reader(name="csv", read_bytes=read_csv_bytes, read_path=read_csv_path, chunks=open_csv_source)
