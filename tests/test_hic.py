@@ -23,6 +23,8 @@ def brute_force_hic(t, a, window):
     length = t[j] - t[i]
     ok = length <= window * (1 + 1e-9)
     i, j, length = i[ok], j[ok], length[ok]
+    if i.size == 0:  # no two samples within W
+        return 0.0, t[0], t[1]
     h = length * ((c[j] - c[i]) / length) ** 2.5
     k = int(np.argmax(h))
     return h[k], t[i[k]], t[j[k]]
@@ -172,3 +174,42 @@ def test_last_sample_within_the_window_is_that_of_a_plain_loop(steps, limit):
          "offset": np.arange(n) * 1e-4 + 0.3}[steps]
     expected = [max(j for j in range(i, n) if j == i or t[j] - t[i] <= limit) for i in range(n)]
     assert _last_within(t, limit).tolist() == expected
+
+
+def _signal(draw_kind, values, rng):
+    """Signals that stress the search: noise, a lone spike, plateaus and ties, silence, a huge range."""
+    n = values.size
+    if draw_kind == "spike":
+        a = np.zeros(n)
+        a[rng.integers(n)] = values.max() + 1.0
+    elif draw_kind == "plateau":
+        a = np.repeat(np.round(values[: max(1, n // 8)] / 50.0) * 50.0, 8)[:n]
+        a = np.pad(a, (0, n - a.size))
+    elif draw_kind == "zeros":
+        a = np.zeros(n)
+    elif draw_kind == "range":
+        a = values * 10.0 ** rng.integers(-6, 6, n)
+    else:
+        a = values
+    return a
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(finite, min_size=2, max_size=260), st.sampled_from(["noise", "spike", "plateau", "zeros", "range"]),
+       st.sampled_from(["even", "uneven", "offset"]), st.sampled_from([HIC15, HIC36, 0.003, 1e-4]),
+       st.integers(0, 2**32 - 1))
+def test_the_search_finds_the_brute_force_maximum_exactly(values, kind, steps, window, seed):
+    """Bit for bit the all-pairs maximum, on noise (where pruning is hardest) and on adversarial
+    shapes, even and uneven steps, windows from one step to the whole log."""
+    rng = np.random.default_rng(seed)
+    a = _signal(kind, np.array(values), rng)
+    n = a.size
+    dt = {"even": np.full(n, 1e-4), "uneven": rng.uniform(2e-5, 4e-4, n),
+          "offset": np.full(n, 1e-4)}[steps]
+    t = np.cumsum(dt) + (1e3 if steps == "offset" else 0.0)
+    if np.any(np.diff(t) <= 0):
+        return  # offset times so large that steps vanish: not a valid log
+    ref, _, _ = brute_force_hic(t, a, window)
+    r = hic(t, a, window)
+    assert r.value == ref
+    assert ref == 0.0 or r.t2 - r.t1 <= window * (1 + 1e-9)

@@ -144,17 +144,13 @@ def hic_mean(value: float, duration: float) -> float:
 def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
     """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
     n = t.size
-    # On near-uniform steps a guess from the mean step is usually right: keep it where the
-    # criterion itself confirms it is the last such j (t[j] - t[i] never falls as j grows).
-    m = int(limit * (n - 1) / (t[-1] - t[0]))
-    index = np.arange(n)
-    guess = np.minimum(index + m, n - 1)
-    within = t[guess] - t <= limit
-    beyond = np.ones(n, dtype=bool)
-    beyond[:-1] = t[np.minimum(guess + 1, n - 1)][:-1] - t[:-1] > limit
-    beyond[guess == n - 1] = True
-    if within.all() and beyond.all():
-        return guess
+    # On near-uniform steps a guess from the mean step is usually right: j = i + m (the last
+    # sample for the last starts). Keep it where the criterion itself confirms it is the last
+    # such j (t[j] - t[i] never falls as j grows); contiguous slices, no gathers.
+    m = int(min(limit * (n - 1) / (t[-1] - t[0]), n - 1))
+    if m >= 0 and bool(np.all(t[m:] - t[:n - m] <= limit)) and bool(np.all(t[-1] - t[n - m:] <= limit)) \
+            and bool(np.all(t[m + 1:] - t[:n - m - 1] > limit)):
+        return np.minimum(np.arange(m, n + m), n - 1)
     j = np.searchsorted(t, t + limit, side="right") - 1
     # searchsorted compares t[j] with t[i] + limit; the criterion is t[j] - t[i] <= limit.
     # The two can differ in the last bit, so settle it with the criterion itself.
@@ -173,7 +169,9 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
     n = t.size
     c = cumulative_integral(t, a)
     jmax = _last_within(t, window * (1.0 + WINDOW_RTOL))
-    if not np.any(jmax > np.arange(n)):
+    lags = jmax - np.arange(n)
+    kmax = int(np.max(lags))
+    if kmax == 0:
         return HicResult(0.0, float(t[0]), float(t[1]))
     step = float(np.min(np.diff(t)))
 
@@ -189,17 +187,16 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
         if h[k] > best:
             best, best_i, best_j = float(h[k]), int(i[k]), int(j[k])
 
-    # Incumbent: the longest windows of the starts with the largest integrals.
-    s = np.flatnonzero(jmax > np.arange(n))
-    few = min(64, s.size)
-    s = s[np.argpartition(c[jmax[s]] - c[s], s.size - few)[s.size - few:]]
-    consider(s, jmax[s])
+    # Incumbent: the longest window with the largest integral (on even steps, the best of
+    # the windows of length W).
+    first = int(np.argmax(c[jmax] - c))
+    if lags[first] == 0:  # no window holds any area: any window will do
+        first = int(np.argmax(lags))
+    consider(np.array([first]), jmax[first:first + 1])
 
     # Tiles of windows: starts i in [i0, i1], lags k = j - i in [k0, k1], halved
     # each level. Lags rather than ends keep a tile's windows of nearly one length.
     peak = float(np.max(a)) ** 2.5  # a window's mean is at most the largest sample
-    lags = jmax - np.arange(n)
-    kmax = int(np.max(lags))
     size = 1 << max(0, int(np.ceil(np.log2(max(2, kmax)))) - 2)
     starts = np.arange(0, n, size)
     ends = np.minimum(starts + size - 1, n - 1)

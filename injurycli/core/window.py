@@ -71,7 +71,10 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     """
     out = np.empty_like(v, dtype=float)
     out[..., 0] = 0.0
-    np.cumsum(0.5 * (v[..., 1:] + v[..., :-1]) * np.diff(t), axis=-1, out=out[..., 1:])
+    area = np.add(v[..., 1:], v[..., :-1], dtype=float)
+    area *= 0.5
+    area *= np.diff(t)  # the trapezoids 0.5 * (v[i+1] + v[i]) * (t[i+1] - t[i]), in place
+    np.cumsum(area, axis=-1, out=out[..., 1:])
     return out
 
 
