@@ -142,3 +142,75 @@ def test_study_says_a_line_per_fall_when_not_at_a_terminal(tmp_path):
     assert out.returncode == 0, out.stderr
     assert [line for line in out.stderr.splitlines() if line.startswith("fall ")] == \
         ["fall 1/2 scored", "fall 2/2 scored"]
+
+
+# -- the paper's contact --------------------------------------------------------------
+
+BALL_XML = """
+<mujoco>
+  <option timestep="0.00005" gravity="0 0 -9.81"/>
+  <worldbody>
+    <geom type="plane" size="5 5 0.1" solref="0.015 1"/>
+    <body name="ball" pos="0 0 {z}">
+      <freejoint/>
+      <geom type="sphere" size="0.1" mass="{m}" solimp="0.95 0.99 0.003 0.5 2"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_ode_erp_and_cfm_give_back_the_spring_and_damper():
+    from injurycli.apps.study import ode_spring_damper
+
+    h, erp, cfm = 0.0003, 0.5, 0.001
+    k, c = ode_spring_damper(erp, cfm, h)
+    assert (k, c) == pytest.approx((0.5 / (0.0003 * 0.001), 500.0))
+    assert h * k / (h * k + c) == pytest.approx(erp) and 1 / (h * k + c) == pytest.approx(cfm)
+
+
+def test_paper_contact_on_a_ball_is_the_spring_and_damper_on_its_mass():
+    """A 5 kg ball dropped onto the floor with the paper's contact: its deceleration is
+    that of a damped spring k, c on 5 kg, by the closed-form solution (x = 0, v = v0)."""
+    from injurycli.apps.study import apply_paper_contact, contact_masses, ode_spring_damper
+    from injurycli.engines.mujoco import MujocoRecorder
+
+    m, v0 = 5.0, 3.0
+    model = mujoco.MjModel.from_xml_string(BALL_XML.format(z=0.1 + 1e-4, m=m))
+    data = mujoco.MjData(model)
+    assert contact_masses(mujoco, model, data)[1] == pytest.approx(m, rel=1e-9)  # a free body: its mass
+    apply_paper_contact(mujoco, model, data)
+    k, c = ode_spring_damper()
+    np.testing.assert_allclose(model.geom_solref[1], [-k / m, -c / m])
+    assert model.geom_solmix[0] == 0.0 and model.geom_solimp[1][0] == model.geom_solimp[1][1]
+    data.qvel[2] = -v0
+    rec = MujocoRecorder(model, data, {"segments": {"head": {"body": "ball"}}})
+    rec.step(int(0.012 / model.opt.timestep))
+    got = rec.arrays().bodies["ball"]["acceleration"][:, 2]
+    # closed form: x(t) = v0/wd e^(-z w0 t) sin(wd t) into the floor, a = (k x + c x') / m
+    w0, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
+    wd = w0 * np.sqrt(1 - zeta**2)
+    t = np.linspace(0, np.pi / wd, 20001)
+    x = v0 / wd * np.exp(-zeta * w0 * t) * np.sin(wd * t)
+    xd = v0 * np.exp(-zeta * w0 * t) * (np.cos(wd * t) - zeta * w0 / wd * np.sin(wd * t))
+    want = (k * x + c * xd) / m
+    assert got.max() == pytest.approx(want.max(), rel=0.02)  # 1546 m/s^2, about 160 g
+    pushing = np.flatnonzero(got > 0.5 * want.max())
+    duration = (pushing[-1] - pushing[0] + 1) * model.opt.timestep
+    assert duration == pytest.approx(np.ptp(t[want > 0.5 * want.max()]), rel=0.05)
+
+
+def test_study_takes_the_paper_contact_and_refuses_it_with_a_solref():
+    from injurycli.core.errors import InjuryError
+
+    sim = FallSimulator(contact="paper")
+    body = np.asarray(sim.model.geom_bodyid) > 0
+    assert np.all(sim.model.geom_solref[body] < 0) and np.all(sim.model.geom_solref[~body] > 0)
+    with pytest.raises(InjuryError, match="not both"):
+        FallSimulator(contact="paper", solref=(0.01, 1.0))
+    with pytest.raises(InjuryError, match="contact"):
+        FallSimulator(contact="rigid")
+    # stiffer than the model's own contacts: a head-first landing is harder on every measure
+    paper = run_study([Fall(3.0, HEAD, 0.0)], None, duration=DURATION, contact="paper").trials[0].report
+    model = run_study([Fall(3.0, HEAD, 0.0)], None, duration=DURATION).trials[0].report
+    assert paper.measures["D_H"].value > 3 * model.measures["D_H"].value

@@ -26,6 +26,8 @@ Differences from the paper's set-up, which used ODE and its own character:
   geom. A smaller time constant makes contacts stiffer, the impact shorter and
   every acceleration-based measure larger (rigid contacts give accelerations
   that scale with 1/timestep); README shows numbers for two settings.
+  ``--contact paper`` applies the MuJoCo equivalent of the paper's ODE contact
+  instead (:func:`paper_solref`, docs/paper-contact.md).
 """
 
 from __future__ import annotations
@@ -57,6 +59,85 @@ HEIGHTS = (1.5, 4.5)
 """Range of the initial centre-of-mass height, m (paper §4.1)."""
 SCHEMA = "cmu-humanoid"
 """The bundled schema of the character."""
+PAPER_ERP, PAPER_CFM, PAPER_STEP = 0.5, 0.001, 0.0003
+"""The paper's ODE contact: ERP, CFM (m/N per unit impulse rate) at its step (s)."""
+CONTACTS = ("model", "paper")
+"""``--contact`` settings: the model's own solref, or the paper's spring and damper."""
+
+
+def ode_spring_damper(erp: float = PAPER_ERP, cfm: float = PAPER_CFM,
+                      step: float = PAPER_STEP) -> tuple[float, float]:
+    """The contact spring k (N/m) and damper c (N·s/m) that ODE's ERP and CFM stand for.
+
+    ``ERP = h k / (h k + c)``, ``CFM = 1 / (h k + c)`` (ODE manual), so
+    ``k = ERP / (h CFM)`` and ``c = (1 - ERP) / CFM`` (docs/paper-contact.md).
+
+    Examples
+    --------
+    >>> k, c = ode_spring_damper()
+    >>> round(k), round(c)
+    (1666667, 500)
+    """
+    return erp / (step * cfm), (1.0 - erp) / cfm
+
+
+def contact_masses(mj: Any, model: Any, data: Any) -> np.ndarray:
+    """Effective mass of each geom's contact, kg: ``3 / tr(J M^-1 J^T)`` at its centre.
+
+    ``J`` is the translational Jacobian at the geom's centre, ``M`` the joint-space
+    inertia of the state ``data`` holds (positions only). This is the mass MuJoCo's
+    solver puts behind a contact there (the inverse of the constraint's ``A``), averaged
+    over directions so that it does not depend on how the body is turned. World geoms: inf.
+
+    Returns
+    -------
+    (ngeom,) float
+    """
+    mj.mj_forward(model, data)
+    inertia = np.zeros((model.nv, model.nv))
+    mj.mj_fullM(model, data, inertia)
+    inverse = np.linalg.inv(inertia)
+    out = np.full(model.ngeom, np.inf)
+    jac = np.zeros((3, model.nv))
+    for g in np.flatnonzero(np.asarray(model.geom_bodyid) > 0):
+        mj.mj_jac(model, data, jac, None, data.geom_xpos[g], int(model.geom_bodyid[g]))
+        out[g] = 3.0 / np.trace(jac @ inverse @ jac.T)
+    return out
+
+
+def paper_solref(mj: Any, model: Any, data: Any) -> np.ndarray:
+    """Per-geom ``solref`` equivalent to the paper's ODE contact, (ngeom, 2).
+
+    A negative MuJoCo ``solref = (-K, -B)`` asks each contact for the reference
+    acceleration ``-B v - K r`` per unit of its effective mass ``m``: so the paper's
+    force spring ``k`` and damper ``c`` (:func:`ode_spring_damper`) are
+    ``(-k / m, -c / m)``, with ``m`` the geom's :func:`contact_masses` in the pose
+    ``data`` holds (the T-pose). World geoms keep their own (they give way to the
+    character's, see :func:`apply_paper_contact`).
+    """
+    k, c = ode_spring_damper()
+    mass = contact_masses(mj, model, data)
+    out = np.array(model.geom_solref, dtype=float)
+    body = np.isfinite(mass)
+    out[body, 0], out[body, 1] = -k / mass[body], -c / mass[body]
+    return out
+
+
+def apply_paper_contact(mj: Any, model: Any, data: Any) -> None:
+    """Give every contact of ``model`` the paper's spring and damper, in place.
+
+    Each geom of a body gets :func:`paper_solref` for its effective mass in the pose
+    ``data`` holds, and ``solimp``'s ``d0 = dmax`` so that the impedance ``d`` does not
+    change with penetration: a contact's violation ``r`` then follows
+    ``r'' + d (c/m r' + k/m r) = (1 - d) a0``, the paper's spring and damper on mass
+    ``m`` (``d`` = 0.99 for the CMU model). The world's geoms get ``solmix = 0`` so
+    that a contact with the floor takes the character's parameters whole; a contact
+    between two of the character's geoms averages theirs.
+    """
+    model.geom_solref[:] = paper_solref(mj, model, data)
+    body = np.asarray(model.geom_bodyid) > 0
+    model.geom_solimp[body, 0] = model.geom_solimp[body, 1]
+    model.geom_solmix[~body] = 0.0
 
 
 @dataclass(frozen=True)
@@ -176,10 +257,14 @@ class FallSimulator:
         own when omitted.
     kp, kd, torque_limit : float
         PD gains (N·m/rad, N·m·s/rad) and torque limit (N·m) holding the pose.
+    contact : {"model", "paper"}
+        ``paper``: the MuJoCo equivalent of the paper's ODE contact
+        (:meth:`use_paper_contact`); not with ``solref``.
     """
 
     def __init__(self, timestep: float = TIMESTEP, solref: tuple[float, float] | None = None,
-                 kp: float = KP, kd: float = KD, torque_limit: float = TORQUE_LIMIT):
+                 kp: float = KP, kd: float = KD, torque_limit: float = TORQUE_LIMIT,
+                 contact: str = "model"):
         from injurycli.engines.models import load_cmu_humanoid
 
         self.mj = _mujoco()
@@ -197,6 +282,13 @@ class FallSimulator:
         self.kp, self.kd, self.torque_limit = kp, kd, torque_limit
         self.data = self.mj.MjData(m)
         self.root = self.mj.mj_name2id(m, self.mj.mjtObj.mjOBJ_BODY, "root")
+        if contact not in CONTACTS:
+            raise InjuryError(f"expected one of {', '.join(CONTACTS)}, found {contact!r}", key="contact")
+        if contact == "paper":
+            if solref is not None:
+                raise InjuryError("give either a solref or the paper's contact, not both", key="contact")
+            self.mj.mj_resetData(m, self.data)  # the T-pose
+            apply_paper_contact(self.mj, m, self.data)
 
     def reset(self, fall: Fall) -> None:
         """Put the character in its T-pose, turned and lifted as ``fall`` says, at rest."""
@@ -249,7 +341,8 @@ class FallSimulator:
 
 def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURATION,
               timestep: float = TIMESTEP, solref: tuple[float, float] | None = None,
-              progress: Callable[[int], None] | None = None, jobs: int = 1) -> StudyResult:
+              progress: Callable[[int], None] | None = None, jobs: int = 1,
+              contact: str = "model") -> StudyResult:
     """Simulate, log and score each fall.
 
     Parameters
@@ -261,6 +354,8 @@ def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURA
     duration, timestep : float, s
     solref : (float, float), optional
         Contact parameters for every geom (see :class:`FallSimulator`).
+    contact : {"model", "paper"}
+        The model's contacts or the paper's (see :class:`FallSimulator`).
     progress : callable, optional
         Called with 1 after each fall.
     jobs : int
@@ -270,7 +365,7 @@ def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURA
     falls = list(falls)
     if out is not None:
         (out / "logs").mkdir(parents=True, exist_ok=True)
-    settings = (out, duration, timestep, solref)
+    settings = (out, duration, timestep, solref, contact)
     result = StudyResult()
     if jobs > 1 and len(falls) > 1:
         from concurrent.futures import ProcessPoolExecutor
@@ -291,18 +386,20 @@ def run_study(falls: Iterable[Fall], out: Path | None, *, duration: float = DURA
     return result
 
 
-_SIMULATORS: dict[tuple[float, tuple[float, float] | None], "FallSimulator"] = {}
+_SIMULATORS: dict[tuple[float, tuple[float, float] | None, str], "FallSimulator"] = {}
 
 
-def _trial(i: int, fall: Fall, settings: tuple[Path | None, float, float, tuple[float, float] | None]) -> "Trial":
+def _trial(i: int, fall: Fall,
+           settings: tuple[Path | None, float, float, tuple[float, float] | None, str]) -> "Trial":
     """Simulate, log and score fall ``i`` (a simulator kept per process and settings)."""
     from injurycli.api import score_file
     from injurycli.core.scoring import score_arrays
 
-    out, duration, timestep, solref = settings
-    sim = _SIMULATORS.get((timestep, solref))
+    out, duration, timestep, solref, contact = settings
+    sim = _SIMULATORS.get((timestep, solref, contact))
     if sim is None:
-        sim = _SIMULATORS[(timestep, solref)] = FallSimulator(timestep=timestep, solref=solref)
+        sim = _SIMULATORS[(timestep, solref, contact)] = FallSimulator(timestep=timestep, solref=solref,
+                                                                       contact=contact)
     rec = sim.run(fall, duration)
     if out is None:
         time, segments, joints = rec.inputs()
@@ -397,12 +494,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     @click.option("--solref", nargs=2, type=float, default=None,
                   help="Contact time constant (s) and damping ratio for every geom "
                        "[default: the model's 0.015 1].")
+    @click.option("--contact", type=click.Choice(CONTACTS), default="model", show_default=True,
+                  help="'paper': the MuJoCo equivalent of the paper's ODE contact (ERP 0.5, "
+                       "CFM 0.001 at 0.3 ms), per geom through its effective mass; not with --solref.")
     @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
                   help="Simulate N falls at once in worker processes (default: the cores available).")
     @click.option("--plots/--no-plots", default=True, show_default=True,
                   help="Write PNG plots (needs matplotlib).")
     def cli(trials: int, seed: int, out: Path, duration: float, timestep: float,
-            solref: tuple[float, float] | None, plots: bool, jobs: int | None) -> None:
+            solref: tuple[float, float] | None, contact: str, plots: bool, jobs: int | None) -> None:
         """Reproduce the paper's fall experiment and score every fall.
 
         \b
@@ -410,10 +510,14 @@ def main(argv: Sequence[str] | None = None) -> None:
           python -m injurycli.apps.study                       # 30 falls, 4 s each
           python -m injurycli.apps.study -n 5 --duration 1.5   # a quick look
           python -m injurycli.apps.study --solref 0.005 1      # stiffer contacts
+          python -m injurycli.apps.study --contact paper       # the paper's ODE contact
         """
         falls = draw_falls(trials, seed)
+        if contact == "paper" and solref is not None:
+            raise click.UsageError("--solref and --contact paper both set the contacts: give one")
         try:
-            options = dict(duration=duration, timestep=timestep, solref=solref, jobs=jobs or _cores())
+            options = dict(duration=duration, timestep=timestep, solref=solref, jobs=jobs or _cores(),
+                           contact=contact)
             if sys.stderr.isatty():
                 with click.progressbar(length=trials, label="falls", file=sys.stderr) as bar:
                     result = run_study(falls, out, progress=bar.update, **options)
