@@ -90,11 +90,11 @@ def load_file(path: Source, *, schema: Schema | Source | None = None,
     return chosen, data, warnings
 
 
-def _read(path: Source, schema: Schema | Source | None, stdin: BinaryIO | None
+def _read(path: Source, schema: Schema | Source | None, stdin: BinaryIO | None, extra: tuple[str, ...] = ()
           ) -> tuple[LogData, Schema, Assembled, list[str]]:
     with read_log(path, stdin=stdin) as log:  # an HDF5 log reads only the datasets the schema maps
         chosen, warnings = resolve_schema(log, schema)
-        data = assemble(log, chosen)
+        data = assemble(log, chosen, extra=extra)
         fit = fit_warnings(log, chosen, explicit=schema is not None)
         for warning in fit:  # loud in a program too, not only in the report
             warnings_module.warn(f"{display_name(path)}: {warning}", InjuryWarning, stacklevel=4)
@@ -236,7 +236,7 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
                     ) -> tuple[LogData, Schema, Assembled, Report]:
     """Read, validate and score a log; check its sampling against the measures it supplies."""
     name = display_name(path)
-    log, chosen, data, warnings = _read(path, schema, stdin)
+    log, chosen, data, warnings = _read(path, schema, stdin, extra)
     try:
         report = score_character(
             data.character,

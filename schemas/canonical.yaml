@@ -7,7 +7,7 @@
 # not available rather than as an error (missing_roles: unavailable).
 name: canonical
 description: Canonical layout, roles named as themselves; masses and long axes from the log
-units: {time: s, acceleration: m/s^2, force: N, mass: kg}
+units: {time: s, acceleration: m/s^2, force: N, mass: kg, moment: N*m, angular_velocity: rad/s}
 acceleration: proper
 gravity: [0, 0, -9.80665]
 quaternion: wxyz
@@ -30,5 +30,7 @@ joints:
   neck:    {joint: neck}
   wrist_l: {joint: wrist_l}
   wrist_r: {joint: wrist_r}
+  knee_l:  {joint: knee_l}
+  knee_r:  {joint: knee_r}
   ankle_l: {joint: ankle_l}
   ankle_r: {joint: ankle_r}

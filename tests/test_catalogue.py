@@ -94,8 +94,9 @@ def test_a_schema_cannot_override_a_measure_that_is_not_in_the_catalogue():
 
 def test_the_json_schema_lists_exactly_the_catalogue(outside):
     keys = json_schema()["properties"]["criteria"]["properties"]
-    assert [k for k in keys if k != "hic"] == list(catalogue.ids())
-    assert "D_XP" in keys
+    assert [k for k in keys if k != "hic"] == list(catalogue.every_id())
+    assert "D_XP" in keys and "HIC36" in keys  # the sets' measures may be overridden too
+    assert [k for k in catalogue.every_id() if k in catalogue.ids()] == list(catalogue.ids())
 
 
 def test_registering_checks_the_declaration(outside):

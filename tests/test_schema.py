@@ -32,7 +32,7 @@ def test_bundled_schemas_validate_and_load(name):
 def test_canonical_names_roles_as_themselves_and_takes_masses_from_the_log():
     s = load_schema("canonical")
     assert all(spec.body == role and spec.mass is None for role, spec in s.segments.items())
-    assert len(s.segments) == 13 and set(s.joints) == {"neck", "wrist_l", "wrist_r", "ankle_l", "ankle_r"}
+    assert len(s.segments) == 13 and set(s.joints) == {"neck", "wrist_l", "wrist_r", "knee_l", "knee_r", "ankle_l", "ankle_r"}
     assert s.segment_channel("foot_r", "orientation") == "bodies/foot_r/orientation"
     assert s.joint_channel("ankle_l", "force_on_parent") == "joints/ankle_l/force_on_parent"
 

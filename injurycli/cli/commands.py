@@ -418,7 +418,12 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     several = len(logs) > 1
     status = failed = above_count = done = 0
     interrupted = False
-    out = render.RENDERERS[fmt](check=options.check, color=color, several=several)
+    extra: list[str] = []
+    if options.extra:
+        from injurycli.core import catalogue
+
+        extra = [m.id for m in catalogue.of_sets(options.extra)]
+    out = render.RENDERERS[fmt](check=options.check, color=color, several=several, extra=extra)
     _echo(out.header(), out)
     try:
         for source, (record, code) in zip(logs, _attempts(logs, options)):

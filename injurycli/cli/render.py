@@ -84,8 +84,9 @@ def to_ndjson_line(record: Record) -> str:
     return json.dumps(record, separators=(", ", ": "), allow_nan=False)
 
 
-def csv_header(check: bool = False) -> list[str]:
-    """The columns of the csv format: one row per log.
+def csv_header(check: bool = False, extra: Sequence[str] = ()) -> list[str]:
+    """The columns of the csv format: one row per log; ``extra`` the ids of the measures
+    reported beside the paper's (``--crash``), after theirs.
 
     Examples
     --------
@@ -97,7 +98,7 @@ def csv_header(check: bool = False) -> list[str]:
     if check:
         return ["file", "schema", "ok", "samples", "duration", "max_step", "warnings", "error"]
     return (["file", "schema", "method", "value", *AGGREGATES, "covers", "of", *catalogue.regions(),
-             *catalogue.ids()]
+             *catalogue.ids(), *extra]
             + ["warnings", "error"])
 
 
@@ -113,8 +114,8 @@ def _cell(value: Any) -> str:
     return escape(value)
 
 
-def csv_row(record: Record, check: bool = False) -> list[str]:
-    """One log's csv row (empty cells for what is not available)."""
+def csv_row(record: Record, check: bool = False, extra: Sequence[str] = ()) -> list[str]:
+    """One log's csv row (empty cells for what is not available); ``extra`` as for :func:`csv_header`."""
     if check:
         cells = [record.get(k) for k in ("file", "schema", "ok", "samples", "duration", "max_step")]
         if "error" in record:
@@ -127,7 +128,7 @@ def csv_row(record: Record, check: bool = False) -> list[str]:
         cells = [record.get("file"), record.get("schema"), agg.get("method"), agg.get("value"),
                  *(aggregates.get(a) for a in AGGREGATES), agg.get("covers"), agg.get("of"),
                  *(regions.get(r) for r in catalogue.regions()),
-                 *((measures.get(m) or {}).get("value") for m in catalogue.ids())]
+                 *((measures.get(m) or {}).get("value") for m in (*catalogue.ids(), *extra))]
     cells += ["; ".join(record.get("warnings") or []), record.get("error")]
     return [_cell(c) for c in cells]
 
@@ -369,6 +370,9 @@ class Renderer:
         Colour is wanted (a terminal, no ``NO_COLOR``).
     several : bool
         More than one log was given.
+    extra : sequence of str
+        The ids of the measures reported beside the paper's (``--crash``), for formats
+        with a fixed set of columns.
 
     Attributes
     ----------
@@ -378,8 +382,9 @@ class Renderer:
 
     ansi = False
 
-    def __init__(self, *, check: bool = False, color: bool = False, several: bool = False) -> None:
-        self.check, self.color, self.several = check, color, several
+    def __init__(self, *, check: bool = False, color: bool = False, several: bool = False,
+                 extra: Sequence[str] = ()) -> None:
+        self.check, self.color, self.several, self.extra = check, color, several, tuple(extra)
         self.count = 0
 
     def header(self) -> str | None:
@@ -446,10 +451,10 @@ class CsvRenderer(Renderer):
     """A header row, then one row per log (see :func:`csv_header`)."""
 
     def header(self) -> str:
-        return to_csv_lines([csv_header(self.check)])
+        return to_csv_lines([csv_header(self.check, self.extra)])
 
     def record(self, record: Record) -> str:
-        return to_csv_lines([csv_row(record, self.check)])
+        return to_csv_lines([csv_row(record, self.check, self.extra)])
 
     def listing(self, records: Sequence[Record], table_text: str) -> str:
         keys = list(records[0]) if records else []

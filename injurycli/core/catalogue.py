@@ -20,6 +20,14 @@ the package adds a measure with :func:`register`::
 
 after which it is scored, may be overridden in a schema's ``criteria``, is
 listed by ``injury-score --criteria`` and appears in every output.
+
+A measure may belong to a named *set* (``Measure(..., set="crash")``): it is then
+scored only when the set is asked for (``extra=("crash",)``, ``--crash``), reported
+beside the others with the same record shape and left out of the regions and the
+aggregates. The crash-test criteria of :mod:`injurycli.core.crash` are the set
+``crash``. :func:`measures`, :func:`ids` and :func:`regions` are the measures always
+scored; :func:`every` and :func:`every_id` include the sets (a schema's ``criteria``
+may override any of them).
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from functools import lru_cache
 from importlib import resources
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Iterable
 
 from injurycli.core.errors import CriteriaError
 from injurycli.core.roles import JOINT_ROLES
@@ -53,33 +61,45 @@ class Needs:
     ----------
     acceleration, orientation, mass, long_axis : tuple of segment roles
         Segments whose acceleration, orientation, mass or long axis the signal reads.
+    angular_velocity : tuple of segment roles
+        Segments whose angular velocity the signal reads.
     joints : tuple of joint roles
         Joints whose forces the signal reads (a one-sided joint gets a note).
+    moments : tuple of joint roles
+        Joints whose moments (about the joint's anchor) the signal reads.
     joint_axis : tuple of joint roles
         Joints whose Y axis the signal needs in the world frame: either the
         joint's ``axis_world`` or the orientation of its ``axis_frame`` segment.
+    joint_frame : tuple of joint roles
+        Joints whose whole local frame (Y axis and forward X axis) the signal
+        needs: the orientation of the ``axis_frame`` segment, always.
     """
 
     acceleration: tuple[str, ...] = ()
     orientation: tuple[str, ...] = ()
     mass: tuple[str, ...] = ()
     long_axis: tuple[str, ...] = ()
+    angular_velocity: tuple[str, ...] = ()
     joints: tuple[str, ...] = ()
+    moments: tuple[str, ...] = ()
     joint_axis: tuple[str, ...] = ()
+    joint_frame: tuple[str, ...] = ()
 
     @property
     def segments(self) -> tuple[str, ...]:
         """Every segment role read, in order of first mention."""
-        return tuple(dict.fromkeys(self.mass + self.long_axis + self.acceleration + self.orientation))
+        return tuple(dict.fromkeys(self.mass + self.long_axis + self.acceleration + self.orientation
+                                   + self.angular_velocity))
 
     def missing(self, ch: "Character") -> Reason | None:
         """The first thing ``ch`` lacks for these needs, or None if it has all.
 
         Checked in this order: each joint (its two segments, then the joint),
-        each segment, then masses, long axes, accelerations, orientations, and
-        last the segment that carries a joint's axis.
+        each segment, then masses, long axes, accelerations, orientations,
+        angular velocities, joint moments, and last the segment that carries a
+        joint's axis (or frame).
         """
-        for role in dict.fromkeys(self.joints + self.joint_axis):
+        for role in dict.fromkeys(self.joints + self.moments + self.joint_axis + self.joint_frame):
             if role not in ch.joints:
                 lacking = [s for s in JOINT_ROLES.get(role, ()) if s not in ch.segments]
                 return Reason("missing-segment", lacking[0]) if lacking else Reason("missing-joint", role)
@@ -87,13 +107,17 @@ class Needs:
             if role not in ch.segments:
                 return Reason("missing-segment", role)
         for code, attr in (("no-mass", "mass"), ("no-long-axis", "long_axis"),
-                           ("no-acceleration", "acceleration"), ("no-orientation", "orientation")):
+                           ("no-acceleration", "acceleration"), ("no-orientation", "orientation"),
+                           ("no-angular-velocity", "angular_velocity")):
             for role in getattr(self, attr):
                 if getattr(ch.segments[role], attr) is None:
                     return Reason(code, role)
-        for role in self.joint_axis:
+        for role in self.moments:
+            if ch.joints[role].moment_on_child is None:
+                return Reason("no-moment", role)
+        for role in dict.fromkeys(self.joint_axis + self.joint_frame):
             joint = ch.joints[role]
-            if joint.axis_world is None:
+            if joint.axis_world is None or role in self.joint_frame:
                 frame = axis_frame_segment(role, joint.axis_frame)
                 if frame not in ch.segments:
                     return Reason("missing-segment", frame, axis_of=role)
@@ -157,6 +181,10 @@ class Measure:
     criteria : Defaults, optional
         Default window and IARV; omitted for the bundled measures, whose
         defaults are the rows of ``injurycli/data/criteria.toml``.
+    set : str or None
+        The measure set it belongs to (``"crash"``): scored only when the set is
+        asked for and left out of the regions and aggregates. None (the default):
+        scored always and aggregated.
     """
 
     id: str
@@ -166,6 +194,7 @@ class Measure:
     needs: Needs
     reduction: Reduction = WINDOW_AVERAGE
     criteria: Defaults | None = None
+    set: str | None = None
 
     @property
     def defaults(self) -> Defaults:
@@ -185,9 +214,10 @@ _state = {"loaded": False, "version": 0}
 def _catalogue() -> dict[str, Measure]:
     if not _state["loaded"]:
         _state["loaded"] = True
+        from injurycli.core.crash import CRASH  # the crash-test criteria, the set "crash"
         from injurycli.core.measures import BUILTIN  # declares the measures of paper Table 1
 
-        for m in BUILTIN:
+        for m in BUILTIN + CRASH:
             _MEASURES[m.id] = m
     return _MEASURES
 
@@ -248,23 +278,58 @@ def version() -> int:
 
 
 def measures() -> tuple[Measure, ...]:
-    """Every measure, in report order (paper Table 1 first, then registered ones).
+    """Every measure scored always, in report order (paper Table 1 first, then registered ones).
 
     Examples
     --------
     >>> [m.id for m in measures()][:3]
     ['D_H', 'D_NC', 'D_NT']
     """
+    return tuple(m for m in _catalogue().values() if m.set is None)
+
+
+def every() -> tuple[Measure, ...]:
+    """Every measure, those of the sets included, in report order."""
     return tuple(_catalogue().values())
 
 
+def sets() -> tuple[str, ...]:
+    """The names of the measure sets (``("crash",)``), in order of first declaration."""
+    return tuple(dict.fromkeys(m.set for m in _catalogue().values() if m.set is not None))
+
+
+def of_sets(names: Iterable[str]) -> tuple[Measure, ...]:
+    """The measures of the named sets, in report order.
+
+    Raises
+    ------
+    CriteriaError
+        For a set the catalogue does not have.
+
+    Examples
+    --------
+    >>> [m.id for m in of_sets(["crash"])][:2]
+    ['HIC15', 'HIC36']
+    """
+    names = tuple(dict.fromkeys(names))
+    unknown = [n for n in names if n not in sets()]
+    if unknown:
+        raise CriteriaError(f"unknown measure set {unknown[0]!r} (known: {', '.join(sets())})", key="extra")
+    return tuple(m for m in _catalogue().values() if m.set in names)
+
+
 def get(measure_id: str) -> Measure:
-    """The measure of that id (KeyError if unknown)."""
+    """The measure of that id, of any set (KeyError if unknown)."""
     return _catalogue()[measure_id]
 
 
 def ids() -> tuple[str, ...]:
-    """Every measure id, in report order."""
+    """The id of every measure scored always, in report order."""
+    return tuple(m.id for m in measures())
+
+
+def every_id() -> tuple[str, ...]:
+    """Every measure id, those of the sets included (what a schema's ``criteria`` may name)."""
     return tuple(_catalogue())
 
 
@@ -276,17 +341,17 @@ def regions() -> tuple[str, ...]:
     >>> regions()[:7]
     ('head', 'neck', 'chest', 'pelvis', 'arms', 'legs', 'feet')
     """
-    return tuple(dict.fromkeys(m.region for m in _catalogue().values()))
+    return tuple(dict.fromkeys(m.region for m in measures()))
 
 
 def oriented_segments() -> tuple[str, ...]:
     """Segments whose orientation some measure reads (a log mapping one must carry it)."""
-    return tuple(dict.fromkeys(r for m in _catalogue().values() for r in m.needs.orientation))
+    return tuple(dict.fromkeys(r for m in measures() for r in m.needs.orientation))
 
 
 def axis_joints() -> tuple[str, ...]:
     """Joints whose world-frame axis some measure reads."""
-    return tuple(dict.fromkeys(r for m in _catalogue().values() for r in m.needs.joint_axis))
+    return tuple(dict.fromkeys(r for m in measures() for r in m.needs.joint_axis))
 
 
 @lru_cache(maxsize=1)

@@ -29,13 +29,15 @@ class SegmentArrays:
 
     ``acceleration`` is the proper acceleration, (N, 3) m/s², world frame;
     ``orientation`` (N, 4) unit quaternions wxyz body -> world; ``mass`` kg;
-    ``long_axis`` (3,) unit vector in the segment frame.
+    ``long_axis`` (3,) unit vector in the segment frame; ``angular_velocity``
+    (N, 3) rad/s, world frame.
     """
 
     acceleration: np.ndarray | None = None
     orientation: np.ndarray | None = None
     mass: float | None = None
     long_axis: np.ndarray | None = None
+    angular_velocity: np.ndarray | None = None
 
 
 @dataclass
@@ -46,6 +48,9 @@ class JointArrays:
     side that was taken as the negative of the other, if any. ``axis`` is the
     joint's Y axis (unit) in the frame of ``axis_frame``; ``axis_world`` (N, 3)
     unit vectors, when given, is that axis in the world frame over time.
+    ``moment_on_parent`` and ``moment_on_child`` (N, 3) N·m about the joint's
+    anchor, world frame, both filled in when either is given (None when neither
+    is); ``forward`` (3,) the joint's forward X axis in the ``axis_frame`` frame.
     """
 
     force_on_parent: np.ndarray
@@ -54,6 +59,9 @@ class JointArrays:
     axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
     axis_frame: str = "child"
     axis_world: np.ndarray | None = None
+    moment_on_parent: np.ndarray | None = None
+    moment_on_child: np.ndarray | None = None
+    forward: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
 
 
 @dataclass
@@ -189,6 +197,9 @@ class CharacterCheck:
             check_plausible(np.float64(out.mass), "mass", key=name)
         if seg.long_axis is not None:
             out.long_axis = checks.check_axis(seg.long_axis, self.name(f"{key}.long_axis"))
+        if seg.angular_velocity is not None:
+            out.angular_velocity = self.series(seg.angular_velocity, 3, t, f"{key}.angular_velocity",
+                                               "angular_velocity")
         return out
 
     def joint(self, role: str, joint: Joint, t: np.ndarray) -> JointArrays:
@@ -203,6 +214,16 @@ class CharacterCheck:
         assumed = "force_on_parent" if fp is None else "force_on_child" if fc is None else None
         out = JointArrays(-fc if fp is None else fp, -fp if fc is None else fc, assumed)
         out.axis, out.axis_frame = joint_constants(role, joint, out.axis)
+        mp, mc = (None if m is None else self.series(m, 3, t, f"{key}.{side}", "moment")
+                  for m, side in ((joint.moment_on_parent, "moment_on_parent"),
+                                  (joint.moment_on_child, "moment_on_child")))
+        if mp is not None or mc is not None:
+            out.moment_on_parent = -mc if mp is None else mp  # type: ignore[operator]
+            out.moment_on_child = -mp if mc is None else mc  # type: ignore[operator]
+        if joint.forward is not None:
+            out.forward = checks.check_axis(joint.forward, self.name(f"{key}.forward"))
+            if np.linalg.norm(np.cross(out.forward, out.axis)) < 1e-6:
+                raise InputArrayError("must not be parallel to the joint's axis", key=self.name(f"{key}.forward"))
         if joint.axis_world is not None:
             name = self.name(f"{key}.axis_world")
             out.axis_world = checks.check_axis_rows(self.series(joint.axis_world, 3, t, f"{key}.axis_world"),

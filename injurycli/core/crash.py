@@ -15,6 +15,12 @@ paper's D_AVG is unchanged.
 - ``NECK_COMP_DUR``, ``NECK_TENS_DUR``: the neck axial force against its duration curve
   (force vs cumulative exceedance time); the value is the largest ratio of a force level
   to the curve's limit at that level's cumulative duration (1.0 touches the curve).
+- ``NIJ``: the neck injury criterion (FMVSS 208 S6.6), from the force and moment on the
+  head at the neck joint in the neck's local frame (docs/crash.md).
+- ``BRIC``: the brain rotational injury criterion (Takhounts 2013), from the head's
+  angular velocity in its own axes.
+- ``TI_UPPER_L`` ... ``TI_LOWER_R``: the tibia index at the knee (upper tibia) and the
+  ankle (lower tibia) of each leg, from the loads on the lower leg there.
 
 :func:`nij` and :func:`bric` compute the neck injury criterion and the brain rotational
 injury criterion from load-cell forces and moments and from head angular velocities.
@@ -23,13 +29,15 @@ injury criterion from load-cell forces and moments and from head angular velocit
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
-from injurycli.core.catalogue import Defaults, Measure, Needs
+from injurycli.core.catalogue import Defaults, Measure, Needs, axis_frame_segment
 from injurycli.core.character import Character
-from injurycli.core.measures import neck_axis, resultant_g
+from injurycli.core.measures import neck_axis, resultant_g, row_norm
 from injurycli.core.reduction import HIC, Options, Peak, Reduction
+from injurycli.core.rotation import cross, rotate
 
 FMVSS208 = "FMVSS 208 (49 CFR 571.208)"
 
@@ -166,40 +174,20 @@ def _duration(curve: str, sign: float) -> Reduction:
     return Reduction(f"duration-{curve}", lambda t, v, w, o: duration_ratio(t, sign * v, curve))
 
 
+def peak_sample(t: np.ndarray, v: np.ndarray) -> Peak:
+    """The largest sample of v and its time (``t0 == t1``): an instantaneous criterion's peak."""
+    k = int(np.argmax(v))
+    return Peak(float(v[k]), float(t[k]), float(t[k]))
+
+
+PEAK = Reduction("peak", lambda t, v, w, o: peak_sample(t, v))
+"""The largest value of v(t) (Nij, BrIC, the tibia index: instantaneous criteria; the window is not used)."""
+
 NECK_NEEDS = Needs(joints=("neck",), joint_axis=("neck",))
 HEAD = Needs(acceleration=("head",))
 CHEST = Needs(acceleration=("chest",))
 
-def _hic(window_ms: int, limit: float, remark: str) -> Measure:
-    return Measure(f"HIC{window_ms}", "head", "HIC", resultant_g("head"), HEAD, HIC, Defaults(
-        window_ms / 1000, limit, description=f"HIC{window_ms} of the resultant head acceleration", cfc=1000,
-        source=f"{FMVSS208} S6.2: HIC{window_ms} <= {limit:g}{remark}"))
 
-
-def _clip(mid: str, reduction: Reduction, kind: str, remark: str) -> Measure:
-    return Measure(mid, "chest", "g", resultant_g("chest"), CHEST, reduction, Defaults(
-        0.003, 60.0, description=f"Chest resultant, {kind} 3 ms clip", cfc=180,
-        source=f"{FMVSS208} S6.3 {remark}"))
-
-
-CRASH: tuple[Measure, ...] = (
-    _hic(15, 700.0, ""),
-    _hic(36, 1000.0, " (before the HIC15 rule)"),
-    _clip("C3MS_CONT", CONTIGUOUS_CLIP, "contiguous", "(60 g); clip as Oasys T/HIS and Altair compute it"),
-    _clip("C3MS_CUM", CUMULATIVE_CLIP, "cumulative", "(60 g, 'cumulative duration of more than 3 ms')"),
-    Measure("NECK_COMP_DUR", "neck", "ratio", _neck_axial_on_head, NECK_NEEDS, _duration("compression", 1.0),
-            Defaults(0.030, 1.0, cfc=1000, description="Neck compression against its duration curve "
-                     "(4.0 kN at 0 ms to 1.1 kN at 30 ms)",
-                     source="UN R94 Annex 3 / Euro NCAP; Mertz 1984 (the paper's 4.0 kN / 30 ms)")),
-    Measure("NECK_TENS_DUR", "neck", "ratio", _neck_axial_on_head, NECK_NEEDS, _duration("tension", -1.0),
-            Defaults(0.035, 1.0, cfc=1000, description="Neck tension against its duration curve "
-                     "(3.3 kN at 0 ms, 2.9 kN at 35 ms, 1.1 kN at 60 ms)",
-                     source="UN R94 Annex 3 / Euro NCAP; Mertz 1984 (the paper's 3.3 kN / 35 ms)")),
-)
-"""The crash measures, in report order after the paper's seventeen."""
-
-EXTRA_SETS: dict[str, tuple[Measure, ...]] = {"crash": CRASH}
-"""Measure sets that scoring adds when asked (``extra=("crash",)``)."""
 
 NIJ_INTERCEPTS = {"tension": 6806.0, "compression": 6160.0, "flexion": 310.0, "extension": 135.0}
 """Hybrid III 50M in-position Nij intercepts (N, N·m), FMVSS 208 S6.6."""
@@ -232,14 +220,55 @@ def nij(fx: np.ndarray, fz: np.ndarray, my: np.ndarray,
     >>> round(value, 3), mode
     (0.869, 'NTE')
     """
-    moc = np.asarray(my, dtype=float) - OC_OFFSET * np.asarray(fx, dtype=float)
     fz = np.asarray(fz, dtype=float)
-    f_part = np.where(fz >= 0, fz / intercepts["tension"], -fz / intercepts["compression"])
-    m_part = np.where(moc >= 0, moc / intercepts["flexion"], -moc / intercepts["extension"])
-    total = f_part + m_part
+    total, moc = nij_series(np.asarray(fx, dtype=float), fz, np.asarray(my, dtype=float), intercepts)
     k = int(np.argmax(total))
     mode = ("NT" if fz[k] >= 0 else "NC") + ("F" if moc[k] >= 0 else "E")
     return float(total[k]), mode, k
+
+
+def nij_series(fx: np.ndarray, fz: np.ndarray, my: np.ndarray,
+               intercepts: dict[str, float] = NIJ_INTERCEPTS) -> tuple[np.ndarray, np.ndarray]:
+    """Nij(t) in whichever of the four modes applies at each sample, and M_OCy(t) (N·m).
+
+    The channels are those of :func:`nij`, (N,) each; ``M_OCy = My - 0.01778 m * Fx``.
+    """
+    moc = my - OC_OFFSET * fx
+    f_part = np.where(fz >= 0, fz / intercepts["tension"], -fz / intercepts["compression"])
+    m_part = np.where(moc >= 0, moc / intercepts["flexion"], -moc / intercepts["extension"])
+    return f_part + m_part, moc
+
+
+def neck_frame(ch: Character) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The neck's local frame in world coordinates, three (N, 3) unit vectors.
+
+    ``z`` is the joint's Y axis (from the chest towards the head), ``x`` the joint's
+    forward axis (in the ``axis_frame`` segment's frame, default that segment's X) made
+    perpendicular to ``z``, and ``y = z x x`` the lateral axis (to the left when ``x``
+    points forward and ``z`` up), about which a positive moment bends the head forward.
+    """
+    joint = ch.joints["neck"]
+    z = neck_axis(ch)
+    forward = rotate(ch.segments[axis_frame_segment("neck", joint.axis_frame)].orientation, joint.forward)
+    x = forward - np.einsum("ij,ij->i", forward, z)[:, None] * z
+    x = x / row_norm(x)[:, None]
+    return x, cross(z, x), z
+
+
+def neck_nij(ch: Character) -> np.ndarray:
+    """Nij(t) from the force and moment on the head at the neck joint, in the neck's frame.
+
+    With :func:`neck_frame`'s axes: ``Fx = F_head . x`` (shear), ``Fz = -F_head . z``
+    (> 0 tension: the neck pulls the head towards the chest), ``My = M_head . y``
+    (> 0 flexion); then :func:`nij_series` with the Hybrid III 50M intercepts.
+    """
+    joint = ch.joints["neck"]
+    x, y, z = neck_frame(ch)
+    force, moment = joint.force_on_child, joint.moment_on_child
+    fx = np.einsum("ij,ij->i", force, x)
+    fz = -np.einsum("ij,ij->i", force, z)
+    my = np.einsum("ij,ij->i", moment, y)
+    return nij_series(fx, fz, my)[0]
 
 
 BRIC_CRITICAL = (66.25, 56.45, 42.87)
@@ -259,5 +288,99 @@ def bric(angular_velocity: np.ndarray) -> float:
     return float(np.sqrt(np.sum((peaks / np.array(BRIC_CRITICAL)) ** 2)))
 
 
-__all__ = ["CRASH", "EXTRA_SETS", "bric", "contiguous_clip", "cumulative_clip", "duration_ratio", "nij",
+def bric_series(angular_velocity: np.ndarray) -> np.ndarray:
+    """BrIC of the record up to each sample, (N,): from the running peak |omega| about each
+    axis; non-decreasing, its last value is :func:`bric` of the whole record."""
+    running = np.maximum.accumulate(np.abs(angular_velocity), axis=0)
+    return np.sqrt(np.sum((running / np.array(BRIC_CRITICAL)) ** 2, axis=1))
+
+
+def head_bric(ch: Character) -> np.ndarray:
+    """:func:`bric_series` of the head's angular velocity in the head's own axes
+    (the world-frame omega rotated by the inverse of the head's orientation)."""
+    head = ch.segments["head"]
+    q = head.orientation.copy()
+    q[:, 1:] *= -1.0  # the conjugate: world -> body
+    return bric_series(rotate(q, head.angular_velocity))
+
+
+TIBIA_CRITICAL = (225.0, 35.9e3)
+"""(M_c N·m, F_c N): the tibia index's critical bending moment and axial force for the
+Hybrid III 50M (Mertz 1993, as used by UN R94 and Euro NCAP)."""
+
+TIBIA_ENDS = {"upper": ("knee", "force_on_child", "moment_on_child"),
+              "lower": ("ankle", "force_on_parent", "moment_on_parent")}
+"""Where each end of the tibia is loaded: the knee's load on its child (the lower leg),
+the ankle's load on its parent (the lower leg)."""
+
+
+def tibia_index(end: str, side: str) -> Callable[[Character], np.ndarray]:
+    """TI(t) = |M_R| / M_c + |F_z| / F_c at one end of one tibia: ``F_z`` the joint force on
+    the lower leg along its long axis, ``M_R`` the resultant of the joint moment on it
+    about the two axes across the bone."""
+    joint_kind, force_name, moment_name = TIBIA_ENDS[end]
+
+    def signal(ch: Character) -> np.ndarray:
+        leg = ch.segments[f"lower_leg_{side}"]
+        joint = ch.joints[f"{joint_kind}_{side}"]
+        u = rotate(leg.orientation, leg.long_axis)
+        force, moment = getattr(joint, force_name), getattr(joint, moment_name)
+        fz = np.einsum("ij,ij->i", force, u)
+        bending = moment - np.einsum("ij,ij->i", moment, u)[:, None] * u
+        return row_norm(bending) / TIBIA_CRITICAL[0] + np.abs(fz) / TIBIA_CRITICAL[1]
+    signal.__name__ = f"tibia_index[{end}_{side}]"
+    return signal
+
+
+def _tibia(end: str, side: str) -> Measure:
+    joint = f"{TIBIA_ENDS[end][0]}_{side}"
+    leg = f"lower_leg_{side}"
+    needs = Needs(orientation=(leg,), long_axis=(leg,), joints=(joint,), moments=(joint,))
+    return Measure(f"TI_{end.upper()}_{side.upper()}", "legs", "TI", tibia_index(end, side), needs, PEAK,
+                   Defaults(0.001, 1.3, cfc=600, description=f"Tibia index, {end} tibia ({joint} joint), "
+                            f"M_c {TIBIA_CRITICAL[0]:g} N*m, F_c {TIBIA_CRITICAL[1] / 1e3:g} kN",
+                            source="UN R94 Annex 3 (TI <= 1.3); critical values Mertz 1993 (Hybrid III 50M) "
+                                   "(unconfirmed against the regulation text)"), set="crash")
+
+
+def _hic(window_ms: int, limit: float, remark: str) -> Measure:
+    return Measure(f"HIC{window_ms}", "head", "HIC", resultant_g("head"), HEAD, HIC, Defaults(
+        window_ms / 1000, limit, description=f"HIC{window_ms} of the resultant head acceleration", cfc=1000,
+        source=f"{FMVSS208} S6.2: HIC{window_ms} <= {limit:g}{remark}"), set="crash")
+
+
+def _clip(mid: str, reduction: Reduction, kind: str, remark: str) -> Measure:
+    return Measure(mid, "chest", "g", resultant_g("chest"), CHEST, reduction, Defaults(
+        0.003, 60.0, description=f"Chest resultant, {kind} 3 ms clip", cfc=180,
+        source=f"{FMVSS208} S6.3 {remark}"), set="crash")
+
+
+CRASH: tuple[Measure, ...] = (
+    _hic(15, 700.0, ""),
+    _hic(36, 1000.0, " (before the HIC15 rule)"),
+    _clip("C3MS_CONT", CONTIGUOUS_CLIP, "contiguous", "(60 g); clip as Oasys T/HIS and Altair compute it"),
+    _clip("C3MS_CUM", CUMULATIVE_CLIP, "cumulative", "(60 g, 'cumulative duration of more than 3 ms')"),
+    Measure("NECK_COMP_DUR", "neck", "ratio", _neck_axial_on_head, NECK_NEEDS, _duration("compression", 1.0),
+            Defaults(0.030, 1.0, cfc=1000, description="Neck compression against its duration curve "
+                     "(4.0 kN at 0 ms to 1.1 kN at 30 ms)",
+                     source="UN R94 Annex 3 / Euro NCAP; Mertz 1984 (the paper's 4.0 kN / 30 ms)"), set="crash"),
+    Measure("NECK_TENS_DUR", "neck", "ratio", _neck_axial_on_head, NECK_NEEDS, _duration("tension", -1.0),
+            Defaults(0.035, 1.0, cfc=1000, description="Neck tension against its duration curve "
+                     "(3.3 kN at 0 ms, 2.9 kN at 35 ms, 1.1 kN at 60 ms)",
+                     source="UN R94 Annex 3 / Euro NCAP; Mertz 1984 (the paper's 3.3 kN / 35 ms)"), set="crash"),
+    Measure("NIJ", "neck", "Nij", neck_nij, Needs(joints=("neck",), moments=("neck",), joint_frame=("neck",)),
+            PEAK, Defaults(0.001, 1.0, cfc=600, description="Neck injury criterion, four modes, occipital-condyle "
+                           "moment My - 0.01778 m Fx; Hybrid III 50M intercepts 6806 N, 6160 N, 310 N*m, 135 N*m",
+                           source=f"{FMVSS208} S6.6 (Nij <= 1.0); Eppinger et al. 1999 (NHTSA)"), set="crash"),
+    Measure("BRIC", "head", "BrIC", head_bric, Needs(orientation=("head",), angular_velocity=("head",)), PEAK,
+            Defaults(0.001, 1.0, cfc=60, description="Brain rotational injury criterion, critical angular "
+                     "velocities 66.25, 56.45, 42.87 rad/s about the head's x, y, z",
+                     source="Takhounts et al. 2013 (Stapp Car Crash Journal 57), NHTSA averaged critical values"),
+            set="crash"),
+    *(_tibia(end, side) for end in ("upper", "lower") for side in ("l", "r")),
+)
+"""The crash measures, in report order after the paper's seventeen."""
+
+
+__all__ = ["CRASH", "bric", "bric_series", "nij_series", "PEAK", "contiguous_clip", "cumulative_clip", "duration_ratio", "nij",
            "Options"]

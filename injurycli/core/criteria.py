@@ -87,6 +87,16 @@ def criteria_table(extra: Iterable[catalogue.Measure] = ()) -> tuple[Criterion, 
     return default_criteria() + tuple(criterion_of(m) for m in extra)
 
 
+def every_criterion() -> dict[str, Criterion]:
+    """The default criteria of every measure of the catalogue, its sets' included, by id."""
+    return _every(catalogue.version())
+
+
+@lru_cache(maxsize=4)
+def _every(version: int) -> dict[str, Criterion]:
+    return {m.id: criterion_of(m) for m in catalogue.every()}
+
+
 def __getattr__(name: str) -> Any:
     """``MEASURE_IDS`` and ``REGIONS``, derived from the catalogue when asked for."""
     if name == "MEASURE_IDS":
@@ -146,6 +156,8 @@ def apply_overrides(
     ----------
     overrides : mapping of measure id -> {"window": s, "iarv": float, "enabled": bool, "filter": ...}
         Any subset of the keys; unknown ids or keys raise :class:`CriteriaError`.
+        An override of a catalogue measure that is not in ``table`` (one of a set
+        not asked for, such as ``HIC36`` without ``--crash``) is checked and left out.
     table : tuple of Criterion, optional
         The table to start from; the default table if omitted.
 
@@ -159,10 +171,11 @@ def apply_overrides(
     if not overrides:
         return table
     by_id = {c.id: c for c in table}
+    every = every_criterion()
     problems: list[str] = []
     for mid, change in overrides.items():
-        if mid not in by_id:
-            problems.append(f"criteria.{mid}: unknown measure (known: {', '.join(by_id)})")
+        if mid not in by_id and mid not in every:
+            problems.append(f"criteria.{mid}: unknown measure (known: {', '.join({**by_id, **every})})")
             continue
         if not isinstance(change, Mapping):
             problems.append(f"criteria.{mid}: must be a mapping of {', '.join(OVERRIDE_KEYS)}")
@@ -178,7 +191,7 @@ def apply_overrides(
                     fields[key] = float(value)
             elif key == "filter":
                 try:
-                    fields[key] = filter_setting(by_id[mid], value, path)
+                    fields[key] = filter_setting(by_id.get(mid) or every[mid], value, path)
                 except CriteriaError as exc:
                     problems.append(exc.message)
             elif key == "enabled":
@@ -188,7 +201,7 @@ def apply_overrides(
                     fields[key] = value
             else:
                 problems.append(f"{path}: unknown key (known: {', '.join(OVERRIDE_KEYS)})")
-        by_id[mid] = replace(by_id[mid], **fields)
+        by_id[mid] = replace(by_id.get(mid) or every[mid], **fields)
     if problems:
         raise CriteriaError(problems[0] if len(problems) == 1 else "; ".join(problems))
-    return tuple(by_id[c.id] for c in table)
+    return tuple(by_id[c.id] for c in table)  # the table's measures only, in its order

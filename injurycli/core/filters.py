@@ -209,14 +209,15 @@ def _block_responses(b1: float, b2: float, size: int) -> tuple[np.ndarray, np.nd
 
 
 def filtered_character(character: Character, cfc: float, dt: float) -> Character:
-    """A copy of ``character`` with its accelerations, angular velocities and joint forces
-    filtered with CFC ``cfc``; orientations, masses and axes are left as they are."""
+    """A copy of ``character`` with its accelerations, angular velocities, joint forces and
+    moments filtered with CFC ``cfc``; orientations, masses and axes are left as they are."""
     segs = {role: replace(seg, **{name: cfc_filter(getattr(seg, name), dt, cfc)
                                   for name in ("acceleration", "angular_velocity")
                                   if getattr(seg, name, None) is not None})
             for role, seg in character.segments.items()}
-    joints = {role: replace(j, force_on_parent=cfc_filter(j.force_on_parent, dt, cfc),
-                            force_on_child=cfc_filter(j.force_on_child, dt, cfc))
+    joints = {role: replace(j, **{name: cfc_filter(getattr(j, name), dt, cfc)
+                                  for name in ("force_on_parent", "force_on_child", "moment_on_parent",
+                                               "moment_on_child") if getattr(j, name) is not None})
               for role, j in character.joints.items()}
     return replace(character, segments=segs, joints=joints, filtered=float(cfc))
 

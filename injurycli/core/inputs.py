@@ -36,12 +36,15 @@ class Segment:
     long_axis : (3,) float, optional
         The bone's long axis in the segment's local frame (any length > 0).
         Needed only for the femur and tibia measures.
+    angular_velocity : (N, 3) float, rad/s, optional
+        The segment's angular velocity, world frame (the head's, for BrIC).
     """
 
     acceleration: ArrayLike | None = None
     orientation: ArrayLike | None = None
     mass: float | None = None
     long_axis: ArrayLike | None = None
+    angular_velocity: ArrayLike | None = None
 
 
 @dataclass
@@ -62,6 +65,13 @@ class Joint:
     axis_world : (N, 3) float, optional
         The joint axis already in world coordinates over time; takes precedence
         over ``axis`` and ``axis_frame``.
+    moment_on_parent, moment_on_child : (N, 3) float, N·m, optional
+        The moment the joint applies to its parent / child segment about the
+        joint's anchor, world frame (same sign convention as the forces). A
+        missing side is the negative of the other (both are about the one anchor).
+    forward : (3,) float, optional
+        The neck's forward axis (X of its local frame, for Nij) in the same
+        segment frame as ``axis``. Default ``(1, 0, 0)``.
     """
 
     force_on_parent: ArrayLike | None = None
@@ -69,6 +79,9 @@ class Joint:
     axis: ArrayLike | None = None
     axis_frame: Literal["child", "parent"] = "child"
     axis_world: ArrayLike | None = None
+    moment_on_parent: ArrayLike | None = None
+    moment_on_child: ArrayLike | None = None
+    forward: ArrayLike | None = None
 
 
 def as_segment(value: Segment | Mapping[str, Any]) -> Segment:

@@ -15,7 +15,8 @@ import numpy as np
 
 from injurycli.core.errors import InputArrayError
 
-UNITS = {"acceleration": "m/s²", "force": "N", "mass": "kg", "time": "s"}
+UNITS = {"acceleration": "m/s²", "force": "N", "mass": "kg", "time": "s", "moment": "N·m",
+         "angular_velocity": "rad/s"}
 
 
 @lru_cache(maxsize=1)

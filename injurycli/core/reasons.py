@@ -14,6 +14,8 @@ Codes (docs/model.md §10):
 ``no-orientation``    segment ``role`` has no orientation
 ``no-mass``           segment ``role`` has no mass
 ``no-long-axis``      segment ``role`` has no long axis
+``no-angular-velocity`` segment ``role`` has no angular velocity
+``no-moment``         joint ``role`` has no moments
 ``disabled``          the measure is disabled in the criteria
 ``one-sided-joint``   (note) joint ``role`` had one force side; the other assumed
 ``coarse-sampling``   (note) the longest step is more than half the window
@@ -39,6 +41,8 @@ _REASONS = {
     "no-orientation": "no orientation for segment {role}",
     "no-mass": "no mass for segment {role}",
     "no-long-axis": "no long axis for segment {role}",
+    "no-angular-velocity": "no angular velocity for segment {role}",
+    "no-moment": "no moments for joint {role}",
     "disabled": "disabled in criteria",
 }
 

@@ -14,6 +14,7 @@ from functools import lru_cache
 from importlib import resources
 from typing import Any
 
+from injurycli.core import catalogue
 from injurycli.core.errors import InjuryError
 from injurycli.core.report import Report
 
@@ -54,7 +55,15 @@ def probability(curve: dict[str, Any], x: float) -> float:
         if x <= 0:
             return 0.0
         return 1.0 / (1.0 + math.exp(curve["a"] + 200.0 / x - curve["b"] * x))
+    if kind == "weibull":
+        return 1.0 - math.exp(-((max(x, 0.0) / curve["s"]) ** curve["shape"]))
     raise InjuryError(f"unknown risk curve kind {kind!r}", key=f"risk.{curve['id']}")
+
+
+def _shown(report: Report, item: dict[str, Any]) -> bool:
+    """Whether a curve or rating item belongs in the report: it reads a measure scored
+    always, or one of a set that was asked for (``NIJ`` only with ``--crash``)."""
+    return any(mid in report.measures or mid in catalogue.ids() for mid in item["measures"])
 
 
 def _input(report: Report, item: dict[str, Any]) -> tuple[float | None, str | None]:
@@ -75,12 +84,16 @@ def assess_risk(report: Report) -> dict[str, Any]:
     dict
         ``{"curves": {id: {"p", "level", "region", "input", "value", "measure", "source"}
         or {"p": None, "reason"}}, "combined": {"p", "over"}}``; the combination is
-        ``1 - prod(1 - P_i)`` over the curves marked ``combined`` that could be computed
-        (US NCAP: head, neck, chest, femur; no chest curve is known).
+        ``1 - prod(1 - P_i)`` over the regions of the curves marked ``combined`` that
+        could be computed, each region's P the largest of its curves (US NCAP: head,
+        neck, chest, femur, the neck's the larger of Nij and axial force; no chest
+        curve is known). A curve of a measure set not asked for is left out.
     """
     curves: dict[str, Any] = {}
-    keep = []
+    keep: dict[str, tuple[str, float]] = {}
     for curve in risk_data()["curve"]:
+        if not _shown(report, curve):
+            continue
         x, mid = _input(report, curve)
         if x is None:
             curves[curve["id"]] = {"p": None, "reason": f"needs {' or '.join(curve['measures'])}"}
@@ -88,12 +101,13 @@ def assess_risk(report: Report) -> dict[str, Any]:
         p = probability(curve, x)
         curves[curve["id"]] = {"p": p, "level": curve["level"], "region": curve["region"],
                                "input": curve["input"], "value": x, "measure": mid, "source": curve["source"]}
-        if curve.get("combined"):
-            keep.append((curve["id"], p))
+        if curve.get("combined") and p > keep.get(curve["region"], ("", -1.0))[1]:
+            keep[curve["region"]] = (curve["id"], p)
     rest = 1.0
-    for _, p in keep:
+    for _, p in keep.values():
         rest *= 1.0 - p
-    return {"curves": curves, "combined": {"p": 1.0 - rest if keep else None, "over": [k for k, _ in keep]}}
+    return {"curves": curves, "combined": {"p": 1.0 - rest if keep else None,
+                                           "over": [k for k, _ in keep.values()]}}
 
 
 def band(bounds: list[float], x: float) -> str:
@@ -134,7 +148,7 @@ def rate(report: Report, scheme: str) -> dict[str, Any]:
     if scheme not in schemes():
         raise InjuryError(f"unknown rating scheme {scheme!r} (known: {', '.join(schemes())})", key="rating")
     items: dict[str, Any] = {}
-    for item in (r for r in risk_data()["rating"] if r["scheme"] == scheme):
+    for item in (r for r in risk_data()["rating"] if r["scheme"] == scheme and _shown(report, r)):
         x, mid = _input(report, item)
         if x is None:
             items[item["id"]] = {"rating": None, "reason": f"needs {' or '.join(item['measures'])}"}

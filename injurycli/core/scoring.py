@@ -145,12 +145,13 @@ def score_character(
     check_options(aggregate, hic)
     extras = extra_measures(extra)
     table = with_filter(apply_overrides(criteria, criteria_table(extras)), filter)
-    check_windows(criteria, character.time)
+    scored = {c.id for c in table}
+    check_windows({k: v for k, v in (criteria or {}).items() if k in scored}, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
     options = Options(hic=hic, guard=guard)
     declared = {m.id: m for m in extras}
-    results = {c.id: score_measure(filtered.view(c, notes), declared.get(c.id) or catalogue.get(c.id), c,
+    results = {c.id: score_measure(filtered.view(c, notes), catalogue.get(c.id), c,
                                    options, notes, keep_signal=keep_signals) for c in table}
     notes.extend(one_sided_warnings(character))
     paper = [c for c in table if c.id not in declared]
@@ -166,16 +167,9 @@ def score_character(
 
 
 def extra_measures(names: Iterable[str]) -> tuple[Measure, ...]:
-    """The measures of the named extra sets (``"crash"``: :data:`injurycli.core.crash.CRASH`)."""
+    """The measures of the named sets of the catalogue (``"crash"``: :data:`injurycli.core.crash.CRASH`)."""
     names = tuple(names)
-    if not names:
-        return ()
-    from injurycli.core.crash import EXTRA_SETS
-
-    unknown = [n for n in names if n not in EXTRA_SETS]
-    if unknown:
-        raise InjuryError(f"unknown measure set {unknown[0]!r} (known: {', '.join(EXTRA_SETS)})", key="extra")
-    return tuple(m for n in dict.fromkeys(names) for m in EXTRA_SETS[n])
+    return catalogue.of_sets(names) if names else ()
 
 
 def build_report(results: Mapping[str, MeasureResult], table: Iterable[Criterion], aggregate: str,

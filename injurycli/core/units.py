@@ -1,6 +1,6 @@
 """Physical constants and unit conversion to SI.
 
-Inside injurycli everything is SI (s, m/s², N, kg, N·m); measures are reported in g
+Inside injurycli everything is SI (s, m/s², N, kg, N·m, rad/s); measures are reported in g
 (standard gravity) and kN. A schema's ``units`` name these units; the boundary
 (:class:`injurycli.core.character.CharacterCheck`) converts with the factors of :data:`UNITS`.
 """
@@ -16,12 +16,16 @@ LBF = 4.4482216152605
 LB = 0.45359237
 """One pound (mass) in kilograms."""
 
+DEGREE = 0.017453292519943295
+"""One degree in radians (pi / 180)."""
+
 UNITS: dict[str, dict[str, float]] = {
     "time": {"s": 1.0, "ms": 1e-3},
     "acceleration": {"m/s^2": 1.0, "mm/s^2": 1e-3, "g": STANDARD_GRAVITY},
     "force": {"N": 1.0, "kN": 1e3, "lbf": LBF},
     "mass": {"kg": 1.0, "g": 1e-3, "lb": LB},
     "moment": {"N*m": 1.0, "N*mm": 1e-3, "kN*m": 1e3},
+    "angular_velocity": {"rad/s": 1.0, "deg/s": DEGREE},
 }
 """For each quantity, the known unit names and the factor that converts to SI."""
 

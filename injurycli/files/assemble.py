@@ -36,9 +36,9 @@ from injurycli.core.character import Character, CharacterCheck, JointArrays, Seg
 from injurycli.core.errors import InputArrayError, LogError, SchemaError
 from injurycli.core.plausible import check_plausible
 from injurycli.core.units import UNITS
-from injurycli.core.inputs import Joint, Segment
+from injurycli.core.inputs import JOINT_ROLES, Joint, Segment
 from injurycli.files.readers import LogData
-from injurycli.files.schema import Channel, Schema, is_number
+from injurycli.files.schema import JOINT_CHANNELS, MOMENT_CHANNELS, Channel, Schema, is_number
 
 VECTOR = ("x", "y", "z")
 
@@ -129,7 +129,7 @@ def _schema_channels(schema: Schema) -> list[Channel]:
         channels += [schema.segment_channel(role, kind) for kind in ("acceleration", "orientation",
                                                                     "angular_velocity")]
     for role in schema.joints:
-        channels += [schema.joint_channel(role, kind) for kind in ("force_on_parent", "force_on_child")]
+        channels += [schema.joint_channel(role, kind) for kind in JOINT_CHANNELS]
         axis = schema.axis_channel(role)
         channels += [axis] if axis is not None else []
     return channels
@@ -216,7 +216,9 @@ def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[n
     return np.stack(parts, axis=1), _label(channel)
 
 
-_SPELLINGS = {"m/s**2": "m/s^2", "m/s2": "m/s^2", "m/s²": "m/s^2", "mm/s**2": "mm/s^2", "sec": "s"}
+_SPELLINGS = {"m/s**2": "m/s^2", "m/s2": "m/s^2", "m/s²": "m/s^2", "mm/s**2": "mm/s^2", "sec": "s",
+              "Nm": "N*m", "N.m": "N*m", "N·m": "N*m", "N m": "N*m", "Nmm": "N*mm", "kNm": "kN*m",
+              "rad/sec": "rad/s", "deg/sec": "deg/s", "°/s": "deg/s"}
 
 
 def _columns(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[str, ...]:
@@ -239,8 +241,11 @@ def check_recorded_unit(log: LogData, columns: tuple[str, ...], quantity: str, s
                            f"{expected!r}: set units.{quantity} to match", file=log.file, key=column)
 
 
-def assemble(log: LogData, schema: Schema) -> Assembled:
+def assemble(log: LogData, schema: Schema, *, extra: tuple[str, ...] = ()) -> Assembled:
     """Find every channel the schema maps, and check and convert each once.
+
+    Angular velocities and joint moments are read only for the roles whose measures
+    read them: those scored always, and those of the measure sets ``extra`` (``("crash",)``).
 
     Raises
     ------
@@ -255,7 +260,7 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
     check_recorded_unit(log, (time_channel,), "time", schema)
     _plausible_gravity(schema)
     try:
-        found = _Found(log, schema, time_channel)
+        found = _Found(log, schema, time_channel, extra)
         for role in schema.segments:
             found.segment(role)
         for role in schema.joints:
@@ -269,9 +274,10 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
         raise LogError(f"none of the roles of schema '{schema.name}' is in the log "
                        f"(the log has: {_listing(log)})", file=log.file)
     warnings = []
-    if found.absent:
+    said = [role for role in found.absent if role in found.needed]  # a knee matters only with --crash
+    if said:
         names = log.names()
-        hints = [f"{role}{_closest_name(_label(_role_channel(schema, role)), names)}" for role in found.absent]
+        hints = [f"{role}{_closest_name(_label(_role_channel(schema, role)), names)}" for role in said]
         warnings.append(f"not in the log, so their measures are not available: {', '.join(hints)}")
     return Assembled(Character(found.time, found.segments, found.joints), time_channel, warnings,
                      found.absent)
@@ -280,9 +286,15 @@ def assemble(log: LogData, schema: Schema) -> Assembled:
 class _Found:
     """The channels of the roles a schema maps, found in a log and checked as each is found."""
 
-    def __init__(self, log: LogData, schema: Schema, time_channel: str) -> None:
+    def __init__(self, log: LogData, schema: Schema, time_channel: str, extra: tuple[str, ...] = ()) -> None:
         self.log, self.schema = log, schema
-        units = {q: schema.factor(q) for q in ("time", "acceleration", "force", "mass")}
+        needs = [m.needs for m in catalogue.measures() + catalogue.of_sets(extra)]
+        self.rotating = {r for n in needs for r in n.angular_velocity}
+        self.twisting = {r for n in needs for r in n.moments}
+        joints = {r for n in needs for r in n.joints + n.moments + n.joint_axis + n.joint_frame}
+        self.needed = {r for n in needs for r in n.segments} | joints | {
+            s for j in joints for s in JOINT_ROLES.get(j, ())}
+        units = {q: schema.factor(q) for q in UNITS}
         self.check = CharacterCheck(acceleration=schema.acceleration,  # type: ignore[arg-type]
                                     gravity=schema.gravity_si(), quaternion=schema.quaternion,  # type: ignore[arg-type]
                                     units=units, names={"time": time_channel}, owned=True)
@@ -315,9 +327,12 @@ class _Found:
         ori_channel = schema.segment_channel(role, "orientation")
         acc = self.find(acc_channel, VECTOR, f"{key}.acceleration", "acceleration")
         ori = self.find(ori_channel, tuple(schema.quaternion), f"{key}.orientation")
+        angular_channel = schema.segment_channel(role, "angular_velocity")
+        angular = self.find(angular_channel, VECTOR, f"{key}.angular_velocity", "angular_velocity") \
+            if role in self.rotating else None
         if acc is None:
-            angular, _ = find(log, schema.segment_channel(role, "angular_velocity"), VECTOR)
-            if ori is None and angular is None and schema.missing_roles == "unavailable":
+            if ori is None and find(log, angular_channel, VECTOR)[0] is None \
+                    and schema.missing_roles == "unavailable":
                 self.absent.append(role)
                 return
             raise missing(log, acc_channel)
@@ -328,7 +343,8 @@ class _Found:
         mass = spec.mass if spec.mass is not None else _attr_mass(log, group)
         long_axis = spec.long_axis if spec.long_axis is not None else _attr_axis(log, group)
         self.segments[role] = self.check.segment(
-            role, Segment(acceleration=acc, orientation=ori, mass=mass, long_axis=long_axis), self.time)
+            role, Segment(acceleration=acc, orientation=ori, mass=mass, long_axis=long_axis,
+                          angular_velocity=angular), self.time)
 
     def joint(self, role: str) -> None:
         schema, key = self.schema, f"joints.{role}"
@@ -348,8 +364,11 @@ class _Found:
             axis_world = self.find(axis_channel, VECTOR, f"{key}.axis_world")
             if axis_world is None:
                 raise missing(self.log, axis_channel)
+        moments = {kind: self.find(schema.joint_channel(role, kind), VECTOR, f"{key}.{kind}", "moment")
+                   for kind in MOMENT_CHANNELS if role in self.twisting}
         joint = Joint(force_on_parent=parent, force_on_child=child, axis=spec.axis,
-                      axis_frame=spec.axis_frame, axis_world=axis_world)  # type: ignore[arg-type]
+                      axis_frame=spec.axis_frame, axis_world=axis_world, forward=spec.forward,
+                      **moments)  # type: ignore[arg-type]
         self.joints[role] = self.check.joint(role, joint, self.time)
 
 

@@ -32,7 +32,7 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 from injurycli.core import catalogue
-from injurycli.core.criteria import apply_overrides
+from injurycli.core.criteria import apply_overrides, every_criterion
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.core.units import UNITS, parse_quantity
@@ -45,9 +45,10 @@ or one name per component (each an (N,) dataset or CSV column), in array order."
 SEGMENT_CHANNELS: tuple[str, ...] = ("acceleration", "orientation", "angular_velocity")
 JOINT_CHANNELS: tuple[str, ...] = ("force_on_parent", "force_on_child", "moment_on_parent", "moment_on_child")
 MOMENT_CHANNELS: tuple[str, ...] = ("moment_on_parent", "moment_on_child")
-"""Optional joint channels: moments about the joint's anchor (docs/model.md §7)."""
+"""Optional joint channels: moments about the joint's anchor (docs/model.md §7), read when a measure needs them."""
 
-DEFAULT_UNITS: dict[str, str] = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg", "moment": "N*m"}
+DEFAULT_UNITS: dict[str, str] = {"time": "s", "acceleration": "m/s^2", "force": "N", "mass": "kg",
+                                 "moment": "N*m", "angular_velocity": "rad/s"}
 DEFAULT_CHANNELS: dict[str, Channel] = {
     "time": "time",
     "body": "bodies/{body}",
@@ -97,6 +98,8 @@ class JointSpec:
     axis : (3,) tuple of float or None
         The joint's Y axis in the ``axis_frame`` segment's local frame.
     axis_frame : {"child", "parent"}
+    forward : (3,) tuple of float or None
+        The joint's forward X axis in the same frame (neck only, for Nij); None: (1, 0, 0).
     axis_channel : Channel or None
         A world-frame axis channel in the log, (N, 3).
     columns : mapping of channel kind -> Channel
@@ -112,6 +115,7 @@ class JointSpec:
     axis_frame: str = "child"
     axis_channel: Channel | None = None
     columns: Mapping[str, Channel] = field(default_factory=dict)
+    forward: tuple[float, float, float] | None = None
     parent_body: str | None = None
     child_body: str | None = None
 
@@ -212,7 +216,7 @@ def _json_schema_data() -> str:
 def _json_schema(version: int) -> dict[str, Any]:
     data = json.loads(_json_schema_data())
     criteria = data["properties"]["criteria"]
-    criteria["properties"].update({mid: criteria["additionalProperties"] for mid in catalogue.ids()})
+    criteria["properties"].update({mid: criteria["additionalProperties"] for mid in catalogue.every_id()})
     criteria["additionalProperties"] = False
     return data
 
@@ -494,7 +498,7 @@ def criteria_in_si(data: Mapping[str, Any]) -> tuple[dict[str, dict[str, Any]], 
     (0.036, {'iarv': 4.0}, {'window': 0.003}, [])
     """
     time_unit = _mapping(data.get("units")).get("time", DEFAULT_UNITS["time"])
-    units = {c.id: c.unit for c in apply_overrides(None)}
+    units = {mid: c.unit for mid, c in every_criterion().items()}
     out: dict[str, dict[str, Any]] = {}
     problems: list[tuple[str, str]] = []
     for mid, change in _mapping(data.get("criteria")).items():
@@ -611,8 +615,9 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[tuple[str, str]]:
         if missing:
             noun = "segment" if len(missing) == 1 else "segments"
             problems.append((f"joints.{role}", f"needs {noun} {' and '.join(missing)}, which the schema does not map"))
-        if _is_vec3(joint.get("axis")):
-            problems.extend(_axis_problems(f"joints.{role}.axis", joint["axis"]))
+        for name in ("axis", "forward"):
+            if _is_vec3(joint.get(name)):
+                problems.extend(_axis_problems(f"joints.{role}.{name}", joint[name]))
         if _is_channel(joint.get("axis_channel")):
             problems.extend(_channel_problems(f"joints.{role}.axis_channel", joint["axis_channel"], "axis",
                                               allowed=("joint",)))
@@ -711,6 +716,7 @@ def _build(data: Mapping[str, Any], source: str, default_name: str | None, text:
             axis=_vec(j.get("axis")),
             axis_frame=j.get("axis_frame", "child"),
             axis_channel=None if j.get("axis_channel") is None else _channel(j["axis_channel"]),
+            forward=_vec(j.get("forward")),
             columns={k: _channel(v) for k, v in (j.get("columns") or {}).items()},
             parent_body=j.get("parent_body"),
             child_body=j.get("child_body"),
