@@ -43,12 +43,13 @@ def test_an_explicit_schema_reading_few_channels_is_loud(run):
     with h5py.File(SAMPLE, "r") as f:  # 13 bodies x 3 channels, 7 joints x 2 forces and 2 moments
         total = sum(len(f["bodies"][b]) for b in f["bodies"]) + sum(len(f["joints"][j]) for j in f["joints"])
     assert total == 13 * 3 + 7 * 4
-    with pytest.warns(InjuryWarning, match=f"schema 'canonical' reads 5 of the log's {total} channels"):
+    # canonical maps the head's three channels and the neck's two forces and two moments
+    with pytest.warns(InjuryWarning, match=f"schema 'canonical' reads 7 of the log's {total} channels"):
         report = score_file(SAMPLE, schema="canonical")
     assert (report.covers, report.of) == (3, 17)
-    assert any(f"reads 5 of the log's {total} channels" in w for w in report.warnings)
+    assert any(f"reads 7 of the log's {total} channels" in w for w in report.warnings)
     result = run("--schema", "canonical", SAMPLE)
-    line = (f"injury-score: warning: {SAMPLE}: schema 'canonical' reads 5 of the log's {total} channels (is it this "
+    line = (f"injury-score: warning: {SAMPLE}: schema 'canonical' reads 7 of the log's {total} channels (is it this "
             "log's schema?); the log carries its own schema, which the schema given overrides")
     assert line in stderr_lines(result)
     with warnings.catch_warnings():

@@ -289,7 +289,8 @@ class ScoreCommand(click.Command):
               help="HIC over every window up to 15 ms (FMVSS 208, default) or over windows of exactly "
                    "15 ms (paper eq. 2). Default: the schema's criteria.hic, else standard.")
 @click.option("--crash", is_flag=True,
-              help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves); "
+              help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves, "
+                   "Nij, BrIC, tibia index); "
                    "they stay out of the regions and aggregates. With --criteria, list them.")
 @click.option("--guard", is_flag=True,
               help="Note on each measure how many samples its peak window holds and how much one carries, "
