@@ -262,3 +262,23 @@ def test_a_lazily_read_hdf5_log_closes_its_file(tmp_path):
         assert "time" in log.arrays and "nothing/here" not in log.arrays
     with pytest.raises(Exception):
         log.arrays["time"]
+
+
+@pytest.mark.parametrize("dtype", ["<f4", ">f8", "<f2", "<i2", ">u4", "<i8"])
+def test_an_hdf5_dataset_reads_as_stored_in_every_numeric_dtype(tmp_path, dtype):
+    """The straight read gives what h5py's own ``ds[()]`` gives: values, dtype and byte order,
+    chunked and compressed or not; a scalar, an empty or a string dataset too."""
+    rng = np.random.default_rng(3)
+    values = (rng.normal(0, 100, (57, 3))).astype(dtype)
+    path = tmp_path / "dtypes.h5"
+    with h5py.File(path, "w") as fh:
+        fh["plain"] = values
+        fh.create_dataset("packed", data=values, chunks=(10, 3), compression="gzip", shuffle=True)
+        fh["scalar"] = values[0, 0]
+        fh["empty"] = values[:0]
+        fh["text"] = np.array([b"a", b"bc"])
+    with read_log(path) as log, h5py.File(path, "r") as fh:
+        for name in ("plain", "packed", "scalar", "empty", "text"):
+            ours, theirs = log.arrays[name], fh[name][()]
+            assert ours.dtype == np.asarray(theirs).dtype and ours.shape == np.shape(theirs)
+            assert np.array_equal(ours, theirs)

@@ -46,10 +46,9 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     >>> row_norm(np.array([[3.0, 4.0], [0.0, 0.0]]))
     array([5., 0.])
     """
-    squares = a * a
-    total = squares[..., 0].copy()
+    total = a[..., 0] * a[..., 0]
     for k in range(1, a.shape[-1]):
-        total += squares[..., k]
+        total += a[..., k] * a[..., k]
     return np.sqrt(total, out=total)
 
 

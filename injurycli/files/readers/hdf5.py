@@ -147,7 +147,7 @@ class Datasets(Mapping[str, np.ndarray]):
         if node is None:
             raise KeyError(path)
         try:
-            return np.asarray(node[()])  # dtype kept; the log check judges it
+            return _read_whole(node)  # dtype kept; the log check judges it
         except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise hdf5_error(exc, self._name, path) from None
 
@@ -271,7 +271,21 @@ def _read(target: Any, name: str) -> LogData:
     return log
 
 
+def _read_whole(node: Any) -> np.ndarray:
+    """A dataset's values as stored: a plain numeric array is read straight into its buffer
+    (h5py's low-level read, which ``node[()]`` ends in after its checks); anything else
+    (strings, compounds, empty or scalar) through ``node[()]``."""
+    h5py = _h5py()
+    if node.dtype.kind in "fiu" and node.ndim >= 1 and node.size > 0:
+        out = np.empty(node.shape, dtype=node.dtype)
+        node.id.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
+        return out
+    return np.asarray(node[()])
+
+
 def _attrs(attrs: Any) -> dict[str, Any]:
+    if not len(attrs):  # most datasets have none: no iterator
+        return {}
     out: dict[str, Any] = {}
     for key in attrs:
         size = attrs.get_id(key).get_storage_size()
