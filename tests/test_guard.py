@@ -107,3 +107,39 @@ def test_cli_guard(run, tmp_path):
     assert loud.exit_code == 0
     assert "warning: " in loud.stderr and "D_H: peak held up by 1 of its" in loud.stderr
     assert "note: D_H: peak window holds" in loud.stdout
+
+
+def guard_engines():
+    """bench/guard_engines.py, the script behind the humanoid figures of docs/artefacts.md."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "bench" / "guard_engines.py"
+    spec = importlib.util.spec_from_file_location("guard_engines", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def warned(report) -> set[str]:
+    return {w.split(":")[0] for w in report.warnings if "held up" in w}
+
+
+def test_mujoco_humanoid_stiff_contact_fires_and_the_models_stays_quiet():
+    pytest.importorskip("mujoco")
+    script = guard_engines()
+    stiff = script.mujoco_fall(0.0006, duration=0.8)  # the stiffest solref MuJoCo takes at 0.3 ms
+    default = script.mujoco_fall(None, duration=0.8)  # the model's (0.015 s, 1)
+    assert {"D_H", "D_C"} <= warned(stiff)
+    assert script.support(stiff, "D_H")[2] == 1  # one sample carries the head's HIC
+    assert warned(default) == set()
+    assert stiff.measures["D_H"].peak > 50 * default.measures["D_H"].peak
+
+
+def test_pybullet_humanoid_rigid_fires_and_compliant_stays_quiet():
+    pytest.importorskip("pybullet")
+    script = guard_engines()
+    rigid = script.pybullet_fall(1 / 4000, {}, duration=0.6)
+    compliant = script.pybullet_fall(1 / 4000, script.COMPLIANT, duration=0.6, free_limits=True)
+    assert {"D_H", "D_C"} <= warned(rigid)
+    assert warned(compliant) == set(), compliant.warnings
+    assert rigid.measures["D_H"].peak > 20 * compliant.measures["D_H"].peak
