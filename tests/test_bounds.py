@@ -46,6 +46,26 @@ def test_deep_nesting_is_invalid_yaml_not_a_recursion_error(text):
         parse_schema(text, source="deep.yaml")
 
 
+@pytest.mark.parametrize("text", ["[" * 3000, "a: " + "{b: [" * 40, "x: '" + "[" * 65 + "'"])
+def test_a_run_of_open_brackets_is_refused_before_yaml_scans_it(text, monkeypatch):
+    # PyYAML's scanner reads such a run ahead of the composer's depth check, at a cost growing
+    # with the square of its length: the text is refused before a loader is made
+    import injurycli.files.yamlio as yamlio
+
+    def no_loader(*args, **kwargs):
+        raise AssertionError("the text reached PyYAML")
+
+    monkeypatch.setattr(yamlio._BoundedLoader, "__init__", no_loader)
+    with pytest.raises(SchemaError, match=f"nested deeper than {MAX_DEPTH} levels"):
+        parse_schema(text, source="brackets.yaml")
+
+
+def test_brackets_that_close_do_not_add_up_and_stray_closers_do_not_hide_opens():
+    assert load_yaml("a: [" + ", ".join(["[1]"] * 1000) + "]") == {"a": [[1]] * 1000}
+    with pytest.raises(Exception, match=f"nested deeper than {MAX_DEPTH} levels"):
+        load_yaml("]" * 100 + "[" * (MAX_DEPTH + 1))
+
+
 def test_nesting_up_to_the_bound_is_fine():
     assert load_yaml("[" * MAX_DEPTH + "]" * MAX_DEPTH) is not None
 

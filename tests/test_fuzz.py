@@ -40,3 +40,25 @@ def test_the_oracle_catches_what_it_is_for():
     assert "prefix" in fuzz._judge(fuzz.Case("csv"), Result(2, stderr="Error: x\n"), tally)
     assert fuzz._judge(fuzz.Case("csv"), Result(2, stderr="injury-score: x: bad\n"), tally) is None
     assert (tally.false_passes, tally.tracebacks, tally.nonstrict, tally.bad_stderr) == (1, 1, 1, 1)
+
+
+@pytest.mark.parametrize("busy", [True, False])
+def test_a_case_past_its_time_is_a_hang_not_an_internal_error(monkeypatch, busy):
+    """CPU time bounds a case that computes forever, the clock one that waits forever; neither is
+    taken by the command for a bug (exit 3) on the way out."""
+    import time
+
+    import injurycli.api as api
+
+    def forever(*args, **kwargs):
+        while True:
+            sum(range(1000)) if busy else time.sleep(0.01)
+
+    monkeypatch.setattr(api, "score_file", forever)
+    monkeypatch.setattr(fuzz, "TIME_LIMIT", 0.3)
+    monkeypatch.setattr(fuzz, "WALL_LIMIT", 60.0 if busy else 0.3)
+    tally = fuzz.Tally()
+    case = fuzz.Case("csv", files={"log.csv": fuzz.csv_bytes(fuzz.base_channels(), [])})
+    fuzz.run_case(case, tally)
+    assert (tally.cases, tally.hangs, tally.tracebacks) == (1, 1, 0)
+    assert "of CPU" in tally.failures[0] if busy else "more than 0.3 s [" in tally.failures[0]

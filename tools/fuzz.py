@@ -44,7 +44,12 @@ G = 9.80665
 N = 60
 DT = 0.0005
 TIME_LIMIT = 20.0
-"""Seconds a case may take before it counts as a hang."""
+"""Seconds of CPU a case may take before it counts as a hang (CPU, so that a loaded machine does
+not make slow cases of quick ones)."""
+WALL_LIMIT = 300.0
+"""Seconds a case may take on the clock, for a case that hangs without using the CPU."""
+PROGRESS = 2000
+"""Cases between two progress lines."""
 
 BAD_NUMBERS = [math.nan, math.inf, -math.inf, 1e300, -1e200, 1e155, 3e9, 1e308]
 """Values that must make a mapped channel's log an error (non-finite or past the bound)."""
@@ -53,7 +58,7 @@ ODD_NUMBERS = [0.0, -0.0, 5e-324, 1e-300, 9.9e6, -9.9e6, 2.0 ** 53, 1e5]
 JUNK_CELLS = ["", " ", "\"", "\"\"", "a\"b", "\"1,2\"", "1e", "0x10", "1_0", "nan(1)", "—", "\x00",
               "1,5", "\"\n\"", "∞", "1e999999", "-", "+", ".", "e5", "1" * 400, "x" * 140_000]
 JUNK_TEXT = ["", "\n", "{", "[", "- ", ": :", "*a", "&a x", "!!python/object:os.system ls", "? ",
-             "\t", "%YAML 1.1\n---", "{a: 1, a: 2}", "[" * 200, "a: " * 50, "\x1b]0;x\x07", "name: \"\\n\""]
+             "\t", "%YAML 1.1\n---", "{a: 1, a: 2}", "[" * 200, "{" * 50_000, "a: " * 50, "\x1b]0;x\x07", "name: \"\\n\""]
 
 
 @dataclass
@@ -380,18 +385,28 @@ def schema_case(draw: Any) -> Case:
 # --------------------------------------------------------------------------- running a case
 
 
-@contextmanager
-def time_limit(seconds: float) -> Iterator[None]:
-    def expire(signum: int, frame: Any) -> None:
-        raise TimeoutError(f"case took more than {seconds} s")
+class Hang(BaseException):
+    """A case past its time limit: a BaseException, so that the command's own handling of
+    unexpected errors (exit 3) cannot take it for a bug in a log."""
 
-    old = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+
+@contextmanager
+def time_limit(cpu: float, wall: float) -> Iterator[None]:
+    """Raise :class:`Hang` in the body after ``cpu`` seconds of this process's CPU or ``wall`` seconds."""
+    def expire(signum: int, frame: Any) -> None:
+        raise Hang(f"case took more than {cpu:g} s of CPU" if signum == signal.SIGPROF
+                   else f"case took more than {wall:g} s")
+
+    old = {sig: signal.signal(sig, expire) for sig in (signal.SIGPROF, signal.SIGALRM)}
+    signal.setitimer(signal.ITIMER_PROF, cpu)
+    signal.setitimer(signal.ITIMER_REAL, wall)
     try:
         yield
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def _strict(text: str) -> Any:
@@ -415,9 +430,9 @@ def run_case(case: Case, tally: Tally, out: Path | None = None) -> None:
         args = ["-f", "json", *(a.format(dir=tmp) for a in case.args), str(Path(tmp, log))]
         problem = None
         try:
-            with time_limit(TIME_LIMIT):
+            with time_limit(TIME_LIMIT, WALL_LIMIT):
                 result = CliRunner().invoke(main, args, catch_exceptions=True)
-        except TimeoutError as exc:
+        except Hang as exc:
             tally.hangs += 1
             problem = f"hang: {exc}"
         else:
@@ -426,6 +441,8 @@ def run_case(case: Case, tally: Tally, out: Path | None = None) -> None:
             problem = _judge(case, result, tally)
     if problem:
         _record(case, problem, tally, out)
+    if tally.cases % PROGRESS == 0:
+        print(f"progress: {tally.cases} cases, {tally.bad()} failures", flush=True)
 
 
 def _judge(case: Case, result: Any, tally: Tally) -> str | None:
@@ -490,9 +507,10 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     for k, target in enumerate(targets):
         share = args.cases // len(targets) + (1 if k < args.cases % len(targets) else 0)
-        before = tally.cases
+        before, failures, begun = tally.cases, tally.bad(), time.perf_counter()
         fuzz(target, share, args.seed + k, tally, args.out)
-        print(f"{target}: {tally.cases - before} cases", flush=True)
+        print(f"{target}: {tally.cases - before} cases, {tally.bad() - failures} failures, "
+              f"{time.perf_counter() - begun:.0f} s", flush=True)
     elapsed = time.perf_counter() - start
     print(f"fuzz: {tally.cases} cases in {elapsed:.0f} s; {tally.tracebacks} tracebacks or internal errors, "
           f"{tally.hangs} hangs, {tally.nonstrict} non-strict JSON, {tally.false_passes} exit 0/1 on bad data, "

@@ -78,6 +78,21 @@ def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
     return total
 
 
+_BRACKETS = re.compile(r"[\[\]{}]")
+
+
+def _flow_depth_within(text: str) -> None:
+    """Refuse text whose ``[`` and ``{`` open more than :data:`MAX_DEPTH` levels, before PyYAML
+    sees it: its scanner reads a run of them ahead of the composer's depth check, at a cost
+    growing with the square of the run (3000 of them took 0.2-0.4 s of CPU). Brackets inside
+    quotes and comments count too, which only a text of more than 64 unclosed ones would notice."""
+    depth = 0
+    for bracket in _BRACKETS.findall(text):
+        depth = depth + 1 if bracket in "[{" else max(depth - 1, 0)
+        if depth > MAX_DEPTH:
+            raise ComposerError(None, None, f"nested deeper than {MAX_DEPTH} levels")
+
+
 def load_yaml(text: str) -> Any:
     """Parse YAML text safely (no Python objects), with YAML 1.2 floats.
 
@@ -98,6 +113,7 @@ def load_yaml(text: str) -> Any:
     """
     if len(text) > MAX_TEXT:
         raise ComposerError(None, None, f"{len(text)} characters, more than the {MAX_TEXT} allowed")
+    _flow_depth_within(text)
     loader = _BoundedLoader(text)
     try:
         node = loader.get_single_node()
