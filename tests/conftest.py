@@ -59,7 +59,7 @@ def errors(result) -> list[str]:
 
 # The engine and plotting tests skip where an extra is not installed, but CI
 # installs every extra (`.[all]`): there a missing one must fail, not skip.
-OPTIONAL = ("mujoco", "pybullet", "matplotlib", "selenium", "gymnasium", "pandas")
+OPTIONAL = ("mujoco", "pybullet", "matplotlib", "selenium", "gymnasium", "pandas", "dask", "distributed")
 BROWSER = ("chromium", "chromedriver")
 """The programs of the browser test (Debian's chromium and chromium-driver; tools/setup-tests.sh
 installs them), required under CI like the extras."""

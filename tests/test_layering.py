@@ -51,6 +51,23 @@ def test_a_core_import_of_an_upper_layer_breaks_a_contract(tree, line, contract)
     assert f"{contract} BROKEN" in out.stdout
 
 
+DASK = "Dask is imported in one module, the cluster backend (lazily: it is the dask extra)"
+
+
+@pytest.mark.parametrize("module, line, contract", [
+    ("cli/jobs.py", "import distributed", DASK),
+    ("api.py", "from dask import config", DASK),
+    ("cluster.py", "from injurycli.cli import exits", "Layers import downwards only"),
+    ("cluster.py", "import click", "Files and the library API know nothing of the command line or the engines"),
+])
+def test_dask_stays_in_the_cluster_module_and_it_below_the_command_line(tree, module, line, contract):
+    target = tree / "injurycli" / module
+    target.write_text(target.read_text() + f"\n{line}  # injected by the test\n")
+    out = _lint(tree)
+    assert out.returncode != 0
+    assert f"{contract} BROKEN" in " ".join(out.stdout.split())  # lint-imports wraps long names
+
+
 def test_files_may_not_import_the_command_line(tree):
     target = tree / "injurycli" / "files" / "assemble.py"
     target.write_text(target.read_text() + "\nfrom injurycli.cli import render\n")

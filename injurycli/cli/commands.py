@@ -314,11 +314,15 @@ class ScoreCommand(click.Command):
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
               help="Score the logs in N worker processes (default: the cores available); the "
                    "output is in input order, as with -j 1.")
+@click.option("--dask", "dask", metavar="ADDRESS", default=None,
+              help="Score the logs on the Dask cluster whose scheduler is at ADDRESS (tcp://host:8786); "
+                   "the workers open the logs by the paths given (shared storage). Needs the dask extra.")
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
          hic: str | None, crash: bool, guard: bool, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
-         list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool, jobs: int | None) -> None:
+         list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool, jobs: int | None,
+         dask: str | None) -> None:
     """Score motion logs of physics-based characters for injury.
 
     Each LOG is an HDF5 or CSV file (optionally gzipped), or - for CSV on standard input.
@@ -337,7 +341,29 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
                       risk=risk, rating=rating, guard=guard,
                       require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug,
                       jobs=jobs or _default_jobs())
-    sys.exit(_run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color)))
+    client = _connect(dask, logs, jobs)
+    try:
+        status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color), client=client)
+    finally:
+        client is None or client.close()
+    sys.exit(status)
+
+
+def _connect(address: str | None, logs: Sequence[str], jobs: int | None) -> Any:
+    """``--dask``'s client of the scheduler at ``address`` (None without it); exit 2 when there is none."""
+    if address is None:
+        return None
+    if "-" in logs:
+        raise click.UsageError("--dask scores on the cluster's workers, which cannot read standard input")
+    if jobs is not None:
+        raise click.UsageError("-j sets local worker processes; with --dask the cluster's workers score")
+    from injurycli.cluster import connect
+
+    try:
+        return connect(address)
+    except InjuryError as exc:
+        say_error(exc)
+        sys.exit(EXIT_ERROR)
 
 
 def _default_jobs() -> int:
@@ -410,7 +436,8 @@ def _judge(record: dict[str, Any], thresholds: Sequence[Threshold], name: str) -
     return (EXIT_ERROR if cannot else EXIT_ABOVE if over else EXIT_OK), bool(over)
 
 
-def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Threshold], color: bool) -> int:
+def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Threshold], color: bool,
+         client: Any = None) -> int:
     """Attempt every log; each gets one record whatever happens to it. The summary line
     (several logs) and the JSON array always come, also after Ctrl-C."""
     from injurycli.cli import render
@@ -427,7 +454,7 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     out = render.RENDERERS[fmt](check=options.check, color=color, several=several, extra=extra)
     _echo(out.header(), out)
     try:
-        for source, (record, code) in zip(logs, _attempts(logs, options)):
+        for source, (record, code) in zip(logs, _attempts(logs, options, client)):
             if code == EXIT_OK and not options.check:
                 code, over = _judge(record, thresholds, display_name(source))
                 above_count += over
@@ -452,14 +479,17 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     return status
 
 
-def _attempts(logs: Sequence[str], options: Options) -> Iterator[tuple[dict[str, Any], int]]:
-    """Each log's record and status, in input order: in this process, or with ``options.jobs``
-    worker processes when there are several logs and none is standard input."""
+def _attempts(logs: Sequence[str], options: Options, client: Any = None) -> Iterator[tuple[dict[str, Any], int]]:
+    """Each log's record and status, in input order: in this process, with ``options.jobs``
+    worker processes when there are several logs and none is standard input, or on the Dask
+    cluster of ``client``."""
     from injurycli.cli import jobs
 
     with jobs.progress(len(logs)) as bar:
-        if options.jobs > 1 and len(logs) > 1 and "-" not in logs:
-            for record, code, said in jobs.outcomes(_attempt, logs, options, options.jobs, bug=EXIT_BUG):
+        if client is not None or (options.jobs > 1 and len(logs) > 1 and "-" not in logs):
+            outcomes = (jobs.dask_outcomes(_attempt, logs, options, client, bug=EXIT_BUG) if client is not None
+                        else jobs.outcomes(_attempt, logs, options, options.jobs, bug=EXIT_BUG))
+            for record, code, said in outcomes:
                 sys.stderr.write(said)
                 bar is None or bar.update(1)
                 yield record, code

@@ -16,7 +16,11 @@ import io
 import os
 import sys
 from collections import deque
+from functools import partial
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
+
+from injurycli.cluster import DIED as WORKER_DIED
+from injurycli.cli.exits import BUG
 
 if TYPE_CHECKING:  # pragma: no cover - imported when workers start (one log needs none)
     from concurrent.futures import Future, ProcessPoolExecutor
@@ -24,7 +28,7 @@ if TYPE_CHECKING:  # pragma: no cover - imported when workers start (one log nee
 Outcome = tuple[dict[str, Any], int, str]
 """A log's record, its exit status and the text it wrote to stderr."""
 
-DIED = "internal error, this is a bug in injurycli (please report it): the worker process scoring this log died"
+DIED = f"{BUG.format(how='')}: {WORKER_DIED}"
 
 
 def default_jobs() -> int:
@@ -134,10 +138,29 @@ def _alone(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], source: st
         try:
             return pool.submit(captured, attempt, source, options).result()
         except BrokenProcessPool:
-            from injurycli.files.readers import display_name
+            return _died(source, bug)
 
-            name = display_name(source)
-            return {"file": name, "error": DIED}, bug, f"injury-score: {name}: {DIED}\n"
+
+def _died(source: str, bug: int) -> Outcome:
+    from injurycli.files.readers import display_name
+
+    name = display_name(source)
+    return {"file": name, "error": DIED}, bug, f"injury-score: {name}: {DIED}\n"
+
+
+def dask_outcomes(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], logs: Sequence[str], options: Any,
+                  client: Any, *, bug: int) -> Iterator[Outcome]:
+    """Each log's :data:`Outcome`, in input order, computed on a Dask cluster (``--dask``).
+
+    As :func:`outcomes`, with the workers of ``client`` (a ``dask.distributed.Client``)
+    instead of local processes: each runs ``attempt`` on one log at a time, stderr captured,
+    so the output is that of ``-j 1``; a log whose task kills its workers gets an
+    internal-error record (status ``bug``). The logs must be where the workers can open them
+    (:mod:`injurycli.cluster`).
+    """
+    from injurycli.cluster import in_order
+
+    return in_order(client, partial(captured, attempt), logs, options, died=lambda source: _died(source, bug))
 
 
 def progress(total: int) -> Any:
