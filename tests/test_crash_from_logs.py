@@ -232,3 +232,16 @@ def test_recorded_units_and_schema_units_of_moments(tmp_path, run):
     schema.write_text(text.replace("moment: N*m", "moment: N*mm"))
     _, record = run.json("--schema", schema, "--crash", log)
     assert round(record["measures"]["NIJ"]["peak"], 3) == 0.869
+
+
+def test_the_guard_on_an_instantaneous_peak():
+    # an Nij held by one sample is flagged; one held for 2 ms (21 samples, with the samples
+    # either side where it rises and falls 23) is not
+    segs, joints = head_and_neck(SOME_TURN, {20: (1000.0, 3000.0, -40.0)})
+    spike = score_arrays(T, segs, joints, extra=["crash"], guard=True)
+    assert "peak-artefact" in spike.measures["NIJ"].to_dict()["note_codes"]
+    assert any(w.startswith("NIJ: peak held up by 1 of its 3 samples") for w in spike.warnings)
+    segs, joints = head_and_neck(SOME_TURN, {k: (1000.0, 3000.0, -40.0) for k in range(5, 26)})
+    held = score_arrays(T, segs, joints, extra=["crash"], guard=True).measures["NIJ"]
+    assert "peak-artefact" not in held.to_dict()["note_codes"]
+    assert any(n.startswith("peak window holds 23 samples") for n in held.notes)

@@ -53,6 +53,26 @@ def peak_support(t: np.ndarray, v: np.ndarray, t0: float, t1: float) -> tuple[in
     return int(inside.size), held, float(ordered[0] / total)
 
 
+def half_peak_span(t: np.ndarray, v: np.ndarray, at: float) -> tuple[float, float]:
+    """The span around the peak at time ``at`` where ``|v|`` stays at or above half of it,
+    from the last sample below half before it to the first one after (the rise and the fall
+    included): the support of an instantaneous criterion's peak (Nij, the tibia index).
+
+    Examples
+    --------
+    >>> t = np.arange(7) * 1e-3
+    >>> half_peak_span(t, np.array([0, 1, 3, 4, 3, 1, 0.0]), 0.003)
+    (0.001, 0.005)
+    """
+    k = int(np.searchsorted(t, at))
+    below = np.flatnonzero(np.abs(v) < 0.5 * abs(v[k]))
+    left = below[below < k]
+    right = below[below > k]
+    lo = int(left[-1]) if left.size else 0
+    hi = int(right[0]) if right.size else t.size - 1
+    return float(t[lo]), float(t[hi])
+
+
 def guard_notes(samples: int, held: int, share: float, *, cfc: float | None, rate: float,
                 report_support: bool) -> list[Note]:
     """The guard's notes on one measure (all only when ``report_support``): its window's

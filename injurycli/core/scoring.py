@@ -19,7 +19,7 @@ from injurycli.core.character import (Character, character_arrays, joint_constan
 from injurycli.core.criteria import Criterion, apply_overrides, criteria_table, with_filter
 from injurycli.core.errors import CriteriaError, InjuryError, InputArrayError
 from injurycli.core.filters import FilteredViews
-from injurycli.core.guard import guard_notes, peak_support
+from injurycli.core.guard import guard_notes, half_peak_span, peak_support
 from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment
 from injurycli.core.reasons import DISABLED, Note
 from injurycli.core.reduction import HIC_MODES, HicMode, Options, Reduction
@@ -270,7 +270,10 @@ def guard_result(result: MeasureResult, criterion: Criterion, t: np.ndarray, v: 
     ``t`` (N,) s), and a warning to ``warnings`` for a peak held up by one or two samples."""
     if not options.guard or result.window is None:
         return
-    samples, held, share = peak_support(t, v, *result.window)
+    t0, t1 = result.window
+    if t0 == t1:  # an instantaneous peak (Nij, BrIC, TI): its support is where v stays above half of it
+        t0, t1 = half_peak_span(t, v, t0)
+    samples, held, share = peak_support(t, v, t0, t1)
     rate = (t.size - 1) / float(t[-1] - t[0])
     cfc = criterion.filter or criterion.cfc
     for note in guard_notes(samples, held, share, cfc=cfc, rate=rate, report_support=options.guard):
