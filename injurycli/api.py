@@ -17,7 +17,9 @@ from injurycli.files.assemble import Assembled, assemble, fit_warnings
 from injurycli.core.criteria import apply_overrides
 from injurycli.core.errors import InjuryError, InjuryWarning, LogError, SchemaError
 from injurycli.files.logcheck import check_sampling
+from injurycli.files.chunks import open_source
 from injurycli.files.readers import LogData, display_name, read_log
+from injurycli.files.stream import DEFAULT_MEMORY_BUDGET, Streamed, block_log, chunk_rows, fits, stream_score
 from injurycli.core.report import Report
 from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
 from injurycli.core.reasons import DISABLED
@@ -95,17 +97,30 @@ def _read(path: Source, schema: Schema | Source | None, stdin: BinaryIO | None, 
     with read_log(path, stdin=stdin) as log:  # an HDF5 log reads only the datasets the schema maps
         chosen, warnings = resolve_schema(log, schema)
         data = assemble(log, chosen, extra=extra)
-        fit = fit_warnings(log, chosen, explicit=schema is not None)
-        for warning in fit:  # loud in a program too, not only in the report
-            warnings_module.warn(f"{display_name(path)}: {warning}", InjuryWarning, stacklevel=4)
-        return log, chosen, data, warnings + fit
+        return log, chosen, data, warnings + _fit_warnings(path, log, chosen, schema, stacklevel=5)
+
+
+def _fit_warnings(path: Source, log: LogData, chosen: Schema, schema: Schema | Source | None,
+                  stacklevel: int = 4) -> list[str]:
+    fit = fit_warnings(log, chosen, explicit=schema is not None)
+    for warning in fit:  # loud in a program too, not only in the report: at the caller's line
+        warnings_module.warn(f"{display_name(path)}: {warning}", InjuryWarning, stacklevel=stacklevel)
+    return fit
+
+
+def _file_size(path: Source) -> int | None:
+    try:
+        return None if str(path) == "-" else os.stat(path).st_size
+    except OSError:
+        return None
 
 
 def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coarse: bool = False,
-               stdin: BinaryIO | None = None) -> CheckResult:
+               stdin: BinaryIO | None = None, memory_budget: int | None = DEFAULT_MEMORY_BUDGET) -> CheckResult:
     """Validate a log against its schema without reporting scores.
 
-    The checks are those of :func:`score_file`, the sampling check included.
+    The checks are those of :func:`score_file`, the sampling check included, in memory
+    or in chunks as ``memory_budget`` (bytes) says.
 
     Raises
     ------
@@ -113,18 +128,22 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
         A :class:`~injurycli.core.errors.LogError` or
         :class:`~injurycli.core.errors.SchemaError` naming the file and the channel or key.
     """
-    _, chosen, data, report = _load_and_score(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin)
-    steps = data.time[1:] - data.time[:-1]
-    return CheckResult(file=display_name(path), schema=chosen.name, samples=int(data.time.shape[0]),
-                       duration=float(data.time[-1] - data.time[0]), max_step=float(steps.max()),
-                       warnings=report.warnings)
+    _, chosen, data, report = _load_and_score(path, schema=schema, allow_coarse=allow_coarse, stdin=stdin,
+                                              memory_budget=memory_budget)
+    if isinstance(data, Streamed):
+        samples, duration, max_step = data.summary.n, data.summary.duration, float(data.summary.max_step)
+    else:
+        samples, duration = int(data.time.shape[0]), float(data.time[-1] - data.time[0])
+        max_step = float((data.time[1:] - data.time[:-1]).max())
+    return CheckResult(file=display_name(path), schema=chosen.name, samples=samples, duration=duration,
+                       max_step=max_step, warnings=report.warnings)
 
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
                hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
                risk: bool = False, rating: str | None = None, guard: bool = False,
-               require_all: bool = False,
-               allow_coarse: bool = False, stdin: BinaryIO | None = None) -> Report:
+               require_all: bool = False, allow_coarse: bool = False, stdin: BinaryIO | None = None,
+               memory_budget: int | None = DEFAULT_MEMORY_BUDGET) -> Report:
     """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
 
     Parameters
@@ -155,6 +174,12 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
     allow_coarse : bool
         Score a log sampled coarser than half the shortest window of the
         measures it can supply, with a warning and a note on each affected one.
+    memory_budget : int or None, bytes
+        A log whose mapped channels would take more than this in memory (about four
+        float64 copies of them) is scored in chunks read from the file, with the same
+        result bit for bit (docs/streaming.md); default 256 MiB; None: always in memory.
+        Filtering, the guard and the extra sets need the whole log: beyond the budget
+        they are an error naming the option.
 
     Returns
     -------
@@ -167,7 +192,7 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         file; also when the log supplies no measure at all.
     """
     *_, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter, extra=extra, guard=guard,
-                                 allow_coarse=allow_coarse, stdin=stdin)
+                                 allow_coarse=allow_coarse, stdin=stdin, memory_budget=memory_budget)
     if require_all:  # here, once the reasons say which roles the log (not the schema) lacks
         require_all_available(report)
     add_assessments(report, risk=risk, rating=rating)
@@ -232,27 +257,39 @@ def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate
 def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
                     hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
                     guard: bool = False, allow_coarse: bool,
-                    stdin: BinaryIO | None, keep_signals: bool = False
-                    ) -> tuple[LogData, Schema, Assembled, Report]:
-    """Read, validate and score a log; check its sampling against the measures it supplies."""
+                    stdin: BinaryIO | None, keep_signals: bool = False,
+                    memory_budget: int | None = None) -> tuple[LogData, Schema, Assembled | Streamed, Report]:
+    """Read, validate and score a log, in memory or (beyond ``memory_budget`` bytes) in chunks;
+    check its sampling against the measures it supplies."""
     name = display_name(path)
-    log, chosen, data, warnings = _read(path, schema, stdin, extra)
+    source = open_source(path, stdin=stdin)
     try:
-        report = score_character(
-            data.character,
-            criteria=chosen.criteria,
-            hic=(hic or chosen.hic or "standard"),  # type: ignore[arg-type]
-            filter=filter,
-            extra=extra,
-            guard=guard,
-            aggregate=aggregate,
-            file=name,
-            schema=chosen.name,
-            warnings=warnings + data.warnings,
-            keep_signals=keep_signals,
-        )
-    except InjuryError as exc:
-        raise exc.with_file(name)
+        head = block_log(source, {})
+        chosen, warnings = resolve_schema(head, schema)
+        form = hic or chosen.hic or "standard"
+        data: Assembled | Streamed
+        if keep_signals or fits(head, chosen, memory_budget, size=_file_size(path)):
+            log = source.log()
+            data = assemble(log, chosen, extra=extra)
+            warnings += _fit_warnings(path, log, chosen, schema)
+            try:
+                report = score_character(data.character, criteria=chosen.criteria, hic=form,  # type: ignore[arg-type]
+                                         filter=filter, extra=extra, guard=guard, aggregate=aggregate, file=name,
+                                         schema=chosen.name, warnings=warnings + data.warnings,
+                                         keep_signals=keep_signals)
+            except InjuryError as exc:
+                raise exc.with_file(name)
+        else:
+            log = head
+            warnings += _fit_warnings(path, head, chosen, schema)
+            try:
+                data = stream_score(source, chosen, rows=chunk_rows(head, chosen, memory_budget or 0), hic=form,
+                                    filter=filter, aggregate=aggregate, extra=extra, guard=guard, warnings=warnings)
+            except InjuryError as exc:
+                raise exc.with_file(name)
+            report = data.report
+    finally:
+        source.close()
     _blame_log(report, data.absent)
     if not report.available():
         first = next((m for m in report.measures.values() if m.why != DISABLED), None)
@@ -263,8 +300,8 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
                        "and likewise the others)", file=name)
     # Only the measures the log supplies decide whether its sampling is fine enough.
     supplied = [c for c in apply_overrides(chosen.criteria) if report.measures[c.id].available]
-    sampling = check_sampling(data.time, supplied, file=name, key=data.time_channel,
-                              allow_coarse=allow_coarse)
+    steps = data.steps if isinstance(data, Streamed) else data.time
+    sampling = check_sampling(steps, supplied, file=name, key=data.time_channel, allow_coarse=allow_coarse)
     report.warnings.extend(sampling.warnings)
     for mid, note in sampling.notes.items():
         report.measures[mid].remarks.append(note)

@@ -59,3 +59,251 @@ def test_a_reader_without_chunks_is_read_whole(tmp_path: Path) -> None:
     assert [b["time"].size for b in blocks] == [4, 4, 3]
     assert np.array_equal(np.concatenate([b["time"] for b in blocks]), np.arange(11) * 0.0005)
     source.close()
+
+
+# --- the scans: the whole-log kernels over chunks ---------------------------------------
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+from injurycli.core.hic import hic_checked  # noqa: E402
+from injurycli.core.stream import HicScan, LagScan, TimeScan, WindowScan  # noqa: E402
+from injurycli.core.window import window_max_checked  # noqa: E402
+
+
+def split(n: int, sizes: list[int]) -> list[slice]:
+    """Consecutive slices of ``n`` samples, of the sizes drawn (cycled), the last what is left."""
+    out, start, k = [], 0, 0
+    while start < n:
+        out.append(slice(start, start + sizes[k % len(sizes)]))
+        start, k = start + sizes[k % len(sizes)], k + 1
+    return out
+
+
+@st.composite
+def signals(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, float, list[slice]]:
+    """A time channel (uniform or uneven steps), a signal >= 0 with flat and zero stretches
+    (ties), a window (whole steps or not, longer than the log or not) and a chunking."""
+    n = draw(st.integers(2, 160))
+    seed = draw(st.integers(0, 2 ** 32 - 1))
+    rng = np.random.default_rng(seed)
+    if draw(st.booleans()):
+        t = np.arange(n) * 1e-3 + draw(st.sampled_from([0.0, 0.25]))
+    else:
+        t = rng.uniform(0, 1) + np.concatenate([[0.0], np.cumsum(rng.uniform(2e-4, 2e-3, n - 1))])
+    v = np.abs(rng.normal(0, 50, n)) * (rng.uniform(size=n) > 0.2)
+    if draw(st.booleans()):
+        v[: n // 2] = draw(st.sampled_from([0.0, 3.0]))
+    window = draw(st.sampled_from([0.001, 0.003, 0.0035, 0.015, 0.036, 0.5]))
+    sizes = draw(st.lists(st.integers(1, n), min_size=1, max_size=4))
+    return t, v, window, split(n, sizes)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(signals())
+def test_scans_equal_the_whole_log_kernels_bit_for_bit(case: tuple) -> None:
+    t, v, window, chunks = case
+    scan = TimeScan()
+    for s in chunks:
+        scan.push(t[s])
+    lags = LagScan(scan.summary, [window], [])
+    for s in chunks:
+        lags.push(t[s])
+    summary = lags.finish()
+    assert summary.n == t.size and summary.t0 == t[0] and summary.t1 == t[1] and summary.end == t[-1]
+    steps = np.diff(t)
+    assert summary.max_step == steps.max() and summary.at == int(np.argmax(steps))
+    windows, hics = WindowScan(window, summary), HicScan(window, summary)
+    for s in chunks:
+        windows.push(t[s], v[s])
+        hics.push(t[s], v[s])
+    assert windows.result() == window_max_checked(t, v, window)
+    assert hics.result() == hic_checked(t, v, window)
+
+
+# --- whole logs: streamed equals in memory ----------------------------------------------
+
+import json  # noqa: E402
+
+from injurycli.api import check_file, score_file  # noqa: E402
+from injurycli.core.errors import InjuryError, LogError  # noqa: E402
+from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES  # noqa: E402
+from injurycli.files.readers import LogData  # noqa: E402
+from injurycli.files.schema import load_schema  # noqa: E402
+from injurycli.files.stream import stream_score  # noqa: E402
+from injurycli.api import _load_and_score  # noqa: E402
+
+LEGS = ("upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r")
+
+
+def random_log(rng: np.random.Generator, n: int, uniform: bool) -> dict:
+    """Every channel of the canonical layout (all seventeen measures available), random:
+    impact-like bursts on noise, unit quaternions, one joint given on one side only."""
+    dt = 5e-4
+    t = np.arange(n) * dt if uniform else np.concatenate([[0.0], np.cumsum(rng.uniform(0.2, 1.4, n - 1) * dt)])
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    arrays: dict[str, np.ndarray] = {"time": t}
+    attrs: dict[str, dict] = {"": {}}
+    for role in SEGMENT_ROLES:
+        a = rng.normal(0, 30, (n, 3))
+        burst = slice(int(rng.integers(0, n)), None)
+        a[burst] *= rng.uniform(1, 20)
+        arrays[f"bodies/{role}/acceleration"] = a
+        arrays[f"bodies/{role}/orientation"] = q.copy() if role != "chest" else q[:, [1, 0, 3, 2]]
+        if role in LEGS:
+            attrs[f"bodies/{role}"] = {"mass": float(rng.uniform(2, 12)), "long_axis": [0.0, 0.1, 1.0]}
+    for k, role in enumerate(JOINT_ROLES):
+        arrays[f"joints/{role}/force_on_child"] = rng.normal(0, 800, (n, 3))
+        if k != 1:
+            arrays[f"joints/{role}/force_on_parent"] = rng.normal(0, 800, (n, 3))
+    return {"arrays": arrays, "attrs": attrs}
+
+
+def in_memory(log: dict, name: str = "x.h5") -> LogData:
+    """A log read whole: arrays of its own, as a reader gives (the checks convert them in place)."""
+    return LogData(name, "hdf5", {k: v.copy() for k, v in log["arrays"].items()}, log["attrs"])
+
+
+def exact(report) -> str:  # noqa: ANN001
+    """Every figure of a report, as repr (equal strings: equal bits)."""
+    return json.dumps(report.to_dict(), sort_keys=True)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(n=st.integers(2, 90), seed=st.integers(0, 2 ** 32 - 1), uniform=st.booleans(),
+       hic=st.sampled_from(["standard", "fixed"]), sizes=st.lists(st.integers(1, 130), min_size=1, max_size=3))
+def test_streamed_report_equals_in_memory_bit_for_bit(n: int, seed: int, uniform: bool, hic: str,
+                                                      sizes: list[int]) -> None:
+    from injurycli.core.scoring import score_character
+    from injurycli.files.assemble import assemble
+
+    log = random_log(np.random.default_rng(seed), n, uniform)
+    schema = load_schema("canonical")
+    try:
+        data = assemble(in_memory(log), schema)
+        whole = score_character(data.character, criteria=schema.criteria, hic=hic, aggregate="top3",  # type: ignore[arg-type]
+                                file="x.h5", schema="canonical", warnings=data.warnings)
+    except InjuryError as exc:
+        with pytest.raises(InjuryError) as streamed_error:
+            stream_score(LogSource(in_memory(log)), schema, rows=sizes[0], hic=hic, aggregate="top3")
+        assert str(streamed_error.value) == str(exc)
+        return
+    for rows in sizes + [1]:
+        streamed = stream_score(LogSource(in_memory(log)), schema, rows=rows, hic=hic, aggregate="top3")
+        assert exact(streamed.report) == exact(whole), rows
+    assert len([m for m in whole.measures.values() if m.available]) == 17
+
+
+def write_log(path: Path, log: dict) -> Path:
+    import h5py
+
+    with h5py.File(path, "w") as f:
+        for name, arr in log["arrays"].items():
+            f[name] = arr
+        for group, values in log["attrs"].items():
+            for key, value in values.items():
+                (f[group] if group else f).attrs[key] = value
+    return path
+
+
+def budget_for(path: Path, rows: int) -> int:
+    """The memory budget that scores ``path`` in chunks of ``rows`` samples."""
+    from injurycli.files.stream import CHUNK_FACTOR, block_log, row_bytes
+
+    source = open_source(path)
+    per_row = row_bytes(block_log(source, {}), load_schema("canonical"))
+    source.close()
+    return rows * per_row * CHUNK_FACTOR
+
+
+def test_score_file_beyond_the_budget_streams_the_hdf5_file(tmp_path: Path) -> None:
+    log = random_log(np.random.default_rng(7), 400, uniform=True)
+    path = write_log(tmp_path / "big.h5", log)
+    whole = score_file(path, memory_budget=None)
+    for rows in (3, 37, 399):
+        streamed = score_file(path, memory_budget=budget_for(path, rows))
+        assert exact(streamed) == exact(whole)
+    _, _, data, _ = _load_and_score(path, schema=None, allow_coarse=False, stdin=None,
+                                    memory_budget=budget_for(path, 37))
+    assert type(data).__name__ == "Streamed"
+    assert check_file(path, memory_budget=budget_for(path, 5)) == check_file(path, memory_budget=None)
+
+
+def bad(log: dict, name: str, row: int, value: float, column: int = 0) -> dict:
+    arrays = dict(log["arrays"])
+    arrays[name] = arrays[name].copy()
+    arrays[name][row, column] = value
+    return {"arrays": arrays, "attrs": log["attrs"]}
+
+
+@pytest.mark.parametrize("name,row,value", [
+    ("bodies/pelvis/acceleration", 271, np.nan),
+    ("joints/ankle_r/force_on_child", 5, 3e12),
+    ("bodies/upper_leg_l/orientation", 300, 4.0),
+])
+def test_a_bad_value_gets_the_whole_logs_message(tmp_path: Path, name: str, row: int, value: float) -> None:
+    path = write_log(tmp_path / "bad.h5", bad(random_log(np.random.default_rng(3), 400, True), name, row, value))
+    with pytest.raises(LogError) as whole:
+        score_file(path, memory_budget=None)
+    assert f"sample {row} (t = " in str(whole.value)
+    for rows in (7, 50, 128):
+        with pytest.raises(LogError) as streamed:
+            score_file(path, memory_budget=budget_for(path, rows))
+        assert str(streamed.value) == str(whole.value)
+
+
+def test_time_errors_across_a_chunk_boundary(tmp_path: Path) -> None:
+    log = random_log(np.random.default_rng(4), 400, True)
+    for t_bad in (log["arrays"]["time"][99], np.inf):
+        broken = {"arrays": dict(log["arrays"], time=log["arrays"]["time"].copy()), "attrs": log["attrs"]}
+        broken["arrays"]["time"][100] = t_bad
+        path = write_log(tmp_path / "t.h5", broken)
+        with pytest.raises(LogError) as whole:
+            score_file(path, memory_budget=None)
+        assert "sample 100" in str(whole.value)
+        for rows in (100, 33):
+            with pytest.raises(LogError) as streamed:
+                score_file(path, memory_budget=budget_for(path, rows))
+            assert str(streamed.value) == str(whole.value)
+
+
+def test_layout_errors_name_the_whole_shape(tmp_path: Path) -> None:
+    log = random_log(np.random.default_rng(5), 400, True)
+    short = {"arrays": dict(log["arrays"]), "attrs": log["attrs"]}
+    short["arrays"]["joints/neck/force_on_child"] = log["arrays"]["joints/neck/force_on_child"][:390]
+    wide = {"arrays": dict(log["arrays"]), "attrs": log["attrs"]}
+    wide["arrays"]["bodies/head/acceleration"] = np.zeros((400, 4))
+    for case, text in ((short, "has 390 samples, time has 400"), (wide, "expected (400, 3), found (400, 4)")):
+        path = write_log(tmp_path / "l.h5", case)
+        with pytest.raises(LogError) as whole:
+            score_file(path, memory_budget=None)
+        with pytest.raises(LogError) as streamed:
+            score_file(path, memory_budget=budget_for(path, 10))
+        assert text in str(whole.value) and str(streamed.value) == str(whole.value)
+
+
+@pytest.mark.parametrize("options,needle", [
+    ({"filter": "j211"}, "filtering (CFC"),
+    ({"guard": True}, "the artefact guard (--guard)"),
+    ({"extra": ("crash",)}, "the extra measure sets"),
+])
+def test_what_is_not_streamed_is_an_error_naming_the_budget(tmp_path: Path, options: dict, needle: str) -> None:
+    path = write_log(tmp_path / "f.h5", random_log(np.random.default_rng(6), 400, True))
+    score_file(path, memory_budget=None, **options)  # fine in memory
+    with pytest.raises(InjuryError) as exc:
+        score_file(path, memory_budget=budget_for(path, 10), **options)
+    assert needle in str(exc.value) and "--memory-budget" in str(exc.value) and str(path) in str(exc.value)
+
+
+def test_coarse_sampling_gets_the_same_error_and_warning(tmp_path: Path) -> None:
+    log = random_log(np.random.default_rng(8), 400, True)
+    t = log["arrays"]["time"].copy()
+    t[250:] += 0.004  # one step of 4.5 ms at sample 250
+    path = write_log(tmp_path / "c.h5", {"arrays": dict(log["arrays"], time=t), "attrs": log["attrs"]})
+    with pytest.raises(LogError) as whole:
+        score_file(path, memory_budget=None)
+    with pytest.raises(LogError) as streamed:
+        score_file(path, memory_budget=budget_for(path, 16))
+    assert "sample 250" in str(whole.value) and str(streamed.value) == str(whole.value)
+    allowed = score_file(path, memory_budget=None, allow_coarse=True)
+    assert exact(score_file(path, memory_budget=budget_for(path, 16), allow_coarse=True)) == exact(allowed)

@@ -142,6 +142,8 @@ class CharacterCheck:
                  units: Units | None = None, names: Mapping[str, str] | None = None,
                  owned: bool = False) -> None:
         self.owned = owned  # the arrays given are the check's to keep and convert in place (a reader's)
+        self.offset = 0  # the log's index of the first sample checked (a chunk's, when streamed)
+        self.layout = True  # check each channel's dtype and shape (a streamed log's are checked whole)
         if acceleration not in ("proper", "kinematic"):
             raise InputArrayError(f"must be 'proper' or 'kinematic', found {acceleration!r}",
                                   key="acceleration")
@@ -156,13 +158,14 @@ class CharacterCheck:
     def name(self, key: str) -> str:
         return self.names.get(key, key)
 
-    def time(self, time: ArrayLike) -> np.ndarray:
-        """The checked sample times in s."""
+    def time(self, time: ArrayLike, before: float | None = None) -> np.ndarray:
+        """The checked sample times in s (a chunk's: ``before`` the checked time before it,
+        in the log's unit, see :func:`~injurycli.core.checks.check_time`)."""
         key = self.name("time")
-        t = checks.check_time(time, key)
+        t = checks.check_time(time, key, offset=self.offset, before=before)
         factor = self.units.get("time", 1.0)
         t = t * factor if factor != 1.0 else t
-        check_plausible(t, "time", key=key)
+        check_plausible(t, "time", key=key, offset=self.offset)
         return t
 
     def series(self, value: ArrayLike, width: int, t: np.ndarray, key: str,
@@ -170,12 +173,13 @@ class CharacterCheck:
         """A checked (N, width) float copy (or, owned, the array itself); with a ``quantity``,
         in SI and plausible."""
         name = self.name(key)
-        arr = checks.check_series(value, width, t, name, copy=not self.owned)
+        arr = checks.check_series(value, width, t, name, copy=not self.owned, offset=self.offset,
+                                  layout=self.layout)
         if quantity is not None:
             factor = self.units.get(quantity, 1.0)
             if factor != 1.0:
                 arr *= factor
-            check_plausible(arr, quantity, time=t, key=name)
+            check_plausible(arr, quantity, time=t, key=name, offset=self.offset)
         return arr
 
     def segment(self, role: str, seg: Segment, t: np.ndarray) -> SegmentArrays:
@@ -189,7 +193,7 @@ class CharacterCheck:
             out.acceleration = a - gravity if gravity is not None else a
         if seg.orientation is not None:
             q = self.series(seg.orientation, 4, t, f"{key}.orientation")
-            checks.check_quaternions(q, t, self.name(f"{key}.orientation"))
+            checks.check_quaternions(q, t, self.name(f"{key}.orientation"), offset=self.offset)
             out.orientation = to_wxyz(q, quaternion, overwrite=True)  # q: a copy, or owned
         if seg.mass is not None:
             name = self.name(f"{key}.mass")
@@ -227,7 +231,7 @@ class CharacterCheck:
         if joint.axis_world is not None:
             name = self.name(f"{key}.axis_world")
             out.axis_world = checks.check_axis_rows(self.series(joint.axis_world, 3, t, f"{key}.axis_world"),
-                                                    t, name)
+                                                    t, name, offset=self.offset)
         return out
 
 

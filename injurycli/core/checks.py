@@ -20,11 +20,12 @@ QUATERNION_TOLERANCE = 0.01
 write unit quaternions; small drift is renormalised)."""
 
 
-def at(time: np.ndarray | None, i: int) -> str:
-    """``sample i (t = ... s)``, for messages."""
+def at(time: np.ndarray | None, i: int, offset: int = 0) -> str:
+    """``sample i (t = ... s)``, for messages: ``i`` indexes ``time``, whose first sample is
+    sample ``offset`` of the log (a chunk of a streamed log, docs/streaming.md)."""
     if time is None or i >= len(time):
-        return f"sample {i}"
-    return f"sample {i} (t = {time[i]:.6g} s)"
+        return f"sample {offset + i}"
+    return f"sample {offset + i} (t = {time[i]:.6g} s)"
 
 
 def check_numeric(arr: np.ndarray, key: str) -> None:
@@ -37,12 +38,22 @@ def check_numeric(arr: np.ndarray, key: str) -> None:
     ...
     injurycli.core.errors.InputArrayError: time: wrong dtype: expected numbers, found <U1
     """
-    if arr.dtype.kind not in "fiu":
-        raise InputArrayError(f"wrong dtype: expected numbers, found {arr.dtype}", key=key)
+    check_dtype(arr.dtype, key)
 
 
-def check_time(time: ArrayLike, key: str = "time") -> np.ndarray:
+def check_dtype(dtype: np.dtype, key: str) -> None:
+    """:func:`check_numeric` of a dtype alone."""
+    if dtype.kind not in "fiu":
+        raise InputArrayError(f"wrong dtype: expected numbers, found {dtype}", key=key)
+
+
+def check_time(time: ArrayLike, key: str = "time", *, offset: int = 0,
+               before: float | None = None) -> np.ndarray:
     """Return ``time`` as a float (N,) array, N >= 2, finite and strictly increasing.
+
+    A chunk of a log's time (samples from ``offset`` on) is checked with ``before``, the
+    checked time of the sample before it (``-inf`` for the log's first chunk): then one
+    sample is enough (the log's length is checked apart), and it must come after ``before``.
 
     Examples
     --------
@@ -54,23 +65,45 @@ def check_time(time: ArrayLike, key: str = "time") -> np.ndarray:
     t = np.asarray(time)
     check_numeric(t, key)
     t = t.astype(float, copy=False)
-    if t.ndim != 1:
-        raise InputArrayError(f"wrong shape: expected (N,), found {t.shape}", key=key)
-    if t.size < 2:
+    check_time_layout(t.dtype, t.shape, key)
+    if before is None and t.size < 2:
         raise InputArrayError(f"needs at least 2 samples, found {t.size}", key=key)
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         i = int(bad[0])
-        raise InputArrayError(f"not finite ({t[i]}) at sample {i}", key=key)
-    bad = np.flatnonzero(np.diff(t) <= 0)
+        raise InputArrayError(f"not finite ({t[i]}) at sample {offset + i}", key=key)
+    steps = np.diff(t) if before is None else np.diff(t, prepend=before)
+    bad = np.flatnonzero(steps <= 0)
     if bad.size:
-        i = int(bad[0]) + 1
-        raise InputArrayError(
-            f"not strictly increasing at sample {i} (t = {t[i]:.6g} s, after {t[i - 1]:.6g} s)", key=key)
+        i = int(bad[0]) + (1 if before is None else 0)
+        previous = t[i - 1] if i > 0 else before
+        raise InputArrayError(f"not strictly increasing at sample {offset + i} (t = {t[i]:.6g} s, "
+                              f"after {previous:.6g} s)", key=key)
     return t
 
 
-def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, copy: bool = True) -> np.ndarray:
+def check_time_layout(dtype: np.dtype, shape: tuple[int, ...], key: str = "time") -> None:
+    """The time channel's dtype and shape (a number type, (N,)), checked before its values."""
+    check_dtype(dtype, key)
+    if len(shape) != 1:
+        raise InputArrayError(f"wrong shape: expected (N,), found {shape}", key=key)
+
+
+def check_layout(dtype: np.dtype, shape: tuple[int, ...], width: int, n: int, key: str) -> None:
+    """A channel's dtype and shape as stored: numbers, (n, width); ``n`` is the time's length.
+
+    Checked for every channel before its values (:func:`check_series`; a streamed log's
+    channels, from their layout alone, before any value is read).
+    """
+    check_dtype(dtype, key)
+    if len(shape) != 2 or shape[1] != width:
+        raise InputArrayError(f"wrong shape: expected ({n}, {width}), found {shape}", key=key)
+    if shape[0] != n:
+        raise InputArrayError(f"has {shape[0]} samples, time has {n}", key=key)
+
+
+def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, copy: bool = True,
+                 offset: int = 0, layout: bool = True) -> np.ndarray:
     """One (N, width) channel: numbers, the right shape and length, all finite.
 
     Parameters
@@ -83,6 +116,11 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, co
         The checked time, for the length and to name bad samples.
     copy : bool
         False: a float64 ``value`` is returned itself, not copied.
+    offset : int
+        The log's index of ``time[0]`` (a chunk of a streamed log), for messages.
+    layout : bool
+        Check the dtype and shape (:func:`check_layout`); False for a chunk of a streamed
+        log, whose layout was checked whole.
 
     Returns
     -------
@@ -101,22 +139,18 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, co
     injurycli.core.errors.InputArrayError: joints/neck/force_on_child: has 2 samples, time has 3
     """
     arr = np.asarray(value)
-    check_numeric(arr, key)
-    n = time.shape[0]
-    if arr.ndim != 2 or arr.shape[1] != width:
-        raise InputArrayError(f"wrong shape: expected ({n}, {width}), found {arr.shape}", key=key)
-    if arr.shape[0] != n:
-        raise InputArrayError(f"has {arr.shape[0]} samples, time has {n}", key=key)
+    if layout:
+        check_layout(arr.dtype, arr.shape, width, time.shape[0], key)
     arr = arr.astype(float, copy=copy)
     finite = np.isfinite(arr)
     if not finite.all():
         i = int(np.flatnonzero(~finite.all(axis=1))[0])
-        raise InputArrayError(f"not finite ({arr[i][~finite[i]][0]}) at {at(time, i)}", key=key)
+        raise InputArrayError(f"not finite ({arr[i][~finite[i]][0]}) at {at(time, i, offset)}", key=key)
     return arr
 
 
 def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
-                      tolerance: float = QUATERNION_TOLERANCE) -> None:
+                      tolerance: float = QUATERNION_TOLERANCE, *, offset: int = 0) -> None:
     """Reject finite quaternions whose length is further than ``tolerance`` from 1.
 
     Examples
@@ -134,7 +168,8 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
         size = f"{norm[i]:.6g}"
         if np.any(np.abs(q[i]) > 2.0):
             size = f"more than 2, a component {q[i][np.argmax(np.abs(q[i]))]:.6g}"
-        raise InputArrayError(f"quaternion far from unit length (|q| = {size}) at {at(time, i)}", key=key)
+        raise InputArrayError(f"quaternion far from unit length (|q| = {size}) at {at(time, i, offset)}",
+                              key=key)
 
 
 def check_mass(value: float, key: str) -> float:
@@ -159,11 +194,11 @@ def check_axis(value: ArrayLike, key: str) -> np.ndarray:
     return arr / norm
 
 
-def check_axis_rows(aw: np.ndarray, time: np.ndarray, key: str) -> np.ndarray:
+def check_axis_rows(aw: np.ndarray, time: np.ndarray, key: str, *, offset: int = 0) -> np.ndarray:
     """(N, 3) finite directions over time, returned as unit rows (no row may be zero)."""
     scale = np.max(np.abs(aw), axis=1)
     zero = np.flatnonzero(scale == 0)
     if zero.size:
-        raise InputArrayError(f"zero-length axis at {at(time, int(zero[0]))}", key=key)
+        raise InputArrayError(f"zero-length axis at {at(time, int(zero[0]), offset)}", key=key)
     aw = aw / scale[:, None]  # only its direction counts; now free of overflow
     return aw / np.linalg.norm(aw, axis=1, keepdims=True)

@@ -166,30 +166,70 @@ def _window_hic(t: np.ndarray, c: np.ndarray, i: np.ndarray, j: np.ndarray) -> n
 
 
 def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
+    found = hic_search(t, a, cumulative_integral(t, a), window)
+    if found is None:
+        return HicResult(0.0, float(t[0]), float(t[1]))
+    best, i, j = found
+    return HicResult(best, float(t[i]), float(t[j]))
+
+
+def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
+               owned: int | None = None) -> tuple[float, int, int] | None:
+    """The standard-form HIC over the windows (i, j) of some samples, exactly.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+        Checked sample times: a whole log, or a stretch of one (a chunk of a streamed log,
+        docs/streaming.md).
+    a : (N,) float, g
+        Resultant acceleration (finite, >= 0).
+    c : (N,) float
+        The log's cumulative integral of ``a`` at these samples
+        (:func:`~injurycli.core.window.cumulative_integral` of the whole log, from its first
+        sample): a window's HIC is computed from ``c[j] - c[i]``, so a stretch scored
+        with the log's own ``c`` gives the whole log's values bit for bit.
+    window : float, s
+        W, the longest window.
+    owned : int, optional
+        Only windows starting at the first ``owned`` samples (default all). Each of those
+        must have a sample more than W after it in ``t``, or ``t`` must end the log.
+
+    Returns
+    -------
+    (value, i, j) or None
+        The largest HIC (g**2.5 s) and its window's sample indices into ``t``; of equal
+        values the first window (smallest i, then j); None when no two samples are within W.
+    """
     n = t.size
-    c = cumulative_integral(t, a)
-    jmax = _last_within(t, window * (1.0 + WINDOW_RTOL))
-    lags = jmax - np.arange(n)
+    owned = n if owned is None else owned
+    jmax = _last_within(t, window * (1.0 + WINDOW_RTOL))[:owned]  # of the starts owned
+    lags = jmax - np.arange(owned)
     kmax = int(np.max(lags))
     if kmax == 0:
-        return HicResult(0.0, float(t[0]), float(t[1]))
+        return None
     step = float(np.min(np.diff(t)))
 
     best, best_i, best_j = -np.inf, 0, 1
 
     def consider(i: np.ndarray, j: np.ndarray) -> None:
-        """Evaluate windows (i, j) exactly and keep the best."""
+        """Evaluate windows (i, j) exactly and keep the best (of equal ones, the first)."""
         nonlocal best, best_i, best_j
         if i.size == 0:
             return
         h = _window_hic(t, c, i, j)
         k = int(np.argmax(h))
-        if h[k] > best:
+        if h[k] < best:
+            return
+        tied = np.flatnonzero(h == h[k])
+        if tied.size > 1:
+            k = int(tied[np.lexsort((j[tied], i[tied]))[0]])
+        if h[k] > best or (int(i[k]), int(j[k])) < (best_i, best_j):
             best, best_i, best_j = float(h[k]), int(i[k]), int(j[k])
 
     # Incumbent: the longest window with the largest integral (on even steps, the best of
     # the windows of length W).
-    first = int(np.argmax(c[jmax] - c))
+    first = int(np.argmax(c[jmax] - c[:owned]))
     if lags[first] == 0:  # no window holds any area: any window will do
         first = int(np.argmax(lags))
     consider(np.array([first]), jmax[first:first + 1])
@@ -198,8 +238,8 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
     # each level. Lags rather than ends keep a tile's windows of nearly one length.
     peak = float(np.max(a)) ** 2.5  # a window's mean is at most the largest sample
     size = 1 << max(0, int(np.ceil(np.log2(max(2, kmax)))) - 2)
-    starts = np.arange(0, n, size)
-    ends = np.minimum(starts + size - 1, n - 1)
+    starts = np.arange(0, owned, size)
+    ends = np.minimum(starts + size - 1, owned - 1)
     reach = np.maximum.reduceat(lags, starts)  # longest lag of any start in the block
     count = (reach + size - 1) // size  # lag blocks [1, size], [size + 1, 2 size], ...
     i0, i1 = np.repeat(starts, count), np.repeat(ends, count)
@@ -231,4 +271,4 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
         kb = np.concatenate([km, k1, km, k1])
         live = (ia <= ib) & (ka <= kb) & (ia + ka <= jmax[ib])
         i0, i1, k0, k1 = ia[live], ib[live], ka[live], kb[live]
-    return HicResult(best, float(t[best_i]), float(t[best_j]))
+    return best, best_i, best_j

@@ -13,6 +13,7 @@ from importlib import resources
 
 import numpy as np
 
+from injurycli.core.checks import at
 from injurycli.core.errors import InputArrayError
 
 UNITS = {"acceleration": "m/s²", "force": "N", "mass": "kg", "time": "s", "moment": "N·m",
@@ -33,7 +34,7 @@ def bounds() -> dict[str, float]:
 
 
 def check_plausible(values: np.ndarray, quantity: str, *, time: np.ndarray | None = None,
-                    key: str | None = None) -> None:
+                    key: str | None = None, offset: int = 0) -> None:
     """Raise if any value's magnitude is past the bound for ``quantity``.
 
     Parameters
@@ -45,6 +46,8 @@ def check_plausible(values: np.ndarray, quantity: str, *, time: np.ndarray | Non
         To name the first bad sample's time.
     key : str, optional
         The channel, for the message.
+    offset : int
+        The log's index of ``values[0]`` (a chunk of a streamed log), for the message.
 
     Raises
     ------
@@ -72,7 +75,7 @@ def check_plausible(values: np.ndarray, quantity: str, *, time: np.ndarray | Non
     value = float(row[np.argmax(np.abs(row))])
     where = ""
     if arr.ndim:
-        where = f" at sample {i}" + (f" (t = {time[i]:.6g} s)" if time is not None and i < len(time) else "")
+        where = f" at {at(time, i, offset)}"
     unit = UNITS[quantity]
     raise InputArrayError(f"implausible {quantity} {value:.6g} {unit}{where}: beyond the bound of "
                           f"{limit:g} {unit} (criteria data, [plausibility])", key=key)

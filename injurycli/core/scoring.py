@@ -6,7 +6,7 @@ No files, no click, no h5py: this module and those it imports are pure numpy.
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,7 +22,7 @@ from injurycli.core.filters import FilteredViews
 from injurycli.core.guard import guard_notes, half_peak_span, peak_support
 from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segment
 from injurycli.core.reasons import DISABLED, Note
-from injurycli.core.reduction import HIC_MODES, HicMode, Options, Reduction
+from injurycli.core.reduction import HIC_MODES, HicMode, Options, Peak, Reduction
 from injurycli.core.report import MeasureResult, Report
 from injurycli.core.window import WINDOW_RTOL
 
@@ -212,13 +212,26 @@ def check_windows(criteria: Mapping[str, Mapping[str, Any]] | None, time: np.nda
     """Raise :class:`CriteriaError` for a window set in ``criteria`` that the log cannot hold:
     longer than the log or shorter than its typical (median) step. Such a window is
     almost always given in the wrong unit (36 meant as ms, read as s)."""
-    windows = {mid: change.get("window") for mid, change in (criteria or {}).items() if isinstance(change, Mapping)}
-    windows = {mid: w for mid, w in windows.items() if isinstance(w, (int, float)) and not isinstance(w, bool)}
-    if not windows:
-        return
-    duration = float(time[-1] - time[0])
-    step = float(np.median(np.diff(time)))
-    for mid, window in windows.items():
+    check_window_lengths(criteria, float(time[-1] - time[0]), lambda: float(np.median(np.diff(time))))
+
+
+def set_windows(criteria: Mapping[str, Mapping[str, Any]] | None) -> list[tuple[str, float]]:
+    """The (measure id, window s) pairs ``criteria`` sets, in order."""
+    out = []
+    for mid, change in (criteria or {}).items():
+        window = change.get("window") if isinstance(change, Mapping) else None
+        if isinstance(window, (int, float)) and not isinstance(window, bool):
+            out.append((mid, window))
+    return out
+
+
+def check_window_lengths(criteria: Mapping[str, Mapping[str, Any]] | None, duration: float,
+                         median_step: Callable[[], float]) -> None:
+    """:func:`check_windows` of a log ``duration`` s long whose median step (s) ``median_step()``
+    gives, asked for only when ``criteria`` sets a window."""
+    chosen = set_windows(criteria)
+    step = median_step() if chosen else 0.0
+    for mid, window in chosen:
         hint = "; is it in the right unit? (a schema's windows are in its units.time, or write '36 ms')"
         if window > duration * (1 + WINDOW_RTOL):
             raise CriteriaError(f"window {window:g} s is longer than the log ({duration:.6g} s){hint}",
@@ -244,17 +257,13 @@ def score_measure(character: Character, measure: Measure, criterion: Criterion, 
     Short-log warnings are appended to ``warnings``; with ``keep_signal`` the
     quantity v(t) is kept as ``MeasureResult.signal``.
     """
-    result = empty_result(criterion, measure.reduction)
-    result.why = DISABLED if not criterion.enabled else measure.needs.missing(character)
+    result = unscored_result(character, measure, criterion)
     if result.why is not None:
         return result
     t = character.time
     v = measure.signal(character)
     peak = measure.reduction(t, v, criterion.window, options)
-    if peak.short:
-        warnings.append(short_log_warning(criterion, float(t[-1] - t[0])))
-    fill_result(result, criterion, peak.value, (peak.t0, peak.t1))
-    result.remarks = one_sided_notes(character, measure)
+    settle_result(result, character, measure, criterion, peak, float(t[-1] - t[0]), warnings)
     if keep_signal:
         result.signal = v
     if criterion.filter is not None:
@@ -262,6 +271,24 @@ def score_measure(character: Character, measure: Measure, criterion: Criterion, 
         result.remarks.append(Note(code, cfc=criterion.filter))
     guard_result(result, criterion, t, v, options, warnings)
     return result
+
+
+def unscored_result(character: Character, measure: Measure, criterion: Criterion) -> MeasureResult:
+    """A measure's result before its peak: unavailable with ``why`` set (disabled, or what the
+    character lacks), else ``why`` None and to be settled with :func:`settle_result`."""
+    result = empty_result(criterion, measure.reduction)
+    result.why = DISABLED if not criterion.enabled else measure.needs.missing(character)
+    return result
+
+
+def settle_result(result: MeasureResult, character: Character, measure: Measure, criterion: Criterion,
+                  peak: Peak, duration: float, warnings: list[str]) -> None:
+    """Fill an available ``result`` from its ``peak``: the value, the window, the one-sided
+    joint notes, and a short-log warning (the log ``duration`` s long) in ``warnings``."""
+    if peak.short:
+        warnings.append(short_log_warning(criterion, duration))
+    fill_result(result, criterion, peak.value, (peak.t0, peak.t1))
+    result.remarks = one_sided_notes(character, measure)
 
 
 def guard_result(result: MeasureResult, criterion: Criterion, t: np.ndarray, v: np.ndarray,

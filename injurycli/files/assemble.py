@@ -206,14 +206,19 @@ def find(log: LogData, channel: Channel, components: tuple[str, ...]) -> tuple[n
     if not all(present):
         raise missing(log, columns[present.index(False)])
     parts = [np.asarray(arrays[c]) for c in columns]
-    for column, part in zip(columns, parts):
-        if part.ndim != 1:
-            raise LogError(f"wrong shape: expected one value per sample, found {part.shape}",
-                           file=log.file, key=column)
-    lengths = {p.shape[0] for p in parts}
+    check_components(log, channel, columns, [p.shape for p in parts])
+    return np.stack(parts, axis=1), _label(channel)
+
+
+def check_components(log: LogData, channel: Channel, columns: tuple[str, ...],
+                     shapes: list[tuple[int, ...]]) -> None:
+    """A channel given one column per component: each one value per sample, all of one length."""
+    for column, shape in zip(columns, shapes):
+        if len(shape) != 1:
+            raise LogError(f"wrong shape: expected one value per sample, found {shape}", file=log.file, key=column)
+    lengths = {shape[0] for shape in shapes}
     if len(lengths) > 1:
         raise LogError(f"components have different lengths {sorted(lengths)}", file=log.file, key=_label(channel))
-    return np.stack(parts, axis=1), _label(channel)
 
 
 _SPELLINGS = {"m/s**2": "m/s^2", "m/s2": "m/s^2", "m/s²": "m/s^2", "mm/s**2": "mm/s^2", "sec": "s",
@@ -241,11 +246,17 @@ def check_recorded_unit(log: LogData, columns: tuple[str, ...], quantity: str, s
                            f"{expected!r}: set units.{quantity} to match", file=log.file, key=column)
 
 
-def assemble(log: LogData, schema: Schema, *, extra: tuple[str, ...] = ()) -> Assembled:
+def assemble(log: LogData, schema: Schema, *, extra: tuple[str, ...] = (),
+             chunk: tuple[np.ndarray, int] | None = None) -> Assembled:
     """Find every channel the schema maps, and check and convert each once.
 
     Angular velocities and joint moments are read only for the roles whose measures
     read them: those scored always, and those of the measure sets ``extra`` (``("crash",)``).
+
+    ``chunk`` is for a log scored in chunks (:mod:`injurycli.files.stream`): ``log`` then
+    holds samples ``[offset, offset + L)`` of every mapped channel, whose layouts were
+    checked whole (:func:`injurycli.files.stream.check_layouts`), and ``chunk`` is their
+    checked time (L,) s and ``offset``; messages name the log's sample indices.
 
     Raises
     ------
@@ -253,14 +264,9 @@ def assemble(log: LogData, schema: Schema, *, extra: tuple[str, ...] = ()) -> As
         The first problem found, naming the file, the channel and, where it
         applies, the first bad sample and its time.
     """
-    time_channel = schema.channels["time"]
-    assert isinstance(time_channel, str)
-    if time_channel not in log.arrays:
-        raise missing(log, time_channel)
-    check_recorded_unit(log, (time_channel,), "time", schema)
-    _plausible_gravity(schema)
+    time_channel = time_prelude(log, schema)
     try:
-        found = _Found(log, schema, time_channel, extra)
+        found = _Found(log, schema, time_channel, extra, chunk)
         for role in schema.segments:
             found.segment(role)
         for role in schema.joints:
@@ -283,10 +289,32 @@ def assemble(log: LogData, schema: Schema, *, extra: tuple[str, ...] = ()) -> As
                      found.absent)
 
 
+def time_prelude(log: LogData, schema: Schema) -> str:
+    """The checks before any value is read: the time channel is there, in the schema's unit
+    (if the log says), and the schema's gravity is plausible. Returns the time channel."""
+    time_channel = schema.channels["time"]
+    assert isinstance(time_channel, str)
+    if time_channel not in log.arrays:
+        raise missing(log, time_channel)
+    check_recorded_unit(log, (time_channel,), "time", schema)
+    _plausible_gravity(schema)
+    return time_channel
+
+
+def character_check(schema: Schema, time_channel: str) -> CharacterCheck:
+    """The core's checks with the schema's conversions and the log's time channel name; the
+    arrays found are the check's to convert in place (a reader's, or a chunk's)."""
+    units = {q: schema.factor(q) for q in UNITS}
+    return CharacterCheck(acceleration=schema.acceleration,  # type: ignore[arg-type]
+                          gravity=schema.gravity_si(), quaternion=schema.quaternion,  # type: ignore[arg-type]
+                          units=units, names={"time": time_channel}, owned=True)
+
+
 class _Found:
     """The channels of the roles a schema maps, found in a log and checked as each is found."""
 
-    def __init__(self, log: LogData, schema: Schema, time_channel: str, extra: tuple[str, ...] = ()) -> None:
+    def __init__(self, log: LogData, schema: Schema, time_channel: str, extra: tuple[str, ...] = (),
+                 chunk: tuple[np.ndarray, int] | None = None) -> None:
         self.log, self.schema = log, schema
         needs = [m.needs for m in catalogue.measures() + catalogue.of_sets(extra)]
         self.rotating = {r for n in needs for r in n.angular_velocity}
@@ -294,12 +322,13 @@ class _Found:
         joints = {r for n in needs for r in n.joints + n.moments + n.joint_axis + n.joint_frame}
         self.needed = {r for n in needs for r in n.segments} | joints | {
             s for j in joints for s in JOINT_ROLES.get(j, ())}
-        units = {q: schema.factor(q) for q in UNITS}
-        self.check = CharacterCheck(acceleration=schema.acceleration,  # type: ignore[arg-type]
-                                    gravity=schema.gravity_si(), quaternion=schema.quaternion,  # type: ignore[arg-type]
-                                    units=units, names={"time": time_channel}, owned=True)
+        self.check = character_check(schema, time_channel)
         self.uses = Counter(_label(c) for c in _schema_channels(schema))
-        self.time = self.check.time(log.arrays[time_channel])
+        if chunk is None:
+            self.time = self.check.time(log.arrays[time_channel])
+        else:
+            self.time, self.check.offset = chunk
+            self.check.layout = False
         self.segments: dict[str, SegmentArrays] = {}
         self.joints: dict[str, JointArrays] = {}
         self.absent: list[str] = []

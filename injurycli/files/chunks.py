@@ -108,15 +108,14 @@ class LogSource:
         import numpy as np
 
         arrays = self._log.arrays
-        nodes = {n: arrays.dataset(n) if hasattr(arrays, "dataset") else arrays[n] for n in names}
-        total = max((node.shape[0] for node in nodes.values()), default=0)
-        slicer = getattr(arrays, "rows", None)
+        total = max((self.layout(n)[1][0] for n in names), default=0)  # type: ignore[index]
+        if hasattr(arrays, "rows"):  # an HDF5 log's datasets: each a reader of slices
+            readers = {n: arrays.rows(n) for n in names}
+        else:
+            readers = {n: (lambda a: lambda i, j: np.array(a[i:j]))(arrays[n]) for n in names}  # a copy: the checks convert it in place
         for start in range(0, total, max(1, rows)):
             stop = min(start + rows, total)
-            if slicer is not None:
-                yield {n: slicer(n, start, stop) for n in names}
-            else:
-                yield {n: np.asarray(node[start:stop]) for n, node in nodes.items()}
+            yield {n: read(start, stop) for n, read in readers.items()}
 
     def log(self) -> LogData:
         return self._log

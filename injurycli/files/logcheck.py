@@ -13,7 +13,7 @@ that the CLI prints one line such as::
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Iterable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -56,14 +56,52 @@ class Sampling:
     notes: dict[str, Note] = field(default_factory=dict)
 
 
-def check_sampling(time: np.ndarray, criteria: Iterable[Criterion], *, file: str, key: str = "time",
+@dataclass
+class Steps:
+    """What the sampling check reads of a log's steps ``t[i + 1] - t[i]``.
+
+    Attributes
+    ----------
+    max_step : float, s
+        The longest step.
+    argmax : int
+        The first longest step's index i.
+    first_above : callable (limit s) -> (int, float)
+        The first step index whose step is longer than ``limit``, and that step (s).
+    at : callable (sample index) -> str
+        ``sample i (t = ... s)``, for messages.
+    """
+
+    max_step: float
+    argmax: int
+    first_above: Callable[[float], tuple[int, float]]
+    at: Callable[[int], str]
+
+    @classmethod
+    def of(cls, time: np.ndarray) -> "Steps":
+        """The steps of a whole time channel (N,) s."""
+        steps = np.diff(time)
+        i = int(np.argmax(steps))
+        def first_above(limit: float) -> tuple[int, float]:
+            k = int(np.flatnonzero(steps > limit)[0])
+            return k, float(steps[k])
+
+        return cls(float(steps[i]), i, first_above, lambda sample: _at(time, sample))
+
+
+def step_limit(window: float) -> float:
+    """The longest step a window of ``window`` s allows (half of it; a step of exactly half passes)."""
+    return 0.5 * window * (1 + 1e-9)
+
+
+def check_sampling(time: np.ndarray | Steps, criteria: Iterable[Criterion], *, file: str, key: str = "time",
                    allow_coarse: bool = False) -> Sampling:
     """Fail if any step is longer than half the shortest enabled window.
 
     Parameters
     ----------
-    time : (N,) float, s
-        Checked, strictly increasing.
+    time : (N,) float, s, or Steps
+        Checked, strictly increasing (or its :class:`Steps`, for a log read in chunks).
     criteria : iterable of Criterion
         The table in force; only enabled measures count.
     allow_coarse : bool
@@ -81,28 +119,26 @@ def check_sampling(time: np.ndarray, criteria: Iterable[Criterion], *, file: str
     >>> sorted(s.notes)
     ['D_C', 'D_FPL', 'D_FPR', 'D_PE']
     """
-    steps = np.diff(time)
-    i = int(np.argmax(steps))
-    max_step = float(steps[i])
+    steps = time if isinstance(time, Steps) else Steps.of(time)
+    max_step = steps.max_step
     enabled = [c for c in criteria if c.enabled]
     result = Sampling(max_step=max_step)
     if not enabled:
         return result
-    # A tolerance so that a step of exactly half a window (1.5 ms for 3 ms) passes.
-    coarse = [c for c in enabled if max_step > 0.5 * c.window * (1 + 1e-9)]
+    coarse = [c for c in enabled if max_step > step_limit(c.window)]
     if not coarse:
         return result
     shortest = min(coarse, key=lambda c: c.window)
-    first = int(np.flatnonzero(steps > 0.5 * shortest.window * (1 + 1e-9))[0])
     if not allow_coarse:
-        where = _at(time, first + 1)
+        first, step = steps.first_above(step_limit(shortest.window))
+        where = steps.at(first + 1)
         raise LogError(
-            f"sampling too coarse: a step of {steps[first]:.6g} s at {where} is longer than half the "
+            f"sampling too coarse: a step of {step:.6g} s at {where} is longer than half the "
             f"shortest enabled window ({shortest.id}, {shortest.window:g} s); record at a finer step, "
             "disable the measure in the schema's criteria, or allow coarse sampling (--allow-coarse)",
             file=file, key=key)
     ids = ", ".join(c.id for c in coarse)
-    where = _at(time, i + 1)
+    where = steps.at(steps.argmax + 1)
     result.warnings.append(f"sampling coarser than half the window of {ids}: longest step {max_step:.6g} s "
                            f"at {where}; those measures are unreliable")
     for c in coarse:

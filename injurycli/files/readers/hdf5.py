@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Any, BinaryIO, Iterator, Mapping
+from typing import Any, BinaryIO, Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -151,15 +151,20 @@ class Datasets(Mapping[str, np.ndarray]):
         except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise hdf5_error(exc, self._name, path) from None
 
-    def rows(self, path: str, start: int, stop: int) -> np.ndarray:
-        """Samples ``[start, stop)`` of the dataset at ``path``, as stored (h5py reads only those)."""
+    def rows(self, path: str) -> Callable[[int, int], np.ndarray]:
+        """A reader of the dataset at ``path``: ``(start, stop)`` -> its samples ``[start, stop)``
+        as stored (h5py reads only those)."""
         node = self.dataset(path)
         if node is None:
             raise KeyError(path)
-        try:
-            return np.asarray(node[start:stop])
-        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
-            raise hdf5_error(exc, self._name, path) from None
+
+        def read(start: int, stop: int) -> np.ndarray:
+            try:
+                return np.asarray(node[start:stop])
+            except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
+                raise hdf5_error(exc, self._name, path) from None
+
+        return read
 
     def __contains__(self, path: object) -> bool:
         return isinstance(path, str) and self.dataset(path) is not None

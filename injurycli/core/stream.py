@@ -1,0 +1,439 @@
+"""Scoring a log chunk by chunk, equal to scoring it whole bit for bit (docs/streaming.md).
+
+A log beyond the memory budget arrives as consecutive chunks of its checked character
+(:class:`~injurycli.core.character.Character` of samples ``[k, k + rows)``). Each measure's
+signal is computed per chunk (the signals are sample by sample) and fed to a scan that
+keeps only the samples a window still needs:
+
+- :class:`WindowScan` is :func:`~injurycli.core.window.window_max_rows` over chunks: the
+  cumulative integral is continued with ``np.cumsum`` over ``[carry, terms]`` (the same
+  sequential sum as over the whole log), and every candidate window is evaluated with
+  the same arithmetic on the same numbers once the samples it needs have arrived
+  (a window starting at sample i once a sample past ``t_i + w`` has, or the log ended);
+- :class:`HicScan` runs :func:`~injurycli.core.hic.hic_search` on each stretch of starts
+  whose longest window has arrived, with the log's cumulative integral.
+
+What needs the whole log first comes from the time channel, read before the rest:
+its length, first and last samples, steps (:class:`TimeScan`) and whether each window is a
+whole number of uniform steps (:class:`LagScan`, :func:`~injurycli.core.window.uniform_lag`).
+Ties are settled as the whole-log kernels settle them (the first window). Pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import chain
+from typing import Any, Iterable, Iterator, Mapping
+
+import numpy as np
+
+from injurycli.core import catalogue
+from injurycli.core.character import Character
+from injurycli.core.criteria import Criterion, apply_overrides, criteria_table, with_filter
+from injurycli.core.errors import InjuryError
+from injurycli.core.hic import HicResult, hic_search
+from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode, Options, Peak, Reduction
+from injurycli.core.report import Report
+from injurycli.core.window import WINDOW_RTOL, WindowMax, integral_to
+
+
+@dataclass
+class TimeSummary:
+    """What the scans need to know of a log's whole time channel (s).
+
+    Attributes
+    ----------
+    n : int
+        Samples.
+    t0, t1, end : float
+        The first, second and last sample times.
+    max_step : float
+        The longest step, ``t[at + 1] - t[at]`` (the first of equal ones).
+    at : int
+        Where it is.
+    lags : dict of window -> int or None
+        :func:`~injurycli.core.window.uniform_lag` of each window.
+    first_above : dict of limit -> (int, float, float) or None
+        For each step limit asked for, the first step index i with ``t[i + 1] - t[i] > limit``,
+        ``t[i + 1]`` and the step.
+    max_time : float
+        ``t[at + 1]``.
+    """
+
+    n: int = 0
+    t0: np.float64 = np.float64(0.0)
+    t1: np.float64 = np.float64(0.0)
+    end: np.float64 = np.float64(0.0)
+    max_step: np.float64 = np.float64(-np.inf)
+    at: int = 0
+    max_time: np.float64 = np.float64(0.0)
+    lags: dict[float, int | None] = field(default_factory=dict)
+    first_above: dict[float, tuple[int, np.float64, np.float64] | None] = field(default_factory=dict)
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]``, s."""
+        return float(self.end - self.t0)
+
+
+class TimeScan:
+    """Pass one over the time channel's chunks (checked, s): :class:`TimeSummary` without lags."""
+
+    def __init__(self) -> None:
+        self.summary = TimeSummary()
+        self._last: np.float64 | None = None
+
+    def push(self, t: np.ndarray) -> None:
+        s = self.summary
+        if t.size == 0:
+            return
+        if self._last is None:
+            s.t0 = t[0]
+            steps = np.diff(t)
+            first = 0  # steps[k] is t[k + 1] - t[k]: step index k
+        else:
+            steps = np.diff(t, prepend=self._last)
+            first = s.n - 1
+        if s.n == 1:
+            s.t1 = t[0]
+        elif s.n == 0 and t.size > 1:
+            s.t1 = t[1]
+        if steps.size:
+            k = int(np.argmax(steps))
+            if steps[k] > s.max_step:
+                s.max_step, s.at = steps[k], first + k
+                s.max_time = t[k + 1] if self._last is None else t[k]
+        s.n += t.size
+        s.end = self._last = t[-1]
+
+
+class LagScan:
+    """Pass two over the time channel: :func:`~injurycli.core.window.uniform_lag` of each
+    window and the first step above each limit, over chunks.
+
+    Parameters
+    ----------
+    summary : TimeSummary
+        From :class:`TimeScan`; filled in by :meth:`finish`.
+    windows, limits : iterable of float, s
+    """
+
+    def __init__(self, summary: TimeSummary, windows: Iterable[float], limits: Iterable[float]) -> None:
+        self.summary = summary
+        n, span = summary.n, summary.end - summary.t0
+        self.lags: dict[float, int | None] = {}
+        for w in windows:
+            m = int(round(w * (n - 1) / span))
+            self.lags[w] = m if 1 <= m <= n - 1 else None
+        self.worst = {w: 0.0 for w, m in self.lags.items() if m is not None}
+        self.limits: dict[float, tuple[int, np.float64, np.float64] | None] = {limit: None for limit in limits}
+        self.keep = max((m for m in self.lags.values() if m is not None), default=1)
+        self.tail = np.empty(0)
+        self.done = 0  # samples pushed
+
+    def push(self, t: np.ndarray) -> None:
+        joined = np.concatenate([self.tail, t])
+        base = self.done - self.tail.size  # the log's index of joined[0]
+        for w in self.worst:
+            m = self.lags[w]
+            assert m is not None
+            if joined.size > m:
+                span = joined[m:] - joined[:-m]
+                span -= w
+                self.worst[w] = max(self.worst[w], float(np.max(np.abs(span))))
+        steps = np.diff(joined)
+        for limit, found in self.limits.items():
+            if found is None and steps.size:
+                above = np.flatnonzero(steps > limit)
+                if above.size:
+                    k = int(above[0])
+                    self.limits[limit] = (base + k, joined[k + 1], steps[k])
+        self.done += t.size
+        self.tail = joined[-self.keep:].copy()
+
+    def finish(self) -> TimeSummary:
+        s = self.summary
+        s.lags = {w: (None if m is None or self.worst[w] > WINDOW_RTOL * w else m) for w, m in self.lags.items()}
+        s.first_above = dict(self.limits)
+        return s
+
+
+class _Buffer:
+    """The samples a scan still needs: times, signal and the log's cumulative integral,
+    from the log's sample ``base`` on."""
+
+    def __init__(self) -> None:
+        self.t = np.empty(0)
+        self.v = np.empty(0)
+        self.c = np.empty(0)
+        self.base = 0
+
+    def push(self, t: np.ndarray, v: np.ndarray) -> int:
+        """Append a chunk; return the buffer index of its first sample."""
+        if self.t.size == 0 and self.base == 0:  # the log's first chunk: cumulative_integral's arithmetic
+            c = np.empty_like(v, dtype=float)
+            c[0] = 0.0
+            np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t), out=c[1:])
+        else:
+            terms = 0.5 * (v + np.concatenate([self.v[-1:], v[:-1]])) * np.diff(t, prepend=self.t[-1])
+            c = np.cumsum(np.concatenate([self.c[-1:], terms]))[1:]
+        start = self.t.size
+        self.t = np.concatenate([self.t, t])
+        self.v = np.concatenate([self.v, v])
+        self.c = np.concatenate([self.c, c])
+        return start
+
+    def drop(self, keep_from: int) -> None:
+        """Forget the samples before buffer index ``keep_from`` (at least two are kept)."""
+        keep_from = max(0, min(keep_from, self.t.size - 2))
+        if keep_from:
+            self.t, self.v, self.c = self.t[keep_from:], self.v[keep_from:], self.c[keep_from:]
+            self.base += keep_from
+
+
+class WindowScan:
+    """:func:`~injurycli.core.window.window_max_checked` of a signal arriving in chunks.
+
+    Parameters
+    ----------
+    window : float, s
+    summary : TimeSummary
+        Of the whole log (lags included).
+    """
+
+    def __init__(self, window: float, summary: TimeSummary) -> None:
+        self.w, self.s = window, summary
+        self.tol = WINDOW_RTOL * window
+        self.short = summary.end - summary.t0 < window - self.tol
+        self.m = summary.lags.get(window)
+        self.buf = _Buffer()
+        self.next_start = 0  # the log's index of the first start not yet evaluated
+        self.first_end_time = summary.t0 + window - self.tol
+        self.start_limit = summary.end + self.tol
+        self.best_start, self.start_at = -np.inf, np.float64(np.nan)
+        self.best_end, self.end_at = -np.inf, np.float64(np.nan)
+
+    def push(self, t: np.ndarray, v: np.ndarray) -> None:
+        """The next chunk: times (L,) s and signal (L,)."""
+        b = self.buf
+        first = b.push(t, v)
+        if self.short:
+            b.drop(b.t.size)
+        elif self.m is not None:
+            self._lag_windows(first)
+        else:
+            self._end_windows(first)
+            self._start_windows(final=False)
+            keep = np.searchsorted(b.t, b.t[-1] - self.w, side="right") - 1
+            b.drop(min(int(keep), self.next_start - b.base))
+
+    def _lag_windows(self, first: int) -> None:
+        b, m = self.buf, self.m
+        assert m is not None
+        lo = max(first, m - b.base)  # windows ending at the chunk's samples j >= m
+        if lo < b.t.size:
+            sums = b.c[lo:] - b.c[lo - m:b.t.size - m]
+            k = int(np.argmax(sums))
+            if sums[k] > self.best_start:
+                self.best_start, self.start_at = sums[k], b.t[lo - m + k]
+        b.drop(b.t.size - m)
+
+    def _end_windows(self, first: int) -> None:
+        b = self.buf
+        j = np.arange(first, b.t.size)
+        j = j[b.t[j] >= self.first_end_time]
+        if j.size == 0:
+            return
+        starts_at = np.maximum(b.t[j] - self.w, self.s.t0)
+        ib = b.c[j] - integral_to(b.t, b.v, b.c, starts_at)
+        k = int(np.argmax(ib))
+        if ib[k] > self.best_end:
+            self.best_end, self.end_at = ib[k], starts_at[k]
+
+    def _start_windows(self, final: bool) -> None:
+        b = self.buf
+        i = np.arange(self.next_start - b.base, b.t.size)
+        i = i[b.t[i] + self.w <= self.start_limit]
+        ends_at = np.minimum(b.t[i] + self.w, self.s.end)
+        if not final:
+            ready = ends_at < b.t[-1]
+            i, ends_at = i[ready], ends_at[ready]
+        if i.size == 0:
+            return
+        ia = integral_to(b.t, b.v, b.c, ends_at) - b.c[i]
+        k = int(np.argmax(ia))
+        if ia[k] > self.best_start:
+            self.best_start, self.start_at = ia[k], b.t[i[k]]
+        self.next_start = b.base + int(i[-1]) + 1
+
+    def result(self) -> WindowMax:
+        """The whole log's :class:`~injurycli.core.window.WindowMax`, once every chunk is in."""
+        if self.short:
+            return WindowMax(float(self.buf.c[-1] / self.w), float(self.s.t0), float(self.s.t0 + self.w),
+                             short=True)
+        if self.m is None:
+            self._start_windows(final=True)
+        use_start = self.best_start >= self.best_end
+        best = self.best_start if use_start else self.best_end
+        t0 = self.start_at if use_start else self.end_at
+        return WindowMax(float(best / self.w), float(t0), float(t0 + self.w), short=False)
+
+
+class HicScan:
+    """The standard-form HIC (:func:`~injurycli.core.hic.hic`) of a resultant arriving in chunks.
+
+    Parameters
+    ----------
+    window : float, s
+        W.
+    summary : TimeSummary
+    """
+
+    def __init__(self, window: float, summary: TimeSummary) -> None:
+        self.w, self.s = window, summary
+        self.limit = window * (1.0 + WINDOW_RTOL)
+        self.buf = _Buffer()
+        self.next_start = 0
+        self.best: tuple[float, int, int] | None = None
+        self.at = (np.float64(0.0), np.float64(0.0))
+
+    def push(self, t: np.ndarray, a: np.ndarray) -> None:
+        b = self.buf
+        b.push(t, a)
+        lo = self.next_start - b.base
+        ready = int(np.count_nonzero(b.t[-1] - b.t[lo:] > self.limit))  # starts with a sample beyond W after
+        self._search(lo, ready)
+
+    def _search(self, lo: int, owned: int) -> None:
+        b = self.buf
+        if owned <= 0:
+            return
+        found = hic_search(b.t[lo:], b.v[lo:], b.c[lo:], self.w, owned)
+        if found is not None and (self.best is None or found[0] > self.best[0]):
+            self.best = (found[0], found[1] + lo + b.base, found[2] + lo + b.base)
+            self.at = (b.t[lo + found[1]], b.t[lo + found[2]])
+        self.next_start += owned
+        b.drop(self.next_start - b.base)
+
+    def result(self) -> HicResult:
+        b = self.buf
+        lo = self.next_start - b.base
+        if b.t.size - lo >= 2:
+            self._search(lo, b.t.size - lo)
+        if self.best is None:
+            return HicResult(0.0, float(self.s.t0), float(self.s.t1))
+        return HicResult(self.best[0], float(self.at[0]), float(self.at[1]))
+
+
+class ReductionScan:
+    """A measure's reduction over chunks: the window average, or the HIC in either form.
+
+    Parameters
+    ----------
+    reduction : Reduction
+        :data:`~injurycli.core.reduction.WINDOW_AVERAGE` or :data:`~injurycli.core.reduction.HIC`
+        (:func:`streamed` says which are).
+    window : float, s
+    options : Options
+    summary : TimeSummary
+    """
+
+    def __init__(self, reduction: Reduction, window: float, options: Options, summary: TimeSummary) -> None:
+        self.hic = reduction is HIC
+        self.w = window
+        standard = self.hic and options.hic == "standard"
+        self.scan: WindowScan | HicScan = HicScan(window, summary) if standard else WindowScan(window, summary)
+
+    def push(self, t: np.ndarray, v: np.ndarray) -> None:
+        self.scan.push(t, v)
+
+    def peak(self) -> Peak:
+        r = self.scan.result()
+        if isinstance(r, HicResult):
+            return Peak(r.value, r.t1, r.t2, r.short)
+        if self.hic:  # the fixed form: hic_checked's arithmetic
+            return Peak(self.w * r.average ** 2.5, r.t0, r.t1, r.short)
+        return Peak(r.average, r.t0, r.t1, r.short)
+
+
+def streamed(reduction: Reduction) -> bool:
+    """Whether a reduction can be scored over chunks (the built-in two)."""
+    return reduction is WINDOW_AVERAGE or reduction is HIC
+
+
+NOT_STREAMED = ("; a log beyond the memory budget is scored in chunks, which this needs whole "
+                "(docs/streaming.md): raise the budget (--memory-budget) to score it in memory")
+
+
+def streamed_table(criteria: Mapping[str, Mapping[str, Any]] | None, *, hic: str = "standard",
+                   filter: str | None = None, aggregate: str = "mean", extra: Iterable[str] = (),
+                   guard: bool = False, keep_signals: bool = False) -> tuple[Criterion, ...]:
+    """The criteria in force for a log scored in chunks, as :func:`~injurycli.core.scoring.score_character`
+    would use them; an :class:`~injurycli.core.errors.InjuryError` for what is not streamed.
+
+    Not streamed: filtering (``filter="j211"`` or a criterion's ``filter``: zero-phase, it reads
+    the whole signal), the artefact guard, kept signals, the extra measure sets and any
+    measure whose reduction is not the window average or the HIC.
+    """
+    from injurycli.core.scoring import check_options
+
+    check_options(aggregate, hic)
+    for asked, what, key in ((tuple(extra), "the extra measure sets (--crash)", "extra"),
+                             (guard, "the artefact guard (--guard)", "guard"),
+                             (keep_signals, "keeping each measure's signal (report, trace)", "keep_signals")):
+        if asked:
+            raise InjuryError(f"{what} are not streamed{NOT_STREAMED}", key=key)
+    table = with_filter(apply_overrides(criteria, criteria_table()), filter)
+    for c in table:
+        if not c.enabled:
+            continue
+        if c.filter is not None:
+            raise InjuryError(f"filtering (CFC {c.filter:g}) is not streamed{NOT_STREAMED}, or score it "
+                              "unfiltered (--filter none)", key=f"criteria.{c.id}.filter")
+        reduction = catalogue.get(c.id).reduction
+        if not streamed(reduction):
+            raise InjuryError(f"its reduction {reduction.name!r} is not streamed{NOT_STREAMED}",
+                              key=f"criteria.{c.id}")
+    return table
+
+
+def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summary: TimeSummary, *,
+                 hic: HicMode = "standard", aggregate: str = "mean", require_all: bool = False,
+                 file: str | None = None, schema: str | None = None, warnings: Iterable[str] = ()) -> Report:
+    """Score a log arriving as consecutive chunks of its checked character: the report
+    :func:`~injurycli.core.scoring.score_character` gives for the whole log, bit for bit.
+
+    Parameters
+    ----------
+    chunks : iterator of Character
+        Samples ``[0, r)``, ``[r, 2r)``, ... of the log, each checked; every chunk has
+        the same roles and channels.
+    table : tuple of Criterion
+        From :func:`streamed_table`.
+    summary : TimeSummary
+        Of the whole time channel (:class:`TimeScan`, :class:`LagScan` over the windows of ``table``).
+    hic, aggregate, require_all, file, schema, warnings
+        As for :func:`~injurycli.core.scoring.score_character`; ``warnings`` is read once the
+        chunks are consumed (a reader may add its own on the first chunk).
+    """
+    from injurycli.core.scoring import (build_report, one_sided_warnings, require_all_available, settle_result,
+                                        unscored_result)
+
+    first = next(chunks)
+    options = Options(hic=hic)
+    measures = {c.id: catalogue.get(c.id) for c in table}
+    results = {c.id: unscored_result(first, measures[c.id], c) for c in table}
+    scans = {c.id: ReductionScan(measures[c.id].reduction, c.window, options, summary)
+             for c in table if results[c.id].why is None}
+    for character in chain([first], chunks):
+        for mid, scan in scans.items():
+            scan.push(character.time, measures[mid].signal(character))
+    notes = list(warnings)
+    for c in table:
+        if c.id in scans:
+            settle_result(results[c.id], first, measures[c.id], c, scans[c.id].peak(), summary.duration, notes)
+    notes.extend(one_sided_warnings(first))
+    report = build_report(results, table, aggregate, notes, file, schema)
+    if require_all:
+        require_all_available(report)
+    return report
