@@ -474,9 +474,9 @@ def _parse(block: bytes, delimiter: str, width: int, lines: int) -> np.ndarray |
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data": blank lines
-            table = np.loadtxt(io.StringIO(block.decode("utf-8")), delimiter=delimiter, dtype=float, ndmin=2,
-                               comments=None, quotechar='"' if b'"' in block else None)
-    except (ValueError, UnicodeDecodeError):
+            table = np.loadtxt(io.BytesIO(block), delimiter=delimiter, dtype=float, ndmin=2, comments=None,
+                               quotechar='"' if b'"' in block else None, encoding="latin-1")  # numbers: ASCII
+    except ValueError:
         return None
     if table.size == 0:
         table = np.empty((0, width))
