@@ -447,9 +447,13 @@ def _count(fh: BinaryIO, start: int) -> list[_Piece]:
 def _samples(block: bytes) -> int:
     """How many sample lines a block of whole lines holds: lines not empty (a ``\\r``
     before the ``\\n`` is part of the line break)."""
-    if b"\n\n" in block or b"\n\r\n" in block or block.startswith((b"\n", b"\r\n")) or block.endswith(b"\r"):
+    text = np.frombuffer(block, np.uint8)
+    ends = np.flatnonzero(text == 10)
+    gaps = np.diff(ends)
+    if (block.startswith((b"\n", b"\r\n")) or block.endswith(b"\r") or bool(np.any(gaps == 1))
+            or bool(np.any(text[ends[:-1][gaps == 2] + 1] == 13))):  # an empty or a \r line
         return sum(1 for line in block.split(b"\n") if line not in (b"", b"\r"))
-    return block.count(b"\n") + (not block.endswith(b"\n"))
+    return ends.size + (not block.endswith(b"\n"))
 
 
 def _compact(pieces: list[_Piece], counts: list[int], arrays: list[np.ndarray]) -> int:
