@@ -87,8 +87,8 @@ def bench_monitor(repeat: int) -> None:
         for _ in range(200):  # past the longest window: the steady state
             feed()
         one = per_call(feed, 1000)
-        _, feed_b = monitor_feed(1024, 60)
-        for _ in range(20):
+        _, feed_b = monitor_feed(1024, 170)
+        for _ in range(130):  # past the longest window (35 ms) here too
             feed_b()
         many = per_call(feed_b, 40)
         single.append((one, one))

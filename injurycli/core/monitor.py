@@ -42,7 +42,7 @@ from injurycli.core.reasons import DISABLED, Reason
 from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode
 from injurycli.core.report import Report
 from injurycli.core.rotation import to_wxyz
-from injurycli.core.stacked import Frame, signal_order
+from injurycli.core.stacked import Frame, family, signal_order
 from injurycli.core.scoring import (build_report, check_options, empty_result, fill_result,
                                     joint_constants, known_role, one_sided_notes, one_sided_warnings,
                                     segment_constants, short_log_warning, unit_rows)
@@ -239,6 +239,8 @@ class Monitor:
                                             np.array([live[k].window for k in windowed]))
         self._hics = [(k, RunningHic(self.ring, k, live[k].window)) for k in hic_std]
         self._banks = [self._windows] + [h for _, h in self._hics]
+        self._pending = 0  # samples in the ring the running maxima have not taken in yet
+        self._families_only = all(family(m) is not None for m in self._measures)
         self._cols = np.array([self.ids.index(c.id) for c in live], dtype=np.int64)
         self._length = np.array([c.window for c in live])
         self._iarv = np.array([c.iarv for c in live])
@@ -257,6 +259,7 @@ class Monitor:
         m = np.ones(self.batch, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         if m.shape != (self.batch,):
             raise InputArrayError(f"expected shape ({self.batch},), found {m.shape}", key="mask")
+        self._catch_up()
         self.ring.restart(m)
         for bank in self._banks:
             bank.restart(m)
@@ -317,15 +320,47 @@ class Monitor:
             values = np.zeros((1, self.batch * n))
         self._cache = None
         ring, banks = self.ring, self._banks
+        defer = n == 1 and self._deferrable()
         for i in range(n):
-            ring.reserve(min(b.oldest() for b in banks))
+            ring.reserve(min(b.oldest() for b in banks) - self._pending)
             ring.push(times[:, i], values[:, i::n] if n > 1 else values)
-            for bank in banks:
-                bank.push()
-            if self._windows.broken:  # a step off the uniform case: the general form, for good
-                self._windows = banks[0] = self._windows.general()
-                self._windows.push()
+            self._pending += 1
+            if not defer:
+                self._catch_up()
         return self._events()
+
+    def _deferrable(self) -> bool:
+        """Whether the running maxima may take in this step later, in a block of steps.
+
+        On uniform steps, once every window is full, the steps can wait until a result
+        is asked for, an event may have happened (:meth:`_quiet` bounds what they
+        could add) or a block of them is due; all signals must be of the measures'
+        own kinds (never negative, which the bounds need).
+        """
+        w = self._windows
+        if not (isinstance(w, UniformWindows) and w.settled and self._families_only):
+            return False
+        block = min(32, (1 << 18) // (self.batch * (self.ring.capacity + 32)))
+        return self._pending + 1 < block
+
+    def _catch_up(self) -> None:
+        """Let the running maxima take in the samples they have not taken in yet."""
+        pending, self._pending = self._pending, 0
+        if not pending:
+            return
+        r, w = self.ring, self._windows
+        lo, hi = r.last - pending + 1, r.last
+        if isinstance(w, UniformWindows):
+            w.push() if pending == 1 else w.push_block(lo, hi)
+            if w.broken:  # a step off the uniform case: the general form, for good
+                self._windows = self._banks[0] = g = w.general()
+                for j in range(w.broken_at, hi + 1):
+                    with r.as_of(j):
+                        g.push()
+        else:
+            w.push()  # (never deferred)
+        for _, h in self._hics:
+            h.push_block(lo, hi)
 
     def _frame(self, n: int) -> Frame:
         """The buffers for updates of ``n`` steps (kept for the few block sizes used)."""
@@ -435,6 +470,7 @@ class Monitor:
         """(value, peak, window, short) arrays over all ids, (B, M...); kept until the next update."""
         if self._cache is not None:
             return self._cache
+        self._catch_up()
         b, m = self.batch, len(self.ids)
         value, peak = np.full((b, m), np.nan), np.full((b, m), np.nan)
         window, short = np.full((b, m, 2), np.nan), np.zeros((b, m), dtype=bool)
@@ -526,7 +562,30 @@ class Monitor:
         windowed, hics = self._thresholds[1]
         if (w.best_e >= windowed).any() or (w.best_s >= windowed).any():
             return False
-        return not any((h.best >= bound).any() for (_, h), bound in zip(self._hics, hics))
+        if any((h.best >= bound).any() for (_, h), bound in zip(self._hics, hics)):
+            return False
+        return not self._pending or self._pending_quiet(w, windowed, hics)
+
+    def _pending_quiet(self, w: UniformWindows, windowed: np.ndarray, hics: list[np.ndarray]) -> bool:
+        """Whether the newest sample, not yet taken in, surely adds no window reaching a level.
+
+        Signals are never negative here, so a window's integral is at most the integral
+        since the earliest sample any window of the newest sample starts in, and a HIC
+        window's at most that integral times its largest sample to the power 1.5.
+        """
+        r = self.ring
+        j, cap = r.last, r.capacity
+        slot = ((j - 1 - w.lag) % cap)[None]
+        if (r.c_last[w.columns] - w._rows(r.c, slot, w.columns[:, None])[0] >= windowed).any():
+            return False
+        for (k, h), bound in zip(self._hics, hics):
+            lags = j - int(h.first.min())
+            lo = (j - lags) % cap
+            largest = r.v[lo:lo + lags + 1, k].max(axis=0)
+            integral = r.c_last[k] - r.c[h.first % cap, k, h.rows]
+            if (largest ** 1.5 * integral >= bound).any():
+                return False
+        return True
 
     def _bounds(self, columns: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
         """The running maxima (window integrals, HICs) at which a new level may be reached."""

@@ -29,6 +29,9 @@ character can start over with :meth:`Ring.restart`).
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from typing import Iterator
+
 import numpy as np
 
 from injurycli.core.errors import InputArrayError
@@ -136,6 +139,20 @@ class Ring:
         raise InputArrayError(f"character {b}: not strictly increasing (t = {t[b]:.6g} s, "
                               f"after {self.t_last[b]:.6g} s)", key="time")
 
+    @contextmanager
+    def as_of(self, j: int) -> Iterator[None]:
+        """Let sample ``j`` (still in the ring) stand for the newest while in the block."""
+        saved = (self.last, self.t_last, self.v_last, self.c_last, self.t_prev, self.v_prev, self.c_prev)
+        now, prev = j % self.capacity, (j - 1) % self.capacity
+        self.last = j
+        self.t_last, self.v_last, self.c_last = self.t[now], self.v[now], self.c[now]
+        self.t_prev, self.v_prev, self.c_prev = self.t[prev], self.v[prev], self.c[prev]
+        try:
+            yield
+        finally:
+            (self.last, self.t_last, self.v_last, self.c_last, self.t_prev, self.v_prev,
+             self.c_prev) = saved
+
     def last_samples(self, k: int) -> slice:
         """The slots of the k samples before the newest (k < capacity), oldest first."""
         lo = (self.last - k) % self.capacity
@@ -193,14 +210,17 @@ class UniformWindows:
         self.t0_s, self.t0_e = np.zeros(shape), np.zeros(shape)
         self.whole: int | None = None  # how many signals' windows are whole (they come first)
         self.broken = False
+        self.broken_at = 0  # the sample that broke the uniform case
         self.settled = False  # every character has seen a whole window since its first sample
         self.rows = np.arange(ring.batch)[None, :]
+        self.lag = self.m
 
     def restart(self, mask: np.ndarray) -> None:
         """Forget the characters in ``mask`` (B,) bool (call after :meth:`Ring.restart`)."""
         self.m[:, mask] = -1
         self.best_s[:, mask] = self.best_e[:, mask] = -np.inf
         self.settled = False
+        self.lag = self.m
 
     def oldest(self) -> int:
         """The oldest sample index still needed."""
@@ -229,94 +249,148 @@ class UniformWindows:
             self.broken = True  # a later character whose windows are whole for other signals
             return
         self.m[:, second] = np.where(whole, lag, np.floor(steps)).astype(np.int64)
+        shared = (self.m == self.m[:, :1]).all()
+        self.lag = self.m[:, :1].copy() if shared else self.m  # (K, 1) when every character's is one
+
+    def _rows(self, a: np.ndarray, slot: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+        """``a[slot, cols]`` of the ring's time-first arrays at slots (P, K, 1 or B): (P, K, B),
+        whole rows when the characters share their lags, else one value at a time."""
+        if slot.shape[-1] == 1 and self.ring.batch > 1:
+            return (a[slot] if cols is None else a[slot, cols])[..., 0, :]
+        return a[slot, self.rows] if cols is None else a[slot, cols, self.rows]
 
     def push(self) -> None:
         """Take in the sample the ring has just appended."""
         r = self.ring
         j, tj = r.last, r.t_last
-        full = None
-        if not self.settled:
-            self._lags(j, tj)
-            if self.broken:
-                return
-            count = r.count()
-            ok = (count >= 2) & (self.m >= 0)
-            n = self.whole or 0
-            reach = self.m + np.where(np.arange(len(self.m)) < n, 0, 1)[:, None]
-            full = ok & (count - 1 >= reach)
-            if (ok & ~full & (tj - r.t_first >= self.w - self.tol)).any():
-                self.broken = True  # as long as the window in fewer steps: not uniform
-                return
-            self.settled = bool(full.all())
-            if not full.any():
-                return
-        with np.errstate(all="ignore"):  # entries not yet full may hold anything
-            if self.whole:
-                self._whole(j, tj, full)
-            if not self.broken and self.whole is not None and self.whole < len(self.m):
-                self._fraction(j, tj, full)
+        if self.settled:
+            self.push_block(j, j)
+            return
+        self._lags(j, tj)
+        if self.broken:
+            self.broken_at = j
+            return
+        count = r.count()
+        ok = (count >= 2) & (self.m >= 0)
+        n = self.whole or 0
+        reach = self.m + np.where(np.arange(len(self.m)) < n, 0, 1)[:, None]
+        full = ok & (count - 1 >= reach)
+        if (ok & ~full & (tj - r.t_first >= self.w - self.tol)).any():
+            self.broken, self.broken_at = True, j  # the window in fewer steps: not uniform
+            return
+        self.settled = bool(full.all())
+        if full.any():
+            with np.errstate(all="ignore"):  # entries not yet full may hold anything
+                self.push_block(j, j, full)
 
-    def _update(self, best: np.ndarray, t0: np.ndarray, value: np.ndarray, at: np.ndarray,
-                full: np.ndarray | None) -> None:
-        better = value > best
-        if full is not None:
-            better &= full
-        np.copyto(best, value, where=better)
-        np.copyto(t0, at, where=better)
+    def push_block(self, lo: int, hi: int, full: np.ndarray | None = None) -> None:
+        """Take in the ring's samples ``lo`` to ``hi`` (the caller pushes no others meanwhile).
 
-    def _whole(self, j: int, tj: np.ndarray, full: np.ndarray | None) -> None:
-        """Windows of m steps ending at the new sample: ``c[j] - c[j - m]``."""
+        Every candidate of every sample is evaluated at once, (samples, K, B); where a
+        sample breaks the uniform case, :attr:`broken` turns true and :attr:`broken_at`
+        is that sample: the ones before it are taken in, it and the rest are not.
+        ``full`` (K, B) bool: only those signals and characters (one sample, settling).
+        """
+        r = self.ring
+        j = np.arange(lo, hi + 1)
+        now, prev = j % r.capacity, (j - 1) % r.capacity
+        tj, tp = r.t[now][:, None, :], r.t[prev][:, None, :]  # (P, 1, B)
+        n, size = self.whole or 0, len(self.m)
+        lag = self.lag[None]
+        whole = self._whole_check(j, tj, lag[:, :n], full) if n else None
+        fraction = self._fraction_check(j, tj, tp, lag[:, n:], full) if n < size else None
+        bad = np.zeros(j.size, dtype=bool)
+        for part in (whole, fraction):
+            if part is not None:
+                bad |= part[0].any(axis=(1, 2))
+        keep = j.size
+        if bad.any():
+            keep = int(np.argmax(bad))
+            self.broken, self.broken_at = True, lo + keep
+            if keep == 0:
+                return
+        mask = None if full is None else full[None]
+        if whole is not None:
+            _, slot, t_lag = whole
+            cols, flat = self.columns[:n, None], self.columns[:n]
+            ib = r.c[now[:keep, None], flat] - self._rows(r.c, slot[:keep], cols)
+            self._update(self.best_e[:n], self.t0_e[:n], ib, t_lag[:keep], None if mask is None else mask[:, :n])
+        if fraction is not None:
+            self._fraction_values(keep, now, prev, tj, tp, fraction, None if mask is None else mask[:, n:])
+
+    def _whole_check(self, j: np.ndarray, tj: np.ndarray, lag: np.ndarray, full: np.ndarray | None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Windows of m steps ending at each sample j: where ``t[j] - t[j - m]`` is not w."""
         r, n = self.ring, self.whole
-        cols = self.columns[:n, None]
-        slot = (j - self.m[:n]) % r.capacity
-        t_lag = r.t[slot, self.rows]
+        slot = (j[:, None, None] - lag) % r.capacity
+        t_lag = self._rows(r.t, slot)
         span = tj - t_lag
         span -= self.w[:n]
         off = np.abs(span) > self.tol[:n]
-        if (off if full is None else off & full[:n]).any():
-            self.broken = True
-            return
-        ib = r.c_last[cols, self.rows] - r.c[slot, cols, self.rows]
-        self._update(self.best_e[:n], self.t0_e[:n], ib, t_lag, None if full is None else full[:n])
+        if full is not None:
+            off &= full[:n]
+        return off, slot, t_lag
 
-    def _fraction(self, j: int, tj: np.ndarray, full: np.ndarray | None) -> None:
-        """The window ending at the new sample and the one starting m + 1 samples back."""
+    def _fraction_check(self, j: np.ndarray, tj: np.ndarray, tp: np.ndarray, lag: np.ndarray,
+                        full: np.ndarray | None) -> tuple[np.ndarray, ...]:
+        """Windows of m steps and a fraction: where they are not in the steps the uniform
+        steps put them (the steps the general form would find)."""
         r, n = self.ring, self.whole
-        cols = self.columns[n:, None]
         w, tol = self.w[n:], self.tol[n:]
-        s1 = (j - 1 - self.m[n:]) % r.capacity  # the step [t1, t2] that holds both edges' other end
+        s1 = (j[:, None, None] - 1 - lag) % r.capacity  # the step [t1, t2] holding the other edges
         s2 = s1 + 1
-        t1, t2 = r.t[s1, self.rows], r.t[s2, self.rows]
-        x, xs, tp = tj - w, t1 + w, r.t_prev
-        # The general form would find these steps: x in [t1, t2), xs in [t_prev, t_j), and the
-        # next start not yet final nor within tolerance of the newest sample.
+        t1, t2 = self._rows(r.t, s1), self._rows(r.t, s2)
+        x, xs = tj - w, t1 + w
+        # x in [t1, t2), xs in [t_prev, t_j), the next start neither final nor within tolerance.
         off = ~((t1 <= x) & (x < t2) & (tp <= xs) & (xs < tj) & (t2 + w > tj + tol))
-        if (off if full is None else off & full[n:]).any():
-            self.broken = True
-            return
-        v1, v2, c1 = r.v[s1, cols, self.rows], r.v[s2, cols, self.rows], r.c[s1, cols, self.rows]
+        if full is not None:
+            off &= full[n:]
+        return off, s1, s2, t1, t2, x, xs
+
+    def _fraction_values(self, keep: int, now: np.ndarray, prev: np.ndarray, tj: np.ndarray,
+                         tp: np.ndarray, found: tuple[np.ndarray, ...], mask: np.ndarray | None) -> None:
+        """The window ending at each sample and the one starting m + 1 samples back."""
+        r, n = self.ring, self.whole
+        _, s1, s2, t1, t2, x, xs = (a[:keep] for a in found)
+        tj, tp, now, prev = tj[:keep], tp[:keep], now[:keep, None], prev[:keep, None]
+        cols, flat = self.columns[n:, None], self.columns[n:]
+        v1, v2, c1 = self._rows(r.v, s1, cols), self._rows(r.v, s2, cols), self._rows(r.c, s1, cols)
         dx = x - t1
         vx = v1 + (v2 - v1) * (dx / (t2 - t1))
-        ib = r.c_last[cols, self.rows] - (c1 + 0.5 * dx * (v1 + vx))
-        vp, vj = r.v_prev[cols, self.rows], r.v_last[cols, self.rows]
+        ib = r.c[now, flat] - (c1 + 0.5 * dx * (v1 + vx))
+        vp, vj = r.v[prev, flat], r.v[now, flat]
         dx = xs - tp
         vx = vp + (vj - vp) * (dx / (tj - tp))
-        ia = r.c_prev[cols, self.rows] + 0.5 * dx * (vp + vx) - c1
-        mask = None if full is None else full[n:]
+        ia = r.c[prev, flat] + 0.5 * dx * (vp + vx) - c1
         self._update(self.best_e[n:], self.t0_e[n:], ib, x, mask)
         self._update(self.best_s[n:], self.t0_s[n:], ia, t1, mask)
 
-    def general(self) -> "RunningWindows":
-        """The same maxima carried on by a :class:`RunningWindows`, for any steps from now on.
+    @staticmethod
+    def _update(best: np.ndarray, t0: np.ndarray, value: np.ndarray, at: np.ndarray,
+                mask: np.ndarray | None) -> None:
+        """Keep the largest of ``value`` (P, K, B) over the samples, the earliest on a tie."""
+        if value.shape[0] == 1:
+            top, where = value[0], at[0]
+        else:
+            k = np.argmax(value, axis=0)[None]
+            top, where = np.take_along_axis(value, k, 0)[0], np.take_along_axis(np.broadcast_to(
+                at, value.shape), k, 0)[0]
+        better = top > best
+        if mask is not None:
+            better &= mask[0]
+        np.copyto(best, top, where=better)
+        np.copyto(t0, where, where=better)
 
-        Called after the ring took the sample that broke the uniform case and
-        before that sample is pushed to the windows: the windows final before
-        it are the ones seen here; the general form takes over from the first
-        start whose window was not final.
+    def general(self) -> "RunningWindows":
+        """The same maxima carried on by a :class:`RunningWindows`, from :attr:`broken_at` on.
+
+        The windows final before the sample that broke the uniform case are the
+        ones seen here; the general form takes over from the first start whose
+        window was not final, and takes that sample and the later ones next.
         """
         r = self.ring
         g = RunningWindows(r, self.columns, self.w[:, 0])
-        prev = r.last - 1  # the sample before the one that broke the case
+        prev = self.broken_at - 1  # the last sample taken in here
         first = r.first[:, None]
         whole = (np.arange(len(self.m)) < (self.whole or 0))[None, :]
         lag = np.maximum(self.m.T, 0)
@@ -508,35 +582,85 @@ class RunningHic:
         """Take in the sample the ring has just appended: every window ending at it."""
         r = self.ring
         j, tj = r.last, r.t_last
-        first = np.maximum(self.first, r.first)
-        while True:  # the brute force's criterion: t_j - t_i <= W (1 + rtol)
-            # The first two starts at once: on even steps the window moves one sample a push.
-            ahead = tj - r.t[(first + self.two) % r.capacity, self.rows] > self.limit
-            ahead &= first + self.two < j
-            if not ahead[1].any():
-                first += ahead[0]
-                break
-            first += ahead[0]
-        self.first = first
+        first = self._advance_first()
         lags = int(j - first.min())
         if lags <= 0:
             return
         span = r.last_samples(lags)
         ti = r.t[span]  # (lags, B)
-        with np.errstate(all="ignore"):
-            length = tj - ti
-            h = r.c_last[self.column] - r.c[span, self.column]
-            h /= length
-            h **= 2.5
-            h *= length
         if lags > j - int(first.max()):  # some characters' windows start later than others'
+            with np.errstate(all="ignore"):  # (before their start, times may even be later)
+                h = self._hic(tj, ti, span)
             h[np.arange(j - lags, j)[:, None] < first] = -np.inf
+        else:
+            h = self._hic(tj, ti, span)
         k = np.argmax(h, axis=0)
         top = h[k, self.rows]
         better = top > self.best
         np.copyto(self.best, top, where=better)
         np.copyto(self.t1, ti[k, self.rows], where=better)
         np.copyto(self.t2, tj, where=better)
+
+    def push_block(self, lo: int, hi: int) -> None:
+        """Take in the ring's samples ``lo`` to ``hi``, the newest: every window ending at each.
+
+        All are evaluated at once, (samples, starts, B), each start kept where the
+        brute force's criterion holds; the running maximum is the one sample-by-sample
+        pushes give (the earliest end, then the earliest start, on a tie).
+        """
+        r = self.ring
+        if lo == hi:
+            self.push()
+            return
+        cap = r.capacity
+        start = int(self.first.min())
+        j = np.arange(lo, hi + 1)
+        index = np.arange(start, hi)  # every start any of the samples may use
+        span = slice(start % cap, start % cap + index.size)
+        ti, now = r.t[span], j % cap
+        tj = r.t[now][:, None, :]
+        with np.errstate(all="ignore"):
+            length = tj - ti
+            h = r.c[now, self.column][:, None, :] - r.c[span, self.column]
+            h /= length
+            h **= 2.5
+            h *= length
+        valid = ((index[None, :, None] < j[:, None, None]) & (index[None, :, None] >= self.first)
+                 & ~(length > self.limit))
+        h[~valid] = -np.inf
+        k = np.argmax(h, axis=1)  # (P, B): each sample's earliest best start
+        top = np.take_along_axis(h, k[:, None, :], 1)[:, 0]
+        p = np.argmax(top, axis=0)  # the earliest sample with the best of them
+        best = top[p, self.rows]
+        better = best > self.best
+        np.copyto(self.best, best, where=better)
+        np.copyto(self.t1, ti[k[p, self.rows], self.rows], where=better)
+        np.copyto(self.t2, tj[p, 0, self.rows], where=better)
+        self._advance_first()
+
+    def _advance_first(self) -> np.ndarray:
+        """Move each character's first start to the earliest within W of the newest sample."""
+        r = self.ring
+        j, tj = r.last, r.t_last
+        first = self.first  # at least each character's first sample (see restart)
+        while True:  # the brute force's criterion: t_j - t_i <= W (1 + rtol)
+            # The first two starts at once: on even steps the window moves one sample a push.
+            ahead = tj - r.t[(first + self.two) % r.capacity, self.rows] > self.limit
+            ahead &= first + self.two < j
+            if not ahead[1].any():
+                first += ahead[0]
+                return first
+            first += ahead[0]
+
+    def _hic(self, tj: np.ndarray, ti: np.ndarray, span: slice) -> np.ndarray:
+        """The HIC of the windows from the samples ``span`` (lags, B) to the newest, as offline."""
+        r = self.ring
+        length = tj - ti
+        h = r.c_last[self.column] - r.c[span, self.column]
+        h /= length
+        h **= 2.5
+        h *= length
+        return h
 
     def current(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """HIC (B,), and its window's t1 (B,) and t2 (B,) s; NaN with fewer than 2 samples."""

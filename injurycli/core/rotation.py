@@ -46,6 +46,8 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     >>> row_norm(np.array([[3.0, 4.0], [0.0, 0.0]]))
     array([5., 0.])
     """
+    if a.size <= 4096 and a.shape[-1] < 8:  # few rows: one reduction (in order below 8), fewer calls
+        return np.sqrt(np.add.reduce(a * a, axis=-1))
     total = a[..., 0] * a[..., 0]
     for k in range(1, a.shape[-1]):
         total += a[..., k] * a[..., k]
@@ -83,22 +85,25 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def rotation_form(v: np.ndarray) -> np.ndarray:
-    """The quadratic form that rotates body vectors ``v`` (K, 3): (K, 16, 3).
+    """The quadratic form that rotates body vectors ``v`` (K, 3): (K, 3, 10).
 
-    For a unit quaternion q = (w, x, y, z), ``R(q) v`` is quadratic in q; with
-    ``qq`` the (..., 16) products ``q[a] q[b]``, ``qq @ form`` is the rotated
-    vector, the same as :func:`rotate` to rounding: one product for many
-    quaternions and vectors (see :func:`rotate_by_form`).
+    For a unit quaternion q = (w, x, y, z), ``R(q) v`` is quadratic in q: a sum
+    over the ten products ``q[a] q[b]``, a <= b (:data:`PAIRS`), with these
+    coefficients. It is :func:`rotate` to rounding, as one product for many
+    quaternions and vectors (:func:`rotate_by_form`).
     """
     v = np.asarray(v, dtype=float).reshape(-1, 3)
-    form = np.zeros((v.shape[0], 4, 4, 3))
+    form = np.zeros((v.shape[0], 3, len(PAIRS[0])))
     basis = np.eye(4)
-    for a in range(4):
-        for b in range(4):
-            # q_a q_b's coefficient: the polarised rotation of v, halved (each pair counted twice).
-            qa, qb = basis[a], basis[b]
-            form[:, a, b] = 0.5 * (_sandwich(qa, qb, v) + _sandwich(qb, qa, v))
-    return form.reshape(v.shape[0], 16, 3)
+    for p, (a, b) in enumerate(zip(*PAIRS)):
+        # The polarised rotation of v: q_a q_b's coefficient, both orders when a != b.
+        both = _sandwich(basis[a], basis[b], v) + _sandwich(basis[b], basis[a], v)
+        form[:, :, p] = both if a != b else 0.5 * both
+    return form
+
+
+PAIRS = np.triu_indices(4)
+"""The component pairs (a, b), a <= b, of the products a :func:`rotation_form` weighs."""
 
 
 def _sandwich(p: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -114,17 +119,18 @@ def _sandwich(p: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def rotate_by_form(q_wxyz: np.ndarray, form: np.ndarray) -> np.ndarray:
-    """Rotate by unit quaternions (K, N, 4) the body vectors whose :func:`rotation_form` is
-    ``form`` (K, 16, 3): (K, N, 3), world frame.
+    """Rotate by unit quaternions, component first (4, K, N), the body vectors whose
+    :func:`rotation_form` is ``form`` (K, 3, 10): (K, N, 3), world frame.
 
     Examples
     --------
     >>> s = np.sqrt(0.5)
-    >>> np.round(rotate_by_form(np.array([[[s, 0, 0, s]]]), rotation_form([1.0, 0, 0])), 12) + 0.0
+    >>> q = np.array([s, 0, 0, s]).reshape(4, 1, 1)
+    >>> np.round(rotate_by_form(q, rotation_form([1.0, 0, 0])), 12) + 0.0
     array([[[0., 1., 0.]]])
     """
-    qq = q_wxyz[..., :, None] * q_wxyz[..., None, :]
-    return np.matmul(qq.reshape(qq.shape[:-2] + (16,)), form)
+    products = q_wxyz[PAIRS[0]] * q_wxyz[PAIRS[1]]  # (10, K, N)
+    return np.matmul(form, products.transpose(1, 0, 2)).transpose(0, 2, 1)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -87,7 +87,9 @@ class Frame:
         self.joint_roles = self._roles(kinds, ("joint_load", "neck_compression"),
                                        [r for r, k in sorted(reads) if k == "joint"])
         self.acc = np.zeros((len(self.acc_roles), rows, 3))
-        self.quat = np.zeros((len(self.quat_roles), rows, 4))
+        # Quaternions component first (4, roles, rows): products of components are then
+        # whole rows, not numpy's slow broadcast over a short last axis.
+        self.quat = np.zeros((4, len(self.quat_roles), rows))
         self.force = np.zeros((2, len(self.joint_roles), rows, 3))
         axis_world = ["neck"] if necked and neck is not None and neck.axis_world is not None else []
         self.axis_world = np.zeros((len(axis_world), rows, 3))
@@ -107,13 +109,15 @@ class Frame:
         lead = (() if single else (b,)) + ((n,) if n > 1 else ())
 
         def dest(buf: np.ndarray) -> np.ndarray:
-            return buf.reshape(lead + buf.shape[-1:])
+            view = buf.reshape(lead + buf.shape[-1:])
+            assert np.shares_memory(view, buf), "a copy, not a view of the buffer"
+            return view
 
         plan: list[tuple[str, str, str, np.ndarray, str]] = []
         for k, role in enumerate(self.acc_roles):
             plan.append(("segments", role, "acceleration", dest(self.acc[k]), f"segments.{role}.acceleration"))
         for k, role in enumerate(self.quat_roles):
-            plan.append(("segments", role, "orientation", dest(self.quat[k]), f"segments.{role}.orientation"))
+            plan.append(("segments", role, "orientation", dest(self.quat[:, k].T), f"segments.{role}.orientation"))
         self.negate: list[tuple[np.ndarray, np.ndarray]] = []
         for k, role in enumerate(self.joint_roles):
             joint = ch.joints[role]
@@ -169,7 +173,7 @@ class Frame:
         for role, seg in ch.segments.items():
             segs[role] = SegmentArrays(
                 self.acc[self.acc_roles.index(role)] if role in self.acc_roles else None,
-                self.quat[self.quat_roles.index(role)] if role in self.quat_roles else None,
+                self.quat[:, self.quat_roles.index(role)].T if role in self.quat_roles else None,
                 seg.mass, seg.long_axis)
         joints = {}
         for role, j in ch.joints.items():
@@ -205,17 +209,17 @@ class Frame:
         if kinematic is not None:
             self.acc -= kinematic
         q = self.quat
-        if q.shape[0]:
+        if q.shape[1]:
             if xyzw:
-                q[...] = q[..., [3, 0, 1, 2]]
-            norm = row_norm(q)
-            if not (norm > 0).all() or not np.isfinite(norm).all():
+                q[...] = q[[3, 0, 1, 2]]
+            norm = np.sqrt(np.add.reduce(q * q, axis=0))  # the squares summed in order, as row_norm
+            if not ((norm > 0) & (norm < np.inf)).all():
                 return None
-            q /= norm[..., None]
+            q /= norm
         self.view.shared.clear()
         v = self.values
         if self.families and hasattr(self, "rotated"):
-            u = rotate_by_form(q[:self.rotated], self.form)
+            u = rotate_by_form(q[:, :self.rotated], self.form)
         for kind, out, src in self.families:
             if kind == "resultant_g":
                 v[out] = resultant_of(self.acc[src])
