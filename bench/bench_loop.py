@@ -5,13 +5,16 @@ Every figure is measured ``--repeat`` times, each time against its baseline in
 the same run, and printed as best and median:
 
 1. ``Monitor.update``, one character, all seventeen measures, one step per call
-   (3.3 kHz); and a batch of B = 1024 characters in one call against 1024
-   single-character updates (the loop it replaces).
+   (3.3 kHz), against re-scoring the last 0.1 s with ``score_arrays`` every step
+   (what a game could do without it); and a batch of B = 1024 characters in one
+   call against 1024 single-character updates (the loop it replaces).
 2. ``MujocoRecorder.step`` (logging every sample) against a plain ``mj_step`` on
    the bundled CMU humanoid (0.3 ms steps, a fall); and with a monitor attached
    (keeping no samples) against the recorder's cost plus a monitor's update.
 3. ``score_batch`` of rollouts x 4 s at 3.3 kHz against one ``score_arrays``
-   call per rollout (results checked equal).
+   call per rollout (results checked equal); and the floor of that ratio: one
+   rollout's call against one call on twice its samples (the per-call cost
+   beyond the samples is all that batching the same arithmetic can save).
 """
 
 from __future__ import annotations
@@ -80,22 +83,41 @@ def monitor_feed(batch: int | None, steps: int, seed: int = 0) -> tuple[Monitor,
     return m, feed
 
 
+def rescore_feed(steps: int, seed: int = 0) -> Callable[[], None]:
+    """Without a monitor: score_arrays on the last 0.1 s of the log, every step."""
+    log = random_log(np.random.default_rng(seed), steps)
+    segs, joints = constants()
+    span = int(0.1 * RATE)
+    index = {"i": span}
+
+    def feed() -> None:
+        i = index["i"]
+        cut = slice(i - span, i)
+        score_arrays(np.arange(i - span, i) / RATE,
+                     {r: {**segs[r], **{k: v[cut] for k, v in ch.items()}} for r, ch in log["segments"].items()},
+                     {r: {**joints[r], **{k: v[cut] for k, v in ch.items()}} for r, ch in log["joints"].items()})
+        index["i"] = i + 1
+
+    return feed
+
+
 def bench_monitor(repeat: int) -> None:
     single, batched = [], []
     for _ in range(repeat):
-        _, feed = monitor_feed(None, 1200)
+        _, feed = monitor_feed(None, 2400)
         for _ in range(200):  # past the longest window: the steady state
             feed()
-        one = per_call(feed, 1000)
+        one, rescore = interleaved(feed, rescore_feed(1000), 600, chunk=100)
         _, feed_b = monitor_feed(1024, 170)
         for _ in range(130):  # past the longest window (35 ms) here too
             feed_b()
         many = per_call(feed_b, 40)
-        single.append((one, one))
-        batched.append((many, 1024 * one))
-    print(f"monitor, one character, 17 measures: best {min(s[0] for s in single) * 1e6:.0f} us/step, "
-          f"median {statistics.median(s[0] for s in single) * 1e6:.0f} us/step (target <= 200)")
-    report("monitor, B = 1024 in one update", "ms/step", 1e3, batched, "1024 single updates")
+        single.append((one, rescore))
+        batched.append((many, 1024 * per_call(feed, 1000)))
+    report("monitor, one character, 17 measures, one step per update", "us/step", 1e6, single,
+           "score_arrays on the last 0.1 s every step", target="monitor <= 200 us")
+    report("monitor, B = 1024 in one update", "ms/step", 1e3, batched, "1024 single updates",
+           target="monitor <= 2 ms")
 
 
 def interleaved(first: Callable[[], object], second: Callable[[], object], steps: int,
@@ -153,21 +175,35 @@ def bench_batch(repeat: int, rollouts: int) -> None:
     segs, joints = constants()
     segments = {r: {**segs[r], **ch} for r, ch in log["segments"].items()}
     jnts = {r: {**joints[r], **ch} for r, ch in log["joints"].items()}
-    pairs = []
+
+    def rollout(b: int | slice, time: np.ndarray) -> tuple[np.ndarray, dict, dict]:
+        return (time, {r: {**segs[r], **{k: v[b].reshape(-1, v.shape[-1]) for k, v in ch.items()}}
+                       for r, ch in log["segments"].items()},
+                {r: {**joints[r], **{k: v[b].reshape(-1, v.shape[-1]) for k, v in ch.items()}}
+                 for r, ch in log["joints"].items()})
+
+    pairs, floors = [], []
+    twice = np.arange(2 * n) / RATE
     for _ in range(repeat):
         t0 = time.perf_counter()
         reports = score_batch(t, segments, jnts)
         batched = time.perf_counter() - t0
         t0 = time.perf_counter()
-        singles = [score_arrays(t, {r: {**segs[r], **{k: v[b] for k, v in ch.items()}}
-                                    for r, ch in log["segments"].items()},
-                                {r: {**joints[r], **{k: v[b] for k, v in ch.items()}}
-                                 for r, ch in log["joints"].items()}) for b in range(rollouts)]
+        singles = [score_arrays(*rollout(b, t)) for b in range(rollouts)]
         loop = time.perf_counter() - t0
         assert all(a.to_dict() == b.to_dict() for a, b in zip(reports, singles))
         pairs.append((batched, loop))
+        # The floor: a call's cost beyond its samples' (twice the samples, one call), the most
+        # that scoring the rollouts in fewer calls, with the same arithmetic, can save.
+        one = min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2))
+        two = min(per_call(lambda: score_arrays(*rollout(slice(0, 2), twice)), 3) for _ in range(2))
+        floors.append((one, two))
     report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz", "s", 1.0, pairs,
-           f"{rollouts} score_arrays calls")
+           f"{rollouts} score_arrays calls", target=">= 10x")
+    most = [one / max(two - one, 1e-12) for one, two in floors]
+    print(f"score_arrays, one rollout: best {min(f[0] for f in floors) * 1e3:.1f} ms; two rollouts' samples in "
+          f"one call: best {min(f[1] for f in floors) * 1e3:.1f} ms; the most any batching of the same "
+          f"arithmetic can gain, one / (two - one): best {max(most):.2f}x, median {statistics.median(most):.2f}x")
 
 
 def main() -> None:

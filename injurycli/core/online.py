@@ -191,13 +191,7 @@ class UniformWindows:
     :meth:`general`. Signals whose windows are whole come first in
     :attr:`columns`, once the first character's step is known.
 
-    Parameters
-    ----------
-    ring : Ring
-    columns : (K,) int
-        Which of the ring's signals.
-    windows : (K,) float, s
-        Each signal's window length w.
+    The parameters are :class:`RunningWindows`'.
     """
 
     def __init__(self, ring: Ring, columns: np.ndarray, windows: np.ndarray) -> None:
