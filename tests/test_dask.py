@@ -83,6 +83,34 @@ def test_check_with_dask_is_the_check_with_one_process(run, client, batch):
     assert (remote.exit_code, remote.stdout, remote.stderr) == (local.exit_code, local.stdout, local.stderr)
 
 
+def test_ctrl_c_with_dask_prints_what_was_done_exits_130_and_leaves_no_tasks(run, client, batch, monkeypatch):
+    import json
+    import signal
+    import time
+
+    import injurycli.cli.commands as commands
+
+    real, judged = commands._judge, []
+
+    def judge_then_interrupt(record, thresholds, name):
+        judged.append(name)
+        if len(judged) == 2:
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C as the second record comes in
+        return real(record, thresholds, name)
+
+    monkeypatch.setattr(commands, "_judge", judge_then_interrupt)
+    result = run("--dask", client.scheduler.address, "-f", "json", *[batch[0]] * 12)
+    assert result.exit_code == 130
+    assert len(json.loads(result.stdout)) == 1  # the whole array of what was done
+    assert stderr_lines(result)[-2:] == ["injury-score: interrupted",
+                                         "injury-score: 12 logs: 1 scored, 0 failed, 11 not attempted (interrupted)"]
+    for _ in range(200):  # the command's client is closed: the scheduler forgets its tasks
+        if client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0:
+            break
+        time.sleep(0.05)
+    assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+
+
 def _upper_or_die(item: str) -> str:
     if item == "die":
         os._exit(1)  # as a crash in a native library would end the worker process
