@@ -188,6 +188,8 @@ def test_crash_measures_are_overridden_in_a_schema(run, tmp_path):
     assert run("--schema", bad, log).exit_code == 2
     listing = run("--criteria", "--crash", "--schema", schema).stdout
     assert "NIJ" in listing and "Eppinger" in listing and "Takhounts" in listing and "Mertz 1993" in listing
+    nij_row = next(line.split() for line in listing.splitlines() if line.startswith("NIJ"))
+    assert nij_row[1:6] == ["neck", "Nij", "-", "0.5", "600"]  # an instantaneous peak: no window
 
 
 def test_csv_output_carries_the_crash_measures_only_when_asked(run, tmp_path):
@@ -245,3 +247,44 @@ def test_the_guard_on_an_instantaneous_peak():
     held = score_arrays(T, segs, joints, extra=["crash"], guard=True).measures["NIJ"]
     assert "peak-artefact" not in held.to_dict()["note_codes"]
     assert any(n.startswith("peak window holds 23 samples") for n in held.notes)
+
+
+def test_csv_logs_carry_moments_and_angular_velocity_as_columns(run, tmp_path):
+    from logmaker import write_csv
+    segs, joints = head_and_neck(SOME_TURN, {20: (1000.0, 3000.0, -40.0)},
+                                 np.where(np.arange(N)[:, None] == 30, np.array(BRIC_CRITICAL) / 2, 0.0))
+    log = write_csv(tmp_path / "crash.csv", {"time": T, "bodies": segs, "joints": joints})
+    assert "joints/neck/moment_on_child.x" in log.read_text().splitlines()[0]
+    result, record = run.json("--schema", "canonical", "--crash", "--risk", "--rating", "iihs", log)
+    assert result.exit_code == 0, result.stderr
+    assert round(record["measures"]["NIJ"]["peak"], 3) == 0.869
+    assert round(record["measures"]["BRIC"]["peak"], 6) == 0.866025
+    nij = record["measures"]["NIJ"]["peak"]
+    assert record["risk"]["curves"]["neck_ais3_nij"]["p"] == pytest.approx(1 / (1 + math.exp(3.2269 - 1.9688 * nij)))
+    assert record["rating"]["items"]["neck_nij"] == {"rating": "acceptable", "value": nij, "measure": "NIJ",
+                                                     "source": record["rating"]["items"]["neck_nij"]["source"]}
+
+
+def test_moments_and_angular_velocity_are_filtered_with_the_measures_class():
+    from injurycli.core.filters import cfc_filter
+    rng = np.random.default_rng(11)
+    n = 400
+    t = np.arange(n) * 1e-4
+    moment, omega = rng.normal(size=(n, 3)) * 50, rng.normal(size=(n, 3)) * 10
+    force = rng.normal(size=(n, 3)) * 1000
+    q = np.tile(SOME_TURN, (n, 1))
+    segs = {"head": {"acceleration": np.zeros((n, 3)), "orientation": q, "angular_velocity": omega},
+            "chest": {"acceleration": np.zeros((n, 3))}}
+    joints = {"neck": {"force_on_child": force, "moment_on_child": moment}}
+    raw = score_arrays(t, segs, joints, extra=["crash"])
+    filtered = score_arrays(t, segs, joints, extra=["crash"], filter="j211")
+    # the same measures on inputs filtered by hand with each one's class: Nij 600, BrIC 60
+    by_hand_nij = score_arrays(t, segs, {"neck": {"force_on_child": cfc_filter(force, 1e-4, 600),
+                                                  "moment_on_child": cfc_filter(moment, 1e-4, 600)}},
+                               extra=["crash"]).measures["NIJ"].peak
+    head = dict(segs["head"], angular_velocity=cfc_filter(omega, 1e-4, 60))
+    by_hand_bric = score_arrays(t, {**segs, "head": head}, joints, extra=["crash"]).measures["BRIC"].peak
+    assert filtered.measures["NIJ"].peak == pytest.approx(by_hand_nij, rel=1e-12)
+    assert filtered.measures["BRIC"].peak == pytest.approx(by_hand_bric, rel=1e-12)
+    assert filtered.measures["NIJ"].peak < raw.measures["NIJ"].peak
+    assert "filtered" in filtered.measures["BRIC"].to_dict()["note_codes"]

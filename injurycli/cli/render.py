@@ -304,7 +304,8 @@ def criteria_records(table_: Iterable[Criterion]) -> list[dict[str, Any]]:
 
 
 def criteria_table(table_: Iterable[Criterion]) -> str:
-    """The criteria table for people, with sources; ``*`` marks windows the paper estimated.
+    """The criteria table for people, with sources; ``*`` marks windows the paper estimated,
+    ``-`` a measure whose reduction uses no window (Nij, the duration curves).
 
     Examples
     --------
@@ -316,6 +317,8 @@ def criteria_table(table_: Iterable[Criterion]) -> str:
     rows = [["id", "region", "unit", "window (s)", "iarv", "CFC", "source"]]
     for c in table_:
         window = f"{c.window:g}" + ("*" if c.window_estimated else "")
+        if not catalogue.get(c.id).reduction.uses_window:
+            window = "-"
         iarv = f"{c.iarv:g}" if c.iarv != int(c.iarv) else f"{c.iarv:.1f}"
         cfc = f"{c.filter:g} (filtered)" if c.filter is not None else "-" if c.cfc is None else f"{c.cfc:g}"
         rows.append([c.id + ("" if c.enabled else " (disabled)"), c.region, c.unit, window, iarv, cfc, c.source])

@@ -171,7 +171,7 @@ def _neck_axial_on_head(ch: Character) -> np.ndarray:
 
 
 def _duration(curve: str, sign: float) -> Reduction:
-    return Reduction(f"duration-{curve}", lambda t, v, w, o: duration_ratio(t, sign * v, curve))
+    return Reduction(f"duration-{curve}", lambda t, v, w, o: duration_ratio(t, sign * v, curve), uses_window=False)
 
 
 def peak_sample(t: np.ndarray, v: np.ndarray) -> Peak:
@@ -180,7 +180,7 @@ def peak_sample(t: np.ndarray, v: np.ndarray) -> Peak:
     return Peak(float(v[k]), float(t[k]), float(t[k]))
 
 
-PEAK = Reduction("peak", lambda t, v, w, o: peak_sample(t, v))
+PEAK = Reduction("peak", lambda t, v, w, o: peak_sample(t, v), uses_window=False)
 """The largest value of v(t) (Nij, BrIC, the tibia index: instantaneous criteria; the window is not used)."""
 
 NECK_NEEDS = Needs(joints=("neck",), joint_axis=("neck",))

@@ -75,6 +75,9 @@ class Reduction:
         For a reduction whose peak is not itself a level of the signal (a HIC): the
         level of the signal that, averaged over a window of that duration, gives
         ``value``. None (the default) when the peak is such a level (an average, a clip).
+    uses_window : bool
+        False for a reduction that ignores the window (an instantaneous peak, a duration
+        curve): the criteria listing then shows no window for its measures.
 
     Examples
     --------
@@ -89,6 +92,7 @@ class Reduction:
     name: str
     reduce: ReduceFn
     to_level: Callable[[float, float], float] | None = None
+    uses_window: bool = True
 
     def __call__(self, time: np.ndarray, signal: np.ndarray, window: float, options: Options) -> Peak:
         return self.reduce(time, signal, window, options)
