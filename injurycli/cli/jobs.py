@@ -28,6 +28,10 @@ if TYPE_CHECKING:  # pragma: no cover - imported when workers start (one log nee
 Outcome = tuple[dict[str, Any], int, str]
 """A log's record, its exit status and the text it wrote to stderr."""
 
+AHEAD = 16
+"""Logs submitted per worker and not yet printed: enough that a slow log at the head of the
+order leaves the other workers busy (a record is a few kilobytes)."""
+
 DIED = f"{BUG.format(how='')}: {WORKER_DIED}"
 
 
@@ -48,10 +52,16 @@ def captured(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], source: 
 
 
 def _warm() -> None:
-    """Import the scoring stack here once, so that forked workers start with it imported."""
+    """Import the scoring stack here once, and read the measure catalogue and criteria table,
+    so that forked workers start with them (each would otherwise do it again)."""
     import h5py  # noqa: F401 - imported for the workers
 
     import injurycli.api  # noqa: F401
+    from injurycli.core import catalogue
+    from injurycli.core.criteria import criteria_table
+
+    catalogue.ids()
+    criteria_table()
 
 
 def _worker_start() -> None:
@@ -97,7 +107,7 @@ def outcomes(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], logs: Se
     while start < len(logs):
         pool = _pool(min(jobs, len(logs) - start))
         try:
-            for outcome in _in_order(pool, attempt, logs[start:], options, ahead=2 * jobs):
+            for outcome in _in_order(pool, attempt, logs[start:], options, ahead=AHEAD * jobs):
                 start += 1
                 yield outcome
             return
