@@ -604,6 +604,10 @@ class Monitor:
     def _events(self) -> list[Event]:
         if self._quiet():
             return []
+        if self._pending:  # the bound on the waiting steps was not enough: take them in, look again
+            self._catch_up()
+            if self._quiet():
+                return []
         value = self._current()[0]
         by_region = self._regions(value)
         if not ((value >= self._next[0]).any() or (by_region >= self._next[1]).any()):
