@@ -107,7 +107,7 @@ def bench_monitor(repeat: int) -> None:
         _, feed = monitor_feed(None, 2400)
         for _ in range(200):  # past the longest window: the steady state
             feed()
-        one, rescore = interleaved(feed, rescore_feed(1000), 600, chunk=100)
+        one, rescore = interleaved(feed, rescore_feed(1000), steps=600, chunk=100)
         _, feed_b = monitor_feed(1024, 170)
         for _ in range(130):  # past the longest window (35 ms) here too
             feed_b()
@@ -120,18 +120,17 @@ def bench_monitor(repeat: int) -> None:
            target="monitor <= 2 ms")
 
 
-def interleaved(first: Callable[[], object], second: Callable[[], object], steps: int,
-                chunk: int = 50) -> tuple[float, float]:
-    """Seconds per call of ``first`` and ``second``, timed in alternating chunks of calls.
+def interleaved(*fns: Callable[[], object], steps: int, chunk: int = 50) -> tuple[float, ...]:
+    """Seconds per call of each of ``fns``, timed in alternating chunks of calls.
 
     Load on a shared machine comes and goes; alternating every ``chunk`` calls puts the
-    same load on both, so their ratio holds even when the absolute figures wander.
+    same load on all, so their ratios hold even when the absolute figures wander.
     """
-    a = b = 0.0
+    total = [0.0] * len(fns)
     for _ in range(steps // chunk):
-        a += per_call(first, chunk)
-        b += per_call(second, chunk)
-    return a / (steps // chunk), b / (steps // chunk)
+        for k, fn in enumerate(fns):
+            total[k] += per_call(fn, chunk)
+    return tuple(t / (steps // chunk) for t in total)
 
 
 def bench_recorder(repeat: int) -> None:
@@ -151,17 +150,19 @@ def bench_recorder(repeat: int) -> None:
         # Twin simulations of one fall (the recorder leaves the motion alone): the plain
         # steps and the recorded ones meet the same contacts at the same time.
         sim.reset(fall)
-        plain_d, rec_d, live_d = sim.data, copy.copy(sim.data), copy.copy(sim.data)
+        plain_d, rec_d, live_d, bare_d = (sim.data, *(copy.copy(sim.data) for _ in range(3)))
         rec = MujocoRecorder(m, rec_d, "cmu-humanoid", capacity=steps + 1)
-        recorded, plain = interleaved(rec.step, lambda: mujoco.mj_step(m, plain_d), steps)
+        recorded, plain = interleaved(rec.step, lambda: mujoco.mj_step(m, plain_d), steps=steps)
         alone.append((recorded, plain))
-        lean = MujocoRecorder(m, live_d, "cmu-humanoid")
+        # A recorder feeding a monitor and one that does not, on twins of the fall, both past
+        # the monitor's longest window; the update measured apart on a warmed-up monitor.
+        lean, bare = MujocoRecorder(m, live_d, "cmu-humanoid"), MujocoRecorder(m, bare_d, "cmu-humanoid")
         lean.attach(keep=False)
-        _, feed = monitor_feed(None, 400)
+        _, feed = monitor_feed(None, 1600)
         for _ in range(200):
-            feed()
-        live, update = interleaved(lean.step, feed, 200)
-        attached.append((live, recorded + update))
+            lean.step(), bare.step(), feed()
+        live, logged, update = interleaved(lean.step, bare.step, feed, steps=1200)
+        attached.append((live, logged + update))
     report("recorder step (logging every sample)", "us/step", 1e6, alone,
            "plain mj_step", invert=True, target="<= 1.3x")
     report("recorder with a monitor attached", "us/step", 1e6, attached,
