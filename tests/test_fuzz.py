@@ -62,3 +62,21 @@ def test_a_case_past_its_time_is_a_hang_not_an_internal_error(monkeypatch, busy)
     fuzz.run_case(case, tally)
     assert (tally.cases, tally.hangs, tally.tracebacks) == (1, 1, 0)
     assert "of CPU" in tally.failures[0] if busy else "more than 0.3 s [" in tally.failures[0]
+
+
+def test_a_case_with_a_small_memory_budget_is_scored_in_chunks(monkeypatch):
+    import injurycli.api as api
+
+    rows = []
+    real = api.chunk_rows
+
+    def spy(*args, **kwargs):
+        rows.append(real(*args, **kwargs))
+        return rows[-1]
+
+    monkeypatch.setattr(api, "chunk_rows", spy)
+    tally = fuzz.Tally()
+    case = fuzz.Case("csv", files={"log.csv": fuzz.csv_bytes(fuzz.base_channels(), [])}, budget=1)
+    fuzz.run_case(case, tally)
+    assert rows == [1] and tally.statuses == {0: 1} and tally.failures == []  # one sample a chunk, scored
+    assert api.score_file.__kwdefaults__["memory_budget"] == api.DEFAULT_MEMORY_BUDGET  # put back

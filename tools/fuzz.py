@@ -74,6 +74,8 @@ class Case:
     """Mapped channels holding a non-finite or implausible value: the log must be an error."""
     first_bad: dict[str, int] = field(default_factory=dict)
     """The first bad sample of each of them (a CSV keeps only the rows all its columns have)."""
+    budget: int | None = None
+    """Score with this memory budget (bytes): a log past it is streamed in chunks (None: the default)."""
 
     def must_be_error(self) -> bool:
         return self.must_fail or bool(self.bad)
@@ -115,6 +117,10 @@ def base_channels() -> dict[str, np.ndarray]:
 
 
 MAPPED = frozenset(base_channels())
+
+BUDGETS = [None, None, 1, 8000, 30000]
+"""Memory budgets a log is scored with: the default (the fuzzer's logs fit it), or ones that stream
+it in chunks of 1, about 3 and about 11 samples."""
 
 BASE_SCHEMA = {
     "name": "fuzz",
@@ -240,6 +246,9 @@ def csv_case(draw: Any) -> Case:
         import gzip
         case.files["log.csv"] = gzip.compress(case.files["log.csv"])
     case.args = ["--schema", "canonical"] if data.draw(st.booleans(), label="explicit") else []
+    case.budget = data.draw(st.sampled_from(BUDGETS), label="memory budget")
+    if case.budget is not None:
+        case.mutations.append(f"memory budget {case.budget}")
     return case
 
 
@@ -289,6 +298,9 @@ def hdf5_case(draw: Any) -> Case:
         case.must_fail = False
     case.files["log.h5"] = bytes(raw)
     case.args = ["--schema", "canonical"] if data.draw(st.booleans(), label="explicit") else []
+    case.budget = data.draw(st.sampled_from(BUDGETS), label="memory budget")
+    if case.budget is not None:
+        case.mutations.append(f"memory budget {case.budget}")
     return case
 
 
@@ -409,6 +421,27 @@ def time_limit(cpu: float, wall: float) -> Iterator[None]:
             signal.signal(sig, handler)
 
 
+@contextmanager
+def memory_budget(budget: int | None) -> Iterator[None]:
+    """Score with ``budget`` bytes of memory (None: as the command does), so that the fuzzer's small
+    logs also go through the chunked path a huge log takes (the command has no option for it)."""
+    from injurycli import api
+
+    if budget is None:
+        yield
+        return
+    functions = [api.score_file, api.check_file]
+    saved = [dict(f.__kwdefaults__) for f in functions]
+    for f in functions:
+        f.__kwdefaults__["memory_budget"] = budget
+    try:
+        yield
+    finally:
+        for f, defaults in zip(functions, saved):
+            f.__kwdefaults__.clear()
+            f.__kwdefaults__.update(defaults)
+
+
 def _strict(text: str) -> Any:
     def refuse(name: str) -> None:
         raise ValueError(f"non-strict JSON constant {name}")
@@ -430,7 +463,7 @@ def run_case(case: Case, tally: Tally, out: Path | None = None) -> None:
         args = ["-f", "json", *(a.format(dir=tmp) for a in case.args), str(Path(tmp, log))]
         problem = None
         try:
-            with time_limit(TIME_LIMIT, WALL_LIMIT):
+            with time_limit(TIME_LIMIT, WALL_LIMIT), memory_budget(case.budget):
                 result = CliRunner().invoke(main, args, catch_exceptions=True)
         except Hang as exc:
             tally.hangs += 1
