@@ -80,15 +80,18 @@ def resolve_schema(log: LogData, schema: Schema | Source | None) -> tuple[Schema
 
 
 def load_file(path: Source, *, schema: Schema | Source | None = None,
-              stdin: BinaryIO | None = None) -> tuple[Schema, Assembled, list[str]]:
+              stdin: BinaryIO | None = None, extra: tuple[str, ...] = ()) -> tuple[Schema, Assembled, list[str]]:
     """Read, resolve the schema of and validate one log.
+
+    ``extra`` names the measure sets to be scored from it (``("crash",)``): the angular
+    velocities and joint moments their measures read are loaded too.
 
     Returns
     -------
     Schema, Assembled, list of str
         The schema used, the checked SI arrays, and warnings about the schema.
     """
-    _, chosen, data, warnings = _read(path, schema, stdin)
+    _, chosen, data, warnings = _read(path, schema, stdin, tuple(extra))
     return chosen, data, warnings
 
 

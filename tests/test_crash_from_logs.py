@@ -288,3 +288,15 @@ def test_moments_and_angular_velocity_are_filtered_with_the_measures_class():
     assert filtered.measures["BRIC"].peak == pytest.approx(by_hand_bric, rel=1e-12)
     assert filtered.measures["NIJ"].peak < raw.measures["NIJ"].peak
     assert "filtered" in filtered.measures["BRIC"].to_dict()["note_codes"]
+
+
+def test_load_file_loads_moments_and_angular_velocity_only_for_the_sets_asked(tmp_path):
+    from injurycli.api import load_file
+    from injurycli.core.scoring import score_character
+    log = canonical_log(tmp_path)
+    _, plain, _ = load_file(log, schema="canonical")
+    assert plain.character.joints["neck"].moment_on_child is None
+    assert plain.character.segments["head"].angular_velocity is None
+    _, data, _ = load_file(log, schema="canonical", extra=("crash",))
+    r = score_character(data.character, extra=("crash",))
+    assert round(r.measures["NIJ"].peak, 3) == 0.869 and round(r.measures["BRIC"].peak, 6) == 0.866025
