@@ -144,7 +144,7 @@ def check_file(path: Source, *, schema: Schema | Source | None = None, allow_coa
 
 def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
                hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
-               risk: bool = False, rating: str | None = None, guard: bool = False,
+               risk: bool = False, rating: str | None = None, guard: bool | None = None,
                require_all: bool = False, allow_coarse: bool = False, stdin: BinaryIO | None = None,
                memory_budget: int | None = DEFAULT_MEMORY_BUDGET) -> Report:
     """Score one log file (HDF5 or CSV, optionally gzipped; ``"-"`` is standard input).
@@ -165,9 +165,10 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         default: as the schema's criteria say per measure (raw unless set).
     extra : tuple of str
         Measure sets to report beside the paper's (``("crash",)``), left out of the aggregates.
-    guard : bool
-        Note each peak window's support and the sampling against each channel class
-        (docs/artefacts.md); a peak held up by one or two samples gets a warning.
+    guard : bool or None
+        The artefact guard (docs/artefacts.md): by default a peak held up by one or two
+        samples gets a note and a warning; True also notes each peak window's support and
+        the sampling against each channel class; False turns the check off.
     risk : bool
         Add injury probabilities from published risk curves (``Report.assessments["risk"]``).
     rating : str, optional
@@ -259,7 +260,7 @@ def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate
 
 def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: str = "mean",
                     hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
-                    guard: bool = False, allow_coarse: bool,
+                    guard: bool | None = None, allow_coarse: bool,
                     stdin: BinaryIO | None, keep_signals: bool = False,
                     memory_budget: int | None = None) -> tuple[LogData, Schema, Assembled | Streamed, Report]:
     """Read, validate and score a log, in memory or (beyond ``memory_budget`` bytes) in chunks;

@@ -36,7 +36,12 @@ def test_a_one_sample_spike_is_warned_of_and_a_half_sine_is_not():
     t = np.arange(1001) * 1e-4
     spike = np.zeros(1001)
     spike[500] = 300.0
-    assert score_arrays(t, head(spike)).warnings == []  # off by default
+    default = score_arrays(t, head(spike))  # on by default: the artefact's note and warning only
+    assert [w.split(":")[0] for w in default.warnings] == ["D_H", "D_C"]
+    assert [n.code for n in default.measures["D_H"].remarks] == ["peak-artefact"]
+    off = score_arrays(t, head(spike), guard=False)
+    assert off.warnings == [] and off.measures["D_H"].remarks == []
+    assert off.measures["D_H"].value == default.measures["D_H"].value  # values unchanged
     r = score_arrays(t, head(spike), guard=True)
     assert any(n.startswith("peak held up by 1 of its") for n in r.measures["D_H"].notes)
     assert any(w.startswith("D_H: peak held up by 1") and "rigid contact or a coarse step" in w for w in r.warnings)
@@ -101,8 +106,13 @@ def test_cli_guard(run, tmp_path):
     a = np.zeros((1001, 3))
     a[500, 2] = 300 * G
     log = write_h5(tmp_path / "spike.h5", {"time": t, "bodies": {"head": {"acceleration": a}}, "joints": {}})
-    quiet = run("--schema", "canonical", log)
+    quiet = run("--schema", "canonical", "--no-guard", log)
     assert "held up" not in quiet.stderr + quiet.stdout
+    default = run("--schema", "canonical", log)
+    assert "D_H: peak held up by 1 of its" in default.stderr
+    assert "peak window holds" not in default.stdout  # the support notes need --guard
+    assert "note: D_H: peak held up by 1 of its" in default.stdout
+    assert default.exit_code == quiet.exit_code == 0
     loud = run("--schema", "canonical", "--guard", log)
     assert loud.exit_code == 0
     assert "warning: " in loud.stderr and "D_H: peak held up by 1 of its" in loud.stderr

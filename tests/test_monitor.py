@@ -50,7 +50,8 @@ def offline(t: np.ndarray, log: dict, hic: str):
     segs, joints = constants()
     s, j = sliced(log, slice(None))
     return score_arrays(t, {r: {**segs[r], **s[r]} for r in s},
-                        {r: {**joints[r], **j[r]} for r in j}, hic=hic)
+                        {r: {**joints[r], **j[r]} for r in j}, hic=hic,
+                        guard=False)  # the online monitor keeps no signal for the artefact guard
 
 
 def assert_same(online, ref) -> None:
@@ -268,7 +269,7 @@ def test_options_and_an_outside_measure_equal_the_offline_scorer():
             m.update(float(t[i]), *sliced(log, i))
         s, j = sliced(log, slice(None))
         ref = score_arrays(t, {r: {**segs[r], **s[r]} for r in s}, {r: {**joints[r], **j[r]} for r in j},
-                           **options)
+                           **options, guard=False)
         assert ref.measures["D_XO"].available and ref.measures["D_NC"].available
         assert_same(m.report(), ref)
     finally:

@@ -292,9 +292,10 @@ class ScoreCommand(click.Command):
               help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves, "
                    "Nij, BrIC, tibia index); "
                    "they stay out of the regions and aggregates. With --criteria, list them.")
-@click.option("--guard", is_flag=True,
-              help="Note on each measure how many samples its peak window holds and how much one carries, "
-                   "and sampling below 10 x its channel class; warn of a peak held up by one or two samples.")
+@click.option("--guard/--no-guard", default=None,
+              help="A peak held up by one or two samples (a rigid contact, a coarse step) always gets a note "
+                   "and a warning; --guard also notes on each measure how many samples its peak window holds "
+                   "and how much one carries, and sampling below 10 x its channel class; --no-guard: neither.")
 @click.option("--risk", is_flag=True,
               help="Add injury probabilities P(AIS n+) from published risk curves and their combination.")
 @click.option("--rating", metavar="SCHEME", type=click.Choice(["iihs", "euroncap"]), default=None,
@@ -320,7 +321,7 @@ class ScoreCommand(click.Command):
 @click.option("--debug", is_flag=True, help="On an internal error (exit 3), print the traceback too.")
 @click.version_option(__version__, "--version", "-V", prog_name=PROG)
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
-         hic: str | None, crash: bool, guard: bool, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
+         hic: str | None, crash: bool, guard: bool | None, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
          list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool, jobs: int | None,
          dask: str | None) -> None:
     """Score motion logs of physics-based characters for injury.
@@ -382,7 +383,7 @@ class Options:
     extra: tuple[str, ...] = ()
     risk: bool = False
     rating: str | None = None
-    guard: bool = False
+    guard: bool | None = None
     require_all: bool = False
     allow_coarse: bool = False
     check: bool = False

@@ -4,7 +4,9 @@ A physics engine with rigid contacts stops a body within a step or two, so a pea
 one or two samples tall, scaling with the step (HIC as dt^-1.5) rather than with the fall.
 For each measure's peak window this module counts the samples inside it and finds how few
 of them carry half of the window's integral; a peak held up by one or two samples gets a
-note and a warning naming the likely cause and the remedy.
+note and a warning naming the likely cause and the remedy. That warning is on by default;
+``guard=True`` (``--guard``) adds the support of every measure and the sampling against its
+channel class, ``guard=False`` (``--no-guard``) turns the check off.
 """
 
 from __future__ import annotations
@@ -39,18 +41,18 @@ def peak_support(t: np.ndarray, v: np.ndarray, t0: float, t1: float) -> tuple[in
     (101, 1, 1.0)
     """
     tol = 1e-9 * max(t1 - t0, 1e-12)
-    inside = np.flatnonzero((t >= t0 - tol) & (t <= t1 + tol))
-    if inside.size == 0:
+    lo, hi = int(np.searchsorted(t, t0 - tol, "left")), int(np.searchsorted(t, t1 + tol, "right"))
+    if hi <= lo:
         return 0, 0, 0.0
-    tt, vv = t[inside], np.abs(v[inside])
+    tt, vv = t[lo:hi], np.abs(v[lo:hi])
     steps = np.diff(tt)
     weight = vv * (np.concatenate([[0.0], steps]) + np.concatenate([steps, [0.0]])) / 2
     total = float(weight.sum())
     if total <= 0:
-        return int(inside.size), 0, 0.0
+        return hi - lo, 0, 0.0
     ordered = np.sort(weight)[::-1]
     held = int(np.searchsorted(np.cumsum(ordered), 0.5 * total * (1 - 1e-12)) + 1)
-    return int(inside.size), held, float(ordered[0] / total)
+    return hi - lo, held, float(ordered[0] / total)
 
 
 def half_peak_span(t: np.ndarray, v: np.ndarray, at: float) -> tuple[float, float]:
@@ -75,15 +77,14 @@ def half_peak_span(t: np.ndarray, v: np.ndarray, at: float) -> tuple[float, floa
 
 def guard_notes(samples: int, held: int, share: float, *, cfc: float | None, rate: float,
                 report_support: bool) -> list[Note]:
-    """The guard's notes on one measure (all only when ``report_support``): its window's
-    support, an artefact note when the peak is held by :data:`ARTEFACT_SAMPLES` samples or
-    fewer, and sampling below ``10 x cfc``."""
+    """The guard's notes on one measure: an artefact note when the peak is held by
+    :data:`ARTEFACT_SAMPLES` samples or fewer; with ``report_support`` also its window's
+    support and sampling below ``10 x cfc``."""
     notes: list[Note] = []
-    if not report_support:
-        return notes
-    notes.append(Note("peak-support", samples=samples, held=held, share=share))
+    if report_support:
+        notes.append(Note("peak-support", samples=samples, held=held, share=share))
     if 0 < held <= ARTEFACT_SAMPLES:
         notes.append(Note("peak-artefact", samples=samples, held=held, share=share))
-    if cfc is not None and rate < RECOMMENDED_RATE_FACTOR * cfc:
+    if report_support and cfc is not None and rate < RECOMMENDED_RATE_FACTOR * cfc:
         notes.append(Note("undersampled", cfc=cfc, rate=rate))
     return notes

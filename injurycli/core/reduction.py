@@ -29,13 +29,14 @@ class Options:
     ----------
     hic : {"standard", "fixed"}
         The HIC form (docs/model.md §3).
-    guard : bool
-        Report each peak window's support and the sampling against the channel class
-        (the artefact guard's notes and warnings, docs/artefacts.md).
+    guard : bool or None
+        The artefact guard (docs/artefacts.md): None (default) notes and warns of a peak
+        held up by one or two samples; True also reports each peak window's support and
+        the sampling against the channel class; False checks nothing.
     """
 
     hic: HicMode = "standard"
-    guard: bool = False
+    guard: bool | None = None
 
 
 @dataclass(frozen=True)

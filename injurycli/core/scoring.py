@@ -45,7 +45,7 @@ def score_arrays(
     warnings: Iterable[str] = (),
     keep_signals: bool = False,
     extra: Iterable[str] = (),
-    guard: bool = False,
+    guard: bool | None = None,
 ) -> Report:
     """Score one character's motion.
 
@@ -87,10 +87,11 @@ def score_arrays(
         Measure sets to score beside the paper's: ``"crash"`` adds HIC15, HIC36, the
         3 ms clips and the neck duration curves (:mod:`injurycli.core.crash`). They are
         reported with the same record shape and left out of regions and aggregates.
-    guard : bool
-        Note on every measure how many samples its peak window holds and how much the
-        largest carries, and sampling below 10 x its channel class (docs/artefacts.md).
-        A peak held up by one or two samples then gets a note and a warning.
+    guard : bool or None
+        The artefact guard (docs/artefacts.md). By default (None) a peak held up by one
+        or two samples gets a note and a warning naming the cause and the remedy; True
+        also notes on every measure how many samples its peak window holds and how much
+        the largest carries, and sampling below 10 x its channel class; False: no check.
     keep_signals : bool
         Keep each available measure's quantity v(t) (``MeasureResult.signal``,
         (N,) in the measure's unit) and the sample times (``Report.time``), for
@@ -135,7 +136,7 @@ def score_character(
     warnings: Iterable[str] = (),
     keep_signals: bool = False,
     extra: Iterable[str] = (),
-    guard: bool = False,
+    guard: bool | None = None,
 ) -> Report:
     """Score a checked character (from :func:`~injurycli.core.character.character_arrays`).
 
@@ -295,7 +296,7 @@ def guard_result(result: MeasureResult, criterion: Criterion, t: np.ndarray, v: 
                  options: Options, warnings: list[str]) -> None:
     """Add the artefact guard's notes to an available ``result`` (its signal ``v`` (N,) over
     ``t`` (N,) s), and a warning to ``warnings`` for a peak held up by one or two samples."""
-    if not options.guard or result.window is None:
+    if options.guard is False or result.window is None:
         return
     t0, t1 = result.window
     if t0 == t1:  # an instantaneous peak (Nij, BrIC, TI): its support is where v stays above half of it
@@ -303,7 +304,7 @@ def guard_result(result: MeasureResult, criterion: Criterion, t: np.ndarray, v: 
     samples, held, share = peak_support(t, v, t0, t1)
     rate = (t.size - 1) / float(t[-1] - t[0])
     cfc = criterion.filter or criterion.cfc
-    for note in guard_notes(samples, held, share, cfc=cfc, rate=rate, report_support=options.guard):
+    for note in guard_notes(samples, held, share, cfc=cfc, rate=rate, report_support=bool(options.guard)):
         result.remarks.append(note)
         if note.code == "peak-artefact":
             warnings.append(f"{criterion.id}: {note.message()}")
