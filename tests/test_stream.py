@@ -182,7 +182,8 @@ def test_streamed_report_equals_in_memory_bit_for_bit(n: int, seed: int, uniform
     try:
         data = assemble(in_memory(log), schema)
         whole = score_character(data.character, criteria=schema.criteria, hic=hic, aggregate="top3",  # type: ignore[arg-type]
-                                file="x.h5", schema="canonical", warnings=data.warnings)
+                                file="x.h5", schema="canonical", warnings=data.warnings,
+                                guard=False)  # the artefact guard needs the whole signal: not streamed
     except InjuryError as exc:
         with pytest.raises(InjuryError) as streamed_error:
             stream_score(LogSource(in_memory(log)), schema, rows=sizes[0], hic=hic, aggregate="top3")
@@ -305,5 +306,5 @@ def test_coarse_sampling_gets_the_same_error_and_warning(tmp_path: Path) -> None
     with pytest.raises(LogError) as streamed:
         score_file(path, memory_budget=budget_for(path, 16))
     assert "sample 250" in str(whole.value) and str(streamed.value) == str(whole.value)
-    allowed = score_file(path, memory_budget=None, allow_coarse=True)
+    allowed = score_file(path, memory_budget=None, allow_coarse=True, guard=False)  # the guard is not streamed
     assert exact(score_file(path, memory_budget=budget_for(path, 16), allow_coarse=True)) == exact(allowed)
