@@ -211,7 +211,9 @@ def test_nij_and_bric_reference_values(run, tmp_path):
     force, moment, omega = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     force[10] = (1000.0, -3000.0, 0.0)   # tension pulls the head down the neck's Y
     moment[10] = (0.0, 0.0, 40.0)        # My = M . (Y x X) = M . (-Z) = -40
-    omega[5] = np.array(BRIC_CRITICAL) / 2
+    # half the critical value about each anatomical axis: x anterior = X, y lateral = Y x X = -Z,
+    # z along the neck = Y (the default neck's frame in the head)
+    omega[5] = (BRIC_CRITICAL[0] / 2, BRIC_CRITICAL[2] / 2, -BRIC_CRITICAL[1] / 2)
     segs = {"head": {"acceleration": np.zeros((n, 3)), "orientation": q, "angular_velocity": omega},
             "chest": {"acceleration": np.zeros((n, 3))}}
     joints = {"neck": {"force_on_child": force, "moment_on_child": moment}}

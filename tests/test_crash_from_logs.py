@@ -40,10 +40,17 @@ def neck_loads(q: np.ndarray, samples: dict[int, tuple[float, float, float]]) ->
     return rotate(tile(q), f_local), rotate(tile(q), m_local)
 
 
-def head_and_neck(q: np.ndarray, samples: dict, omega_local: np.ndarray | None = None) -> tuple[dict, dict]:
+ANATOMICAL = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+"""The head's anatomical axes (rows x anterior, y lateral, z along the neck) in its body frame
+for the default neck (axis local Y, forward local X): y = z x x = -Z."""
+
+
+def head_and_neck(q: np.ndarray, samples: dict, omega: np.ndarray | None = None) -> tuple[dict, dict]:
+    """A head at orientation ``q`` (its neck the default one) with the neck loads of
+    :func:`neck_loads` and an angular velocity ``omega`` (N, 3) given about its anatomical axes."""
     head = {"acceleration": np.zeros((N, 3)), "orientation": tile(q)}
-    if omega_local is not None:
-        head["angular_velocity"] = rotate(tile(q), omega_local)
+    if omega is not None:
+        head["angular_velocity"] = rotate(tile(q), omega @ ANATOMICAL)
     force, moment = neck_loads(q, samples)
     segs = {"head": head, "chest": {"acceleration": np.zeros((N, 3))}}
     return segs, {"neck": {"force_on_child": force, "moment_on_child": moment}}
@@ -300,3 +307,20 @@ def test_load_file_loads_moments_and_angular_velocity_only_for_the_sets_asked(tm
     _, data, _ = load_file(log, schema="canonical", extra=("crash",))
     r = score_character(data.character, extra=("crash",))
     assert round(r.measures["NIJ"].peak, 3) == 0.869 and round(r.measures["BRIC"].peak, 6) == 0.866025
+
+
+def test_bric_reads_the_head_axes_from_the_neck_frame():
+    # a head whose local Y is along the neck and local Z anterior (forward [0, 0, 1]):
+    # anatomical x = local Z, z = local Y, y = z x x = local X
+    q = SOME_TURN
+    omega_local = np.zeros((N, 3))
+    omega_local[10] = (0.0, 0.0, BRIC_CRITICAL[0])        # about the anterior axis, its full critical value
+    segs = {"head": {"acceleration": np.zeros((N, 3)), "orientation": tile(q),
+                     "angular_velocity": rotate(tile(q), omega_local)},
+            "chest": {"acceleration": np.zeros((N, 3))}}
+    neck = {"force_on_child": np.zeros((N, 3)), "forward": [0, 0, 1.0]}
+    r = score_arrays(T, segs, {"neck": neck}, extra=["crash"])
+    assert r.measures["BRIC"].peak == pytest.approx(1.0, rel=1e-12)
+    # read about the head body's own axes (no neck) it would count against the z critical value
+    alone = score_arrays(T, segs, extra=["crash"])
+    assert alone.measures["BRIC"].peak == pytest.approx(BRIC_CRITICAL[0] / BRIC_CRITICAL[2], rel=1e-12)

@@ -295,13 +295,31 @@ def bric_series(angular_velocity: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum((running / np.array(BRIC_CRITICAL)) ** 2, axis=1))
 
 
+def head_axes(ch: Character) -> np.ndarray:
+    """The head's anatomical axes in its body frame, rows x (anterior), y (lateral), z
+    (along the neck), (3, 3).
+
+    When the character has a neck whose axis is given in the head's frame (``axis_frame``
+    child), they are the neck's frame (:func:`neck_frame`'s, in head coordinates: z the
+    neck's Y axis, x its ``forward`` made perpendicular, y = z x x); otherwise the head
+    body's own axes.
+    """
+    joint = ch.joints.get("neck")
+    if joint is None or joint.axis_frame != "child":
+        return np.eye(3)
+    z = joint.axis / np.linalg.norm(joint.axis)
+    x = joint.forward - np.dot(joint.forward, z) * z
+    x = x / np.linalg.norm(x)
+    return np.array([x, np.cross(z, x), z])
+
+
 def head_bric(ch: Character) -> np.ndarray:
-    """:func:`bric_series` of the head's angular velocity in the head's own axes
-    (the world-frame omega rotated by the inverse of the head's orientation)."""
+    """:func:`bric_series` of the head's angular velocity about its anatomical axes
+    (:func:`head_axes`; the world-frame omega rotated by the inverse of the head's orientation)."""
     head = ch.segments["head"]
     q = head.orientation.copy()
     q[:, 1:] *= -1.0  # the conjugate: world -> body
-    return bric_series(rotate(q, head.angular_velocity))
+    return bric_series(rotate(q, head.angular_velocity) @ head_axes(ch).T)
 
 
 TIBIA_CRITICAL = (225.0, 35.9e3)
