@@ -554,3 +554,56 @@ def test_swinging_moments_obey_euler_about_the_hinge(client, tmp_path):
     np.testing.assert_allclose(moment[:, 1], 0.0, atol=1e-6 * scale)
     np.testing.assert_allclose(moment[:, [0, 2]], want[:, [0, 2]], atol=1e-6 * scale)
     np.testing.assert_array_equal(hinge["moment_on_parent"], -moment)
+
+
+# -- the joint sensor on a floating base (docs/pybullet.md, "Joint forces on a floating base") --
+
+SPINNER_URDF = """<robot name="spinner">
+  <link name="base"><inertial><mass value="3"/>""" + _INERTIA.format(i=0.05) + """</inertial></link>
+  <link name="arm"><inertial><origin xyz="0 0 -0.2"/><mass value="1"/>""" + _INERTIA.format(i=0.01) + """</inertial></link>
+  <link name="hand"><inertial><origin xyz="0.05 0 -0.05"/><mass value="0.5"/>""" + _INERTIA.format(i=0.002) + """</inertial></link>
+  <joint name="elbow" type="fixed"><parent link="base"/><child link="arm"/><origin xyz="0 0 -0.1"/></joint>
+  <joint name="wrist" type="fixed"><parent link="arm"/><child link="hand"/><origin xyz="0 0 -0.4"/></joint>
+</robot>
+"""
+
+
+def spinner_residual(tmp_path, velocity, *, dt=1 / 1000, iterations=None, spin=(2.0, 3.0, 1.0)) -> tuple[float, float]:
+    """A free rigid body of three welded links tumbling without gravity: Newton says the wrist
+    force is the hand's m a. Return the largest |F - m a| and |F| over 0.3 s."""
+    cid = p.connect(p.DIRECT)
+    try:
+        p.setGravity(0, 0, 0, physicsClientId=cid)
+        p.setTimeStep(dt, physicsClientId=cid)
+        if iterations:
+            p.setPhysicsEngineParameter(numSolverIterations=iterations, physicsClientId=cid)
+        path = tmp_path / "spinner.urdf"
+        path.write_text(SPINNER_URDF)
+        body = p.loadURDF(str(path), [0, 0, 2], flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        no_damping(body, cid)
+        p.resetBaseVelocity(body, list(velocity), list(spin), physicsClientId=cid)
+        schema = {"name": "spinner", "segments": {"lower_arm_l": {"body": "arm"}, "hand_l": {"body": "hand"}},
+                  "joints": {"wrist_l": {"joint": "wrist"}}}
+        rec = PyBulletRecorder(body, schema, client=cid)
+        rec.step(int(round(0.3 / dt)))
+        data = rec.arrays()
+    finally:
+        p.disconnect(cid)
+    force = data.joints["wrist"]["force_on_child"]
+    newton = 0.5 * data.bodies["hand"]["acceleration"]
+    return float(np.linalg.norm(force - newton, axis=1).max()), float(np.linalg.norm(force, axis=1).max())
+
+
+def test_floating_base_joint_sensor_departs_from_newton_with_the_bodys_own_velocity(tmp_path):
+    """What the humanoid's deviation is: the sensor of a joint of a floating multibody that
+    rotates reads a force that depends on the multibody's velocity (which a force cannot:
+    Galilean invariance), by the same amount at any step and solver iteration count. Not
+    rotating, or on a fixed base (tests above), it is Newton's to rounding."""
+    still, _ = spinner_residual(tmp_path, (3.0, 0.0, 1.0), spin=(0.0, 0.0, 0.0))
+    assert still < 1e-9
+    slow, force = spinner_residual(tmp_path, (0.0, 0.0, 0.0))
+    fast, _ = spinner_residual(tmp_path, (3.0, 0.0, 1.0))
+    assert fast > 10 * slow and fast > 0.5 * force  # the body's drift alone adds most of it
+    fine, _ = spinner_residual(tmp_path, (3.0, 0.0, 1.0), dt=1 / 4000)
+    many, _ = spinner_residual(tmp_path, (3.0, 0.0, 1.0), iterations=200)
+    assert fine == pytest.approx(fast, rel=0.05) and many == pytest.approx(fast, rel=1e-6)

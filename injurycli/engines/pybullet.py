@@ -41,7 +41,10 @@ in the same frame (measured: a welded link hanging at rest reads zero there); th
 recorder moves it to the joint's anchor ``p`` (``getLinkState(...)[4]``),
 ``M_p = M_com + (com - p) x F``, and ``moment_on_parent`` is its negative. Read after step ``k`` it is the force of that same step: for a link
 whose only other loads are gravity it equals ``m * a_proper`` of the recorded
-acceleration (see ``tests/test_recorder_pybullet.py``).
+acceleration (see ``tests/test_recorder_pybullet.py``). On a *floating* multibody that
+rotates (a tumbling ragdoll) Bullet's reading also depends on the base's linear velocity and
+departs from Newton by up to about 10 % of the peak (docs/pybullet.md, "Joint forces on a
+floating base"); the accelerations are not affected.
 
 Use ``numSubSteps`` 0 or 1: with sub-steps, a ``stepSimulation`` call spans
 several solver steps, the acceleration is their mean, but the sensor reports
