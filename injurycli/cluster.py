@@ -24,6 +24,11 @@ from injurycli.files.readers import display_name
 DIED = "the worker process scoring this log died"
 """Why a log whose task killed its workers (a crash in a native library) has no scores."""
 
+AHEAD = 16
+"""Logs submitted per worker and not yet printed (here, and by ``-j``'s local workers): enough
+that a slow log at the head of the order leaves the other workers busy (a record is a few
+kilobytes)."""
+
 _ONE_AT_A_TIME = threading.Lock()
 """Tasks of one worker process run one after another: scoring is mostly numpy under the GIL, and
 what a task changes process-wide (warning filters, a captured stderr) must not reach another."""
@@ -120,14 +125,13 @@ def in_order(client: Any, task: Callable[..., Any], items: Sequence[str], *args:
     died : callable ``item -> result``
         The result for an item whose task killed its workers (``distributed.KilledWorker``).
     ahead : int, optional
-        Tasks submitted and not yet yielded, at most (default: two per worker thread, at
-        least 4), so that a long batch neither waits nor floods the scheduler.
+        Tasks submitted and not yet yielded, at most (default: :data:`AHEAD` per worker
+        thread), so that a long batch neither waits nor floods the scheduler.
     """
     from distributed import KilledWorker
 
     if ahead is None:
-        threads = sum(client.nthreads().values()) if hasattr(client, "nthreads") else 1
-        ahead = max(4, 2 * threads)
+        ahead = AHEAD * max(1, sum(client.nthreads().values()))
     pending: deque[tuple[str, Any]] = deque()
 
     def result(item: str, future: Any) -> Any:

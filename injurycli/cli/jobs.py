@@ -19,7 +19,7 @@ from collections import deque
 from functools import partial
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
-from injurycli.cluster import DIED as WORKER_DIED
+from injurycli.cluster import AHEAD, DIED as WORKER_DIED
 from injurycli.cli.exits import BUG
 
 if TYPE_CHECKING:  # pragma: no cover - imported when workers start (one log needs none)
@@ -27,10 +27,6 @@ if TYPE_CHECKING:  # pragma: no cover - imported when workers start (one log nee
 
 Outcome = tuple[dict[str, Any], int, str]
 """A log's record, its exit status and the text it wrote to stderr."""
-
-AHEAD = 16
-"""Logs submitted per worker and not yet printed: enough that a slow log at the head of the
-order leaves the other workers busy (a record is a few kilobytes)."""
 
 DIED = f"{BUG.format(how='')}: {WORKER_DIED}"
 
