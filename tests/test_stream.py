@@ -112,11 +112,12 @@ def test_scans_equal_the_whole_log_kernels_bit_for_bit(case: tuple) -> None:
     assert summary.n == t.size and summary.t0 == t[0] and summary.t1 == t[1] and summary.end == t[-1]
     steps = np.diff(t)
     assert summary.max_step == steps.max() and summary.at == int(np.argmax(steps))
-    windows, hics = WindowScan(window, summary), HicScan(window, summary)
+    windows, hics = WindowScan(window, summary, rows=2), HicScan(window, summary)
+    rows = np.stack([v, v[::-1]])  # two signals sharing the time: one scan
     for s in chunks:
-        windows.push(t[s], v[s])
+        windows.push(t[s], rows[:, s])
         hics.push(t[s], v[s])
-    assert windows.result() == window_max_checked(t, v, window)
+    assert windows.result() == [window_max_checked(t, v, window), window_max_checked(t, v[::-1], window)]
     assert hics.result() == hic_checked(t, v, window)
 
 
@@ -308,3 +309,22 @@ def test_coarse_sampling_gets_the_same_error_and_warning(tmp_path: Path) -> None
     assert "sample 250" in str(whole.value) and str(streamed.value) == str(whole.value)
     allowed = score_file(path, memory_budget=None, allow_coarse=True, guard=False)  # the guard is not streamed
     assert exact(score_file(path, memory_budget=budget_for(path, 16), allow_coarse=True)) == exact(allowed)
+
+
+def test_the_command_line_takes_a_memory_budget(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    path = write_log(tmp_path / "cli.h5", random_log(np.random.default_rng(9), 400, True))
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "injurycli", "-f", "ndjson", *args, str(path)],
+                              capture_output=True, text=True)
+
+    whole = run("--memory-budget", "none")
+    assert whole.returncode in (0, 1) and json.loads(whole.stdout)["file"] == str(path)
+    for budget in ("0", "20K", "1.5m"):
+        assert run("--memory-budget", budget).stdout == whole.stdout
+    refused = run("--memory-budget", "20K", "--guard")
+    assert refused.returncode == 2 and "--memory-budget" in refused.stderr
+    assert run("--memory-budget", "5 apples").returncode == 2

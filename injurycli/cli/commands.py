@@ -24,6 +24,7 @@ import click
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.errors import InjuryError
+from injurycli.cli.options import ByteSize
 from injurycli.cli.exits import EXIT_ABOVE, EXIT_BUG, EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, PROG, bug, run, say, say_error
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -312,6 +313,9 @@ class ScoreCommand(click.Command):
 @click.option("--criteria", "show_criteria", is_flag=True,
               help="Print the criteria table (windows, IARVs, sources) and exit; with --schema, its overrides.")
 @click.option("--color/--no-color", default=None, help="Colour the table (default: on a terminal; never with NO_COLOR).")
+@click.option("--memory-budget", "memory_budget", type=ByteSize(), default=None,
+              help="A log that would take more than SIZE in memory is scored in chunks read from its file, "
+                   "with the same result (256M, 2G, none; default 256M; docs/streaming.md).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
               help="Score the logs in N worker processes (default: the cores available); the "
                    "output is in input order, as with -j 1.")
@@ -323,7 +327,7 @@ class ScoreCommand(click.Command):
 def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, thresholds: list[Threshold],
          hic: str | None, crash: bool, guard: bool | None, risk: bool, rating: str | None, filter_: str | None, require_all: bool, allow_coarse: bool, check: bool,
          list_schemas: bool, show_criteria: bool, color: bool | None, debug: bool, jobs: int | None,
-         dask: str | None) -> None:
+         dask: str | None, memory_budget: float | None) -> None:
     """Score motion logs of physics-based characters for injury.
 
     Each LOG is an HDF5 or CSV file (optionally gzipped), or - for CSV on standard input.
@@ -341,7 +345,7 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
     options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
                       risk=risk, rating=rating, guard=guard,
                       require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug,
-                      jobs=jobs or _default_jobs())
+                      jobs=jobs or _default_jobs(), memory_budget=memory_budget)
     client = _connect(dask, logs, jobs)
     try:
         status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color), client=client)
@@ -389,6 +393,13 @@ class Options:
     check: bool = False
     debug: bool = False
     jobs: int = 1
+    memory_budget: float | None = None  # bytes (inf: none); None: the library's default
+
+    def budget(self) -> dict[str, int | None]:
+        """``score_file``'s ``memory_budget`` keyword, if one was given."""
+        if self.memory_budget is None:
+            return {}
+        return {"memory_budget": None if self.memory_budget == float("inf") else int(self.memory_budget)}
 
 
 def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
@@ -409,12 +420,12 @@ def _attempt(source: str, options: Options) -> tuple[dict[str, Any], int]:
             warnings.simplefilter("error", RuntimeWarning)
             if options.check:
                 result: Any = check_file(source, schema=options.schema, allow_coarse=options.allow_coarse,
-                                         stdin=stdin)
+                                         stdin=stdin, **options.budget())
             else:
                 result = score_file(source, schema=options.schema, aggregate=options.aggregate,
                                     hic=options.hic, filter=options.filter, extra=options.extra,
                                     risk=options.risk, rating=options.rating, guard=options.guard, require_all=options.require_all,
-                                    allow_coarse=options.allow_coarse, stdin=stdin)
+                                    allow_coarse=options.allow_coarse, stdin=stdin, **options.budget())
             return result.to_dict(), EXIT_OK
     except InjuryError as exc:
         say_error(exc)

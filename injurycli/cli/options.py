@@ -35,3 +35,27 @@ def scoring_options(fn: Callable[..., Any]) -> Callable[..., Any]:
     for option in reversed(options):
         command = option(command)
     return command
+
+
+class ByteSize(click.ParamType):
+    """A number of bytes: ``268435456``, ``256M``, ``1.5G``, ``512MiB`` (K, M, G, T: powers of
+    1024); ``none`` for no limit (converted to infinity)."""
+
+    name = "SIZE"
+    UNITS = {"": 1, "K": 2 ** 10, "M": 2 ** 20, "G": 2 ** 30, "T": 2 ** 40}
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> float:
+        if isinstance(value, (int, float)):
+            return value
+        text = str(value).strip().upper().replace("IB", "").removesuffix("B")
+        if text in ("NONE", "INF"):
+            return float("inf")
+        number, unit = (text[:-1], text[-1]) if text[-1:] in self.UNITS else (text, "")
+        try:
+            size = float(number) * self.UNITS[unit]
+        except ValueError:
+            size = -1.0
+        if not 0 <= size < float("inf"):
+            self.fail(f"{value!r} is not a size (a number of bytes, or with K, M, G: 256M, 2G; or none)",
+                      param, ctx)
+        return int(size)

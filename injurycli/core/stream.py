@@ -34,7 +34,7 @@ from injurycli.core.errors import InjuryError
 from injurycli.core.hic import HicResult, hic_search
 from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode, Options, Peak, Reduction
 from injurycli.core.report import Report
-from injurycli.core.window import WINDOW_RTOL, WindowMax, integral_to
+from injurycli.core.window import WINDOW_RTOL, WindowMax, cumulative_integral, integral_to
 
 
 @dataclass
@@ -159,62 +159,64 @@ class LagScan:
 
 
 class _Buffer:
-    """The samples a scan still needs: times, signal and the log's cumulative integral,
-    from the log's sample ``base`` on."""
+    """The samples a scan still needs: times (N,), B signals (B, N) and the log's cumulative
+    integral of each (B, N), from the log's sample ``base`` on."""
 
-    def __init__(self) -> None:
+    def __init__(self, rows: int) -> None:
         self.t = np.empty(0)
-        self.v = np.empty(0)
-        self.c = np.empty(0)
+        self.v = np.empty((rows, 0))
+        self.c = np.empty((rows, 0))
         self.base = 0
 
     def push(self, t: np.ndarray, v: np.ndarray) -> int:
-        """Append a chunk; return the buffer index of its first sample."""
-        if self.t.size == 0 and self.base == 0:  # the log's first chunk: cumulative_integral's arithmetic
-            c = np.empty_like(v, dtype=float)
-            c[0] = 0.0
-            np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t), out=c[1:])
-        else:
-            terms = 0.5 * (v + np.concatenate([self.v[-1:], v[:-1]])) * np.diff(t, prepend=self.t[-1])
-            c = np.cumsum(np.concatenate([self.c[-1:], terms]))[1:]
+        """Append a chunk (times (L,), signals (B, L)); return the buffer index of its first sample."""
+        if self.t.size == 0:  # the log's first chunk: cumulative_integral's arithmetic
+            c = cumulative_integral(t, v)
+        else:  # the trapezoids from the last sample on, summed on from its integral
+            area = np.add(v, np.concatenate([self.v[:, -1:], v[:, :-1]], axis=1), dtype=float)
+            area *= 0.5
+            area *= np.diff(t, prepend=self.t[-1])
+            c = np.cumsum(np.concatenate([self.c[:, -1:], area], axis=1), axis=1)[:, 1:]
         start = self.t.size
         self.t = np.concatenate([self.t, t])
-        self.v = np.concatenate([self.v, v])
-        self.c = np.concatenate([self.c, c])
+        self.v = np.concatenate([self.v, v], axis=1)
+        self.c = np.concatenate([self.c, c], axis=1)
         return start
 
     def drop(self, keep_from: int) -> None:
         """Forget the samples before buffer index ``keep_from`` (at least two are kept)."""
         keep_from = max(0, min(keep_from, self.t.size - 2))
         if keep_from:
-            self.t, self.v, self.c = self.t[keep_from:], self.v[keep_from:], self.c[keep_from:]
+            self.t, self.v, self.c = self.t[keep_from:], self.v[:, keep_from:], self.c[:, keep_from:]
             self.base += keep_from
 
 
 class WindowScan:
-    """:func:`~injurycli.core.window.window_max_checked` of a signal arriving in chunks.
+    """:func:`~injurycli.core.window.window_max_rows` of B signals arriving in chunks.
 
     Parameters
     ----------
     window : float, s
     summary : TimeSummary
         Of the whole log (lags included).
+    rows : int
+        B.
     """
 
-    def __init__(self, window: float, summary: TimeSummary) -> None:
+    def __init__(self, window: float, summary: TimeSummary, rows: int = 1) -> None:
         self.w, self.s = window, summary
         self.tol = WINDOW_RTOL * window
         self.short = summary.end - summary.t0 < window - self.tol
         self.m = summary.lags.get(window)
-        self.buf = _Buffer()
+        self.buf = _Buffer(rows)
         self.next_start = 0  # the log's index of the first start not yet evaluated
         self.first_end_time = summary.t0 + window - self.tol
         self.start_limit = summary.end + self.tol
-        self.best_start, self.start_at = -np.inf, np.float64(np.nan)
-        self.best_end, self.end_at = -np.inf, np.float64(np.nan)
+        self.best_start, self.start_at = np.full(rows, -np.inf), np.full(rows, np.nan)
+        self.best_end, self.end_at = np.full(rows, -np.inf), np.full(rows, np.nan)
 
     def push(self, t: np.ndarray, v: np.ndarray) -> None:
-        """The next chunk: times (L,) s and signal (L,)."""
+        """The next chunk: times (L,) s and signals (B, L)."""
         b = self.buf
         first = b.push(t, v)
         if self.short:
@@ -227,28 +229,30 @@ class WindowScan:
             keep = np.searchsorted(b.t, b.t[-1] - self.w, side="right") - 1
             b.drop(min(int(keep), self.next_start - b.base))
 
+    @staticmethod
+    def _keep(best: np.ndarray, at: np.ndarray, values: np.ndarray, where: np.ndarray) -> None:
+        """Each row's first largest of ``values`` (B, M) where it beats ``best``, at ``where`` (M,) s."""
+        k = np.argmax(values, axis=1)
+        top = values[np.arange(values.shape[0]), k]
+        better = top > best
+        best[better], at[better] = top[better], where[k[better]]
+
     def _lag_windows(self, first: int) -> None:
         b, m = self.buf, self.m
         assert m is not None
         lo = max(first, m - b.base)  # windows ending at the chunk's samples j >= m
         if lo < b.t.size:
-            sums = b.c[lo:] - b.c[lo - m:b.t.size - m]
-            k = int(np.argmax(sums))
-            if sums[k] > self.best_start:
-                self.best_start, self.start_at = sums[k], b.t[lo - m + k]
+            self._keep(self.best_start, self.start_at, b.c[:, lo:] - b.c[:, lo - m:b.t.size - m],
+                       b.t[lo - m:b.t.size - m])
         b.drop(b.t.size - m)
 
     def _end_windows(self, first: int) -> None:
         b = self.buf
         j = np.arange(first, b.t.size)
         j = j[b.t[j] >= self.first_end_time]
-        if j.size == 0:
-            return
-        starts_at = np.maximum(b.t[j] - self.w, self.s.t0)
-        ib = b.c[j] - integral_to(b.t, b.v, b.c, starts_at)
-        k = int(np.argmax(ib))
-        if ib[k] > self.best_end:
-            self.best_end, self.end_at = ib[k], starts_at[k]
+        if j.size:
+            starts_at = np.maximum(b.t[j] - self.w, self.s.t0)
+            self._keep(self.best_end, self.end_at, b.c[:, j] - integral_to(b.t, b.v, b.c, starts_at), starts_at)
 
     def _start_windows(self, final: bool) -> None:
         b = self.buf
@@ -258,25 +262,21 @@ class WindowScan:
         if not final:
             ready = ends_at < b.t[-1]
             i, ends_at = i[ready], ends_at[ready]
-        if i.size == 0:
-            return
-        ia = integral_to(b.t, b.v, b.c, ends_at) - b.c[i]
-        k = int(np.argmax(ia))
-        if ia[k] > self.best_start:
-            self.best_start, self.start_at = ia[k], b.t[i[k]]
-        self.next_start = b.base + int(i[-1]) + 1
+        if i.size:
+            self._keep(self.best_start, self.start_at, integral_to(b.t, b.v, b.c, ends_at) - b.c[:, i], b.t[i])
+            self.next_start = b.base + int(i[-1]) + 1
 
-    def result(self) -> WindowMax:
-        """The whole log's :class:`~injurycli.core.window.WindowMax`, once every chunk is in."""
+    def result(self) -> list[WindowMax]:
+        """Each row's :class:`~injurycli.core.window.WindowMax` over the whole log, once every chunk is in."""
         if self.short:
-            return WindowMax(float(self.buf.c[-1] / self.w), float(self.s.t0), float(self.s.t0 + self.w),
-                             short=True)
-        if self.m is None:
-            self._start_windows(final=True)
-        use_start = self.best_start >= self.best_end
-        best = self.best_start if use_start else self.best_end
-        t0 = self.start_at if use_start else self.end_at
-        return WindowMax(float(best / self.w), float(t0), float(t0 + self.w), short=False)
+            average, t0 = self.buf.c[:, -1] / self.w, np.full(self.buf.c.shape[0], self.s.t0)
+        else:
+            if self.m is None:
+                self._start_windows(final=True)
+            use_start = self.best_start >= self.best_end
+            average = np.where(use_start, self.best_start, self.best_end) / self.w
+            t0 = np.where(use_start, self.start_at, self.end_at)
+        return [WindowMax(float(a), float(s), float(s + self.w), short=bool(self.short)) for a, s in zip(average, t0)]
 
 
 class HicScan:
@@ -292,14 +292,15 @@ class HicScan:
     def __init__(self, window: float, summary: TimeSummary) -> None:
         self.w, self.s = window, summary
         self.limit = window * (1.0 + WINDOW_RTOL)
-        self.buf = _Buffer()
+        self.buf = _Buffer(1)
         self.next_start = 0
         self.best: tuple[float, int, int] | None = None
         self.at = (np.float64(0.0), np.float64(0.0))
 
     def push(self, t: np.ndarray, a: np.ndarray) -> None:
+        """The next chunk: times (L,) s and resultant (L,) g."""
         b = self.buf
-        b.push(t, a)
+        b.push(t, a[None, :])
         lo = self.next_start - b.base
         ready = int(np.count_nonzero(b.t[-1] - b.t[lo:] > self.limit))  # starts with a sample beyond W after
         self._search(lo, ready)
@@ -308,7 +309,7 @@ class HicScan:
         b = self.buf
         if owned <= 0:
             return
-        found = hic_search(b.t[lo:], b.v[lo:], b.c[lo:], self.w, owned)
+        found = hic_search(b.t[lo:], b.v[0, lo:], b.c[0, lo:], self.w, owned)
         if found is not None and (self.best is None or found[0] > self.best[0]):
             self.best = (found[0], found[1] + lo + b.base, found[2] + lo + b.base)
             self.at = (b.t[lo + found[1]], b.t[lo + found[2]])
@@ -325,35 +326,53 @@ class HicScan:
         return HicResult(self.best[0], float(self.at[0]), float(self.at[1]))
 
 
-class ReductionScan:
-    """A measure's reduction over chunks: the window average, or the HIC in either form.
+class Scans:
+    """The reductions of streamed measures: the window averages and fixed-form HICs of one
+    window as the rows of one :class:`WindowScan` (their windows' times found once), each
+    standard-form HIC a :class:`HicScan`.
 
     Parameters
     ----------
-    reduction : Reduction
+    measures : iterable of (id, Reduction, window s)
         :data:`~injurycli.core.reduction.WINDOW_AVERAGE` or :data:`~injurycli.core.reduction.HIC`
-        (:func:`streamed` says which are).
-    window : float, s
+        (:func:`streamed`).
     options : Options
     summary : TimeSummary
     """
 
-    def __init__(self, reduction: Reduction, window: float, options: Options, summary: TimeSummary) -> None:
-        self.hic = reduction is HIC
-        self.w = window
-        standard = self.hic and options.hic == "standard"
-        self.scan: WindowScan | HicScan = HicScan(window, summary) if standard else WindowScan(window, summary)
+    def __init__(self, measures: Iterable[tuple[str, Reduction, float]], options: Options,
+                 summary: TimeSummary) -> None:
+        self.hic: dict[str, HicScan] = {}
+        self.rows: dict[float, list[str]] = {}
+        self.fixed: set[str] = set()
+        for mid, reduction, window in measures:
+            if reduction is HIC and options.hic == "standard":
+                self.hic[mid] = HicScan(window, summary)
+            else:
+                self.rows.setdefault(window, []).append(mid)
+                if reduction is HIC:
+                    self.fixed.add(mid)
+        self.windows = {w: WindowScan(w, summary, len(ids)) for w, ids in self.rows.items()}
+        self.ids = list(self.hic) + [mid for ids in self.rows.values() for mid in ids]
 
-    def push(self, t: np.ndarray, v: np.ndarray) -> None:
-        self.scan.push(t, v)
+    def push(self, t: np.ndarray, signals: Mapping[str, np.ndarray]) -> None:
+        """The next chunk: times (L,) s and each measure's signal (L,)."""
+        for mid, scan in self.hic.items():
+            scan.push(t, signals[mid])
+        for w, ids in self.rows.items():
+            self.windows[w].push(t, np.stack([signals[mid] for mid in ids]))
 
-    def peak(self) -> Peak:
-        r = self.scan.result()
-        if isinstance(r, HicResult):
-            return Peak(r.value, r.t1, r.t2, r.short)
-        if self.hic:  # the fixed form: hic_checked's arithmetic
-            return Peak(self.w * r.average ** 2.5, r.t0, r.t1, r.short)
-        return Peak(r.average, r.t0, r.t1, r.short)
+    def peaks(self) -> dict[str, Peak]:
+        """Each measure's peak over the whole log, once every chunk is in."""
+        out = {}
+        for mid, scan in self.hic.items():
+            h = scan.result()
+            out[mid] = Peak(h.value, h.t1, h.t2, h.short)
+        for w, ids in self.rows.items():
+            for mid, r in zip(ids, self.windows[w].result()):
+                value = w * r.average ** 2.5 if mid in self.fixed else r.average  # hic_checked's arithmetic
+                out[mid] = Peak(value, r.t0, r.t1, r.short)
+        return out
 
 
 def streamed(reduction: Reduction) -> bool:
@@ -423,15 +442,15 @@ def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summ
     options = Options(hic=hic)
     measures = {c.id: catalogue.get(c.id) for c in table}
     results = {c.id: unscored_result(first, measures[c.id], c) for c in table}
-    scans = {c.id: ReductionScan(measures[c.id].reduction, c.window, options, summary)
-             for c in table if results[c.id].why is None}
+    scans = Scans([(c.id, measures[c.id].reduction, c.window) for c in table if results[c.id].why is None],
+                  options, summary)
     for character in chain([first], chunks):
-        for mid, scan in scans.items():
-            scan.push(character.time, measures[mid].signal(character))
+        scans.push(character.time, {mid: measures[mid].signal(character) for mid in scans.ids})
+    peaks = scans.peaks()
     notes = list(warnings)
     for c in table:
-        if c.id in scans:
-            settle_result(results[c.id], first, measures[c.id], c, scans[c.id].peak(), summary.duration, notes)
+        if c.id in peaks:
+            settle_result(results[c.id], first, measures[c.id], c, peaks[c.id], summary.duration, notes)
     notes.extend(one_sided_warnings(first))
     report = build_report(results, table, aggregate, notes, file, schema)
     if require_all:
