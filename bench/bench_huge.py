@@ -96,11 +96,13 @@ def peak(command: list[str]) -> tuple[float, int]:
     return float(wall), int(rss)
 
 
-def measure(path: Path) -> dict[str, float]:
-    """The scoring's and the baseline's wall time and peak RSS on ``path``."""
+def measure(path: Path, budget: str | None = None) -> dict[str, float]:
+    """The scoring's and the baseline's wall time and peak RSS on ``path`` (with
+    ``--memory-budget budget`` if given)."""
     names = mapped(path)
     base_wall, base_rss = peak([sys.executable, "-c", READ, str(path), *names])
-    wall, rss = peak([sys.executable, "-m", "injurycli", "-f", "ndjson", str(path)])
+    option = [] if budget is None else ["--memory-budget", budget]
+    wall, rss = peak([sys.executable, "-m", "injurycli", "-f", "ndjson", *option, str(path)])
     return {"wall": wall, "rss": rss, "base_wall": base_wall, "base_rss": base_rss,
             "size": path.stat().st_size}
 

@@ -15,5 +15,5 @@ def test_the_bench_runs_and_prints_every_row():
     lines = out.stdout.splitlines()
     assert lines[0].split()[:4] == ["what", "injurycli", "baseline", "ratio"]
     for start in ("HIC15", "HIC15", "score_arrays", "score_file", "injury-score samples", "injury-score --version",
-                  "4 sample logs in one call", "4 sample logs: -j 2", "1e7-sample log", "CSV log"):
+                  "4 sample logs in one call", "4 sample logs: -j 2", "20,000-sample log", "CSV log"):
         assert any(line.startswith(start) for line in lines[2:]), start

@@ -266,13 +266,24 @@ def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "
     for t in reader.times():
         lags.push(t)
     lags.finish()
-    check_window_lengths(schema.criteria, summary.duration,
-                         lambda: float(np.median(np.diff(np.concatenate(list(reader.times()))))))
+    check_window_lengths(schema.criteria, summary.duration, lambda: median_step(reader, summary))
     first: list[Any] = []
     notes = list(warnings or [])
     report = score_chunks(reader.characters(first, notes), table, summary, hic=hic, aggregate=aggregate,  # type: ignore[arg-type]
                           require_all=require_all, file=source.file, schema=schema.name, warnings=notes)
     return Streamed(report, summary_steps(summary), summary, reader.time_channel, first[0].absent)
+
+
+def median_step(reader: _Reader, summary: TimeSummary) -> float:
+    """The median step (s) for the criteria's windows: read whole only if a window is shorter
+    than the longest step (else no window can be shorter than the median, and the longest
+    step decides the same)."""
+    from injurycli.core.scoring import set_windows
+    from injurycli.core.window import WINDOW_RTOL
+
+    if all(w >= summary.max_step * (1 - WINDOW_RTOL) for _, w in set_windows(reader.schema.criteria)):
+        return float(summary.max_step)
+    return float(np.median(np.diff(np.concatenate(list(reader.times())))))
 
 
 def summary_steps(summary: TimeSummary) -> Steps:
