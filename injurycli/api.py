@@ -182,7 +182,7 @@ def score_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         A log whose mapped channels would take more than this in memory (about four
         float64 copies of them) is scored in chunks read from the file, with the same
         result bit for bit (docs/streaming.md); default 256 MiB; None: always in memory.
-        Filtering, the guard and the extra sets need the whole log: beyond the budget
+        Filtering and the extra sets need the whole log: beyond the budget
         they are an error naming the option.
 
     Returns

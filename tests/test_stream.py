@@ -130,7 +130,7 @@ from injurycli.core.errors import InjuryError, LogError  # noqa: E402
 from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES  # noqa: E402
 from injurycli.files.readers import LogData  # noqa: E402
 from injurycli.files.schema import load_schema  # noqa: E402
-from injurycli.files.stream import stream_score  # noqa: E402
+from injurycli.files.stream import CHUNK_FACTOR, block_log, row_bytes, stream_score  # noqa: E402
 from injurycli.api import _load_and_score  # noqa: E402
 
 LEGS = ("upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r")
@@ -172,9 +172,10 @@ def exact(report) -> str:  # noqa: ANN001
 
 @settings(max_examples=25, deadline=None, derandomize=True)
 @given(n=st.integers(2, 90), seed=st.integers(0, 2 ** 32 - 1), uniform=st.booleans(),
-       hic=st.sampled_from(["standard", "fixed"]), sizes=st.lists(st.integers(1, 130), min_size=1, max_size=3))
+       hic=st.sampled_from(["standard", "fixed"]), sizes=st.lists(st.integers(1, 130), min_size=1, max_size=3),
+       guard=st.sampled_from([None, True, False]))
 def test_streamed_report_equals_in_memory_bit_for_bit(n: int, seed: int, uniform: bool, hic: str,
-                                                      sizes: list[int]) -> None:
+                                                      sizes: list[int], guard: bool | None) -> None:
     from injurycli.core.scoring import score_character
     from injurycli.files.assemble import assemble
 
@@ -183,15 +184,14 @@ def test_streamed_report_equals_in_memory_bit_for_bit(n: int, seed: int, uniform
     try:
         data = assemble(in_memory(log), schema)
         whole = score_character(data.character, criteria=schema.criteria, hic=hic, aggregate="top3",  # type: ignore[arg-type]
-                                file="x.h5", schema="canonical", warnings=data.warnings,
-                                guard=False)  # the artefact guard needs the whole signal: not streamed
+                                file="x.h5", schema="canonical", warnings=data.warnings, guard=guard)
     except InjuryError as exc:
         with pytest.raises(InjuryError) as streamed_error:
-            stream_score(LogSource(in_memory(log)), schema, rows=sizes[0], hic=hic, aggregate="top3")
+            stream_score(LogSource(in_memory(log)), schema, rows=sizes[0], hic=hic, aggregate="top3", guard=guard)
         assert str(streamed_error.value) == str(exc)
         return
     for rows in sizes + [1]:
-        streamed = stream_score(LogSource(in_memory(log)), schema, rows=rows, hic=hic, aggregate="top3")
+        streamed = stream_score(LogSource(in_memory(log)), schema, rows=rows, hic=hic, aggregate="top3", guard=guard)
         assert exact(streamed.report) == exact(whole), rows
     assert len([m for m in whole.measures.values() if m.available]) == 17
 
@@ -286,7 +286,6 @@ def test_layout_errors_name_the_whole_shape(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("options,needle", [
     ({"filter": "j211"}, "filtering (CFC"),
-    ({"guard": True}, "the artefact guard (--guard)"),
     ({"extra": ("crash",)}, "the extra measure sets"),
 ])
 def test_what_is_not_streamed_is_an_error_naming_the_budget(tmp_path: Path, options: dict, needle: str) -> None:
@@ -307,7 +306,7 @@ def test_coarse_sampling_gets_the_same_error_and_warning(tmp_path: Path) -> None
     with pytest.raises(LogError) as streamed:
         score_file(path, memory_budget=budget_for(path, 16))
     assert "sample 250" in str(whole.value) and str(streamed.value) == str(whole.value)
-    allowed = score_file(path, memory_budget=None, allow_coarse=True, guard=False)  # the guard is not streamed
+    allowed = score_file(path, memory_budget=None, allow_coarse=True)
     assert exact(score_file(path, memory_budget=budget_for(path, 16), allow_coarse=True)) == exact(allowed)
 
 
@@ -325,6 +324,31 @@ def test_the_command_line_takes_a_memory_budget(tmp_path: Path) -> None:
     assert whole.returncode in (0, 1) and json.loads(whole.stdout)["file"] == str(path)
     for budget in ("0", "20K", "1.5m"):
         assert run("--memory-budget", budget).stdout == whole.stdout
-    refused = run("--memory-budget", "20K", "--guard")
+    assert run("--memory-budget", "20K", "--guard").stdout == run("--memory-budget", "none", "--guard").stdout
+    refused = run("--memory-budget", "20K", "--filter", "j211")
     assert refused.returncode == 2 and "--memory-budget" in refused.stderr
     assert run("--memory-budget", "5 apples").returncode == 2
+
+
+def test_a_csv_log_beyond_the_budget_streams_from_its_chunk_source(tmp_path: Path) -> None:
+    log = random_log(np.random.default_rng(10), 300, uniform=False)
+    names, columns = [], []
+    for name, arr in log["arrays"].items():
+        if arr.ndim == 1:
+            names.append(name)
+            columns.append(arr[:, None])
+        else:
+            names += [f"{name}.{c}" for c in ("wxyz" if arr.shape[1] == 4 else "xyz")]
+            columns.append(arr)
+    lines = [f"# {group}/{key}: {value}" for group, values in log["attrs"].items() if group
+             for key, value in values.items()]
+    path = tmp_path / "big.csv"
+    with path.open("w") as fh:
+        fh.write("\n".join(lines) + "\n" + ",".join(names) + "\n")
+        np.savetxt(fh, np.hstack(columns), fmt="%.17g", delimiter=",")
+    whole = score_file(path, memory_budget=None, guard=True)
+    source = open_source(path)
+    per_row = row_bytes(block_log(source, {}), load_schema("canonical"))
+    source.close()
+    for rows in (1, 64):
+        assert exact(score_file(path, memory_budget=rows * per_row * CHUNK_FACTOR, guard=True)) == exact(whole)

@@ -293,16 +293,19 @@ def settle_result(result: MeasureResult, character: Character, measure: Measure,
 
 
 def guard_result(result: MeasureResult, criterion: Criterion, t: np.ndarray, v: np.ndarray,
-                 options: Options, warnings: list[str]) -> None:
+                 options: Options, warnings: list[str], rate: float | None = None) -> None:
     """Add the artefact guard's notes to an available ``result`` (its signal ``v`` (N,) over
-    ``t`` (N,) s), and a warning to ``warnings`` for a peak held up by one or two samples."""
+    ``t`` (N,) s), and a warning to ``warnings`` for a peak held up by one or two samples.
+
+    ``t`` and ``v`` may be a stretch of the log holding the peak window (a log scored in
+    chunks), with ``rate`` the whole log's mean sampling rate, Hz (default: ``t``'s)."""
     if options.guard is False or result.window is None:
         return
     t0, t1 = result.window
     if t0 == t1:  # an instantaneous peak (Nij, BrIC, TI): its support is where v stays above half of it
         t0, t1 = half_peak_span(t, v, t0)
     samples, held, share = peak_support(t, v, t0, t1)
-    rate = (t.size - 1) / float(t[-1] - t[0])
+    rate = (t.size - 1) / float(t[-1] - t[0]) if rate is None else rate
     cfc = criterion.filter or criterion.cfc
     for note in guard_notes(samples, held, share, cfc=cfc, rate=rate, report_support=bool(options.guard)):
         result.remarks.append(note)

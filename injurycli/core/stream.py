@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import chain
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 
@@ -380,25 +380,28 @@ def streamed(reduction: Reduction) -> bool:
     return reduction is WINDOW_AVERAGE or reduction is HIC
 
 
+Support = Callable[[Mapping[str, "tuple[float, float]"]], "dict[str, tuple[np.ndarray, np.ndarray]]"]
+"""{measure id: (t0 s, t1 s)} -> {measure id: (times (K,) s, signal (K,))}: each measure's samples
+around its peak window ``[t0, t1]``, read again once the peaks are known."""
+
 NOT_STREAMED = ("; a log beyond the memory budget is scored in chunks, which this needs whole "
                 "(docs/streaming.md): raise the budget (--memory-budget) to score it in memory")
 
 
 def streamed_table(criteria: Mapping[str, Mapping[str, Any]] | None, *, hic: str = "standard",
                    filter: str | None = None, aggregate: str = "mean", extra: Iterable[str] = (),
-                   guard: bool = False, keep_signals: bool = False) -> tuple[Criterion, ...]:
+                   keep_signals: bool = False) -> tuple[Criterion, ...]:
     """The criteria in force for a log scored in chunks, as :func:`~injurycli.core.scoring.score_character`
     would use them; an :class:`~injurycli.core.errors.InjuryError` for what is not streamed.
 
     Not streamed: filtering (``filter="j211"`` or a criterion's ``filter``: zero-phase, it reads
-    the whole signal), the artefact guard, kept signals, the extra measure sets and any
-    measure whose reduction is not the window average or the HIC.
+    the whole signal), kept signals, the extra measure sets and any measure whose reduction
+    is not the window average or the HIC.
     """
     from injurycli.core.scoring import check_options
 
     check_options(aggregate, hic)
     for asked, what, key in ((tuple(extra), "the extra measure sets (--crash)", "extra"),
-                             (guard, "the artefact guard (--guard)", "guard"),
                              (keep_signals, "keeping each measure's signal (report, trace)", "keep_signals")):
         if asked:
             raise InjuryError(f"{what} are not streamed{NOT_STREAMED}", key=key)
@@ -418,7 +421,8 @@ def streamed_table(criteria: Mapping[str, Mapping[str, Any]] | None, *, hic: str
 
 def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summary: TimeSummary, *,
                  hic: HicMode = "standard", aggregate: str = "mean", require_all: bool = False,
-                 file: str | None = None, schema: str | None = None, warnings: Iterable[str] = ()) -> Report:
+                 file: str | None = None, schema: str | None = None, warnings: Iterable[str] = (),
+                 guard: bool | None = None, support: Support | None = None) -> Report:
     """Score a log arriving as consecutive chunks of its checked character: the report
     :func:`~injurycli.core.scoring.score_character` gives for the whole log, bit for bit.
 
@@ -431,15 +435,18 @@ def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summ
         From :func:`streamed_table`.
     summary : TimeSummary
         Of the whole time channel (:class:`TimeScan`, :class:`LagScan` over the windows of ``table``).
-    hic, aggregate, require_all, file, schema, warnings
+    hic, aggregate, require_all, file, schema, warnings, guard
         As for :func:`~injurycli.core.scoring.score_character`; ``warnings`` is read once the
         chunks are consumed (a reader may add its own on the first chunk).
+    support : Support, optional
+        The samples of each measure's signal around its peak window, for the artefact
+        guard (none: the guard is not applied).
     """
-    from injurycli.core.scoring import (build_report, one_sided_warnings, require_all_available, settle_result,
-                                        unscored_result)
+    from injurycli.core.scoring import (build_report, guard_result, one_sided_warnings, require_all_available,
+                                        settle_result, unscored_result)
 
     first = next(chunks)
-    options = Options(hic=hic)
+    options = Options(hic=hic, guard=guard)
     measures = {c.id: catalogue.get(c.id) for c in table}
     results = {c.id: unscored_result(first, measures[c.id], c) for c in table}
     scans = Scans([(c.id, measures[c.id].reduction, c.window) for c in table if results[c.id].why is None],
@@ -447,10 +454,13 @@ def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summ
     for character in chain([first], chunks):
         scans.push(character.time, {mid: measures[mid].signal(character) for mid in scans.ids})
     peaks = scans.peaks()
+    around = {} if support is None or guard is False else support({mid: (p.t0, p.t1) for mid, p in peaks.items()})
     notes = list(warnings)
     for c in table:
         if c.id in peaks:
             settle_result(results[c.id], first, measures[c.id], c, peaks[c.id], summary.duration, notes)
+            if c.id in around:
+                guard_result(results[c.id], c, *around[c.id], options, notes, rate=(summary.n - 1) / summary.duration)
     notes.extend(one_sided_warnings(first))
     report = build_report(results, table, aggregate, notes, file, schema)
     if require_all:

@@ -28,6 +28,9 @@ A class with the attributes and methods of :class:`ChunkSource`:
   Memory held by a source should be O(rows), never the whole log.
 - ``log()``: the whole log as a :class:`~injurycli.files.readers.LogData`, for a log that
   fits the budget and is scored in memory as today (a lazy HDF5 log, a parsed CSV).
+- optionally ``rows(names, start, stop)``: samples ``[start, stop)`` of each channel, as a
+  block is (the artefact guard reads each peak window's samples again; without it they are
+  found by reading blocks from the start).
 - ``close()``.
 
 ``Reader.chunks(path, name)`` may return None for content it recognises but does not
@@ -105,17 +108,24 @@ class LogSource:
         return node.dtype, tuple(node.shape)
 
     def blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
-        import numpy as np
-
-        arrays = self._log.arrays
         total = max((self.layout(n)[1][0] for n in names), default=0)  # type: ignore[index]
-        if hasattr(arrays, "rows"):  # an HDF5 log's datasets: each a reader of slices
-            readers = {n: arrays.rows(n) for n in names}
-        else:
-            readers = {n: (lambda a: lambda i, j: np.array(a[i:j]))(arrays[n]) for n in names}  # a copy: the checks convert it in place
+        readers = self._readers(names)
         for start in range(0, total, max(1, rows)):
             stop = min(start + rows, total)
             yield {n: read(start, stop) for n, read in readers.items()}
+
+    def rows(self, names: Sequence[str], start: int, stop: int) -> dict[str, np.ndarray]:
+        """Samples ``[start, stop)`` of each named channel (optional in a :class:`ChunkSource`:
+        without it, a stretch is found by reading blocks up to it)."""
+        return {n: read(start, stop) for n, read in self._readers(names).items()}
+
+    def _readers(self, names: Sequence[str]) -> dict[str, Any]:
+        import numpy as np
+
+        arrays = self._log.arrays
+        if hasattr(arrays, "rows"):  # an HDF5 log's datasets: each a reader of slices
+            return {n: arrays.rows(n) for n in names}
+        return {n: (lambda a: lambda i, j: np.array(a[i:j]))(arrays[n]) for n in names}  # copies: converted in place
 
     def log(self) -> LogData:
         return self._log

@@ -217,6 +217,52 @@ class _Reader:
             before = float(np.asarray(block[self.time_channel][-1], dtype=float))
             self.check.offset += len(block[self.time_channel])
 
+    def counts(self, times: list[float], side: str) -> list[int]:
+        """For each time (s), the number of samples before it (``side="right"``: at or before)."""
+        found = np.zeros(len(times), dtype=np.int64)
+        x = np.asarray(times, dtype=float)
+        for t in self.times():
+            found += np.searchsorted(t, x, side=side)  # type: ignore[call-overload]
+        return found.tolist()
+
+    def stretches(self, spans: list[tuple[int, int]]) -> list[dict[str, np.ndarray]]:
+        """Samples ``[start, stop)`` of every channel read, for each span: through the
+        source's ``rows`` if it has one, else in one pass over its blocks."""
+        names = read_names(self.schema, self.head)
+        rows = getattr(self.source, "rows", None)
+        if rows is not None:
+            return [rows(names, a, b) for a, b in spans]
+        parts: list[list[dict[str, np.ndarray]]] = [[] for _ in spans]
+        done = 0
+        for block in self.source.blocks(names, self.rows):
+            size = len(block[self.time_channel])
+            for part, (a, b) in zip(parts, spans):
+                if a < done + size and b > done:
+                    part.append({n: v[max(0, a - done):b - done] for n, v in block.items()})
+            done += size
+            if done >= max(b for _, b in spans):
+                break
+        return [{n: np.concatenate([p[n] for p in part]) for n in names} for part in parts]
+
+    def support(self, summary: TimeSummary, measure: Any) -> Any:
+        """The guard's :data:`~injurycli.core.stream.Support`: each measure's signal read again
+        around its peak window (a sample beyond each end), assembled as a chunk is."""
+        def around(windows: Mapping[str, tuple[float, float]]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+            if not windows:
+                return {}
+            margin = {mid: 1e-6 * max(t1 - t0, 1e-9) for mid, (t0, t1) in windows.items()}
+            lo = self.counts([t0 - margin[mid] for mid, (t0, _) in windows.items()], "left")
+            hi = self.counts([t1 + margin[mid] for mid, (_, t1) in windows.items()], "right")
+            spans = [(max(0, a - 1), min(summary.n, b + 1)) for a, b in zip(lo, hi)]
+            out = {}
+            for mid, (start, _), block in zip(windows, spans, self.stretches(spans)):
+                self.check.offset = start
+                t = self._time(block, -np.inf)
+                data = assemble(block_log(self.source, self.layouts, block), self.schema, chunk=(t, start))
+                out[mid] = (t, measure(mid).signal(data.character))
+            return out
+        return around
+
     def characters(self, first: list[Any], warnings: list[str]) -> Iterator[Character]:
         """The checked character, chunk by chunk; the first chunk's assembly put in ``first``
         and its warnings (absent roles) added to ``warnings``."""
@@ -236,7 +282,7 @@ class _Reader:
 
 def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "standard",
                  filter: str | None = None, aggregate: str = "mean", extra: tuple[str, ...] = (),
-                 guard: bool = False, require_all: bool = False, warnings: list[str] | None = None) -> Streamed:
+                 guard: bool | None = None, require_all: bool = False, warnings: list[str] | None = None) -> Streamed:
     """Score a log from its source in chunks of ``rows`` samples.
 
     Parameters are those of :func:`~injurycli.core.scoring.score_character` (the criteria are
@@ -249,11 +295,12 @@ def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "
         file, the channel and the log's sample index and time), or for what is not streamed
         (:func:`~injurycli.core.stream.streamed_table`).
     """
+    from injurycli.core import catalogue
     from injurycli.core.scoring import check_window_lengths
     from injurycli.core.stream import LagScan, TimeScan, score_chunks, streamed_table
 
     reader = _Reader(source, schema, rows)
-    table = streamed_table(schema.criteria, hic=hic, filter=filter, aggregate=aggregate, extra=extra, guard=guard)
+    table = streamed_table(schema.criteria, hic=hic, filter=filter, aggregate=aggregate, extra=extra)
     scan = TimeScan()
     for t in reader.times():
         scan.push(t)
@@ -270,7 +317,8 @@ def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "
     first: list[Any] = []
     notes = list(warnings or [])
     report = score_chunks(reader.characters(first, notes), table, summary, hic=hic, aggregate=aggregate,  # type: ignore[arg-type]
-                          require_all=require_all, file=source.file, schema=schema.name, warnings=notes)
+                          require_all=require_all, file=source.file, schema=schema.name, warnings=notes,
+                          guard=guard, support=reader.support(summary, catalogue.get))
     return Streamed(report, summary_steps(summary), summary, reader.time_channel, first[0].absent)
 
 
