@@ -242,44 +242,38 @@ def test_a_registered_subcommand_runs_in_place_of_scoring_and_is_listed_in_help(
     assert run("./echo-path").exit_code == 2
 
 
-def test_version_starts_without_numpy_or_h5py():
-    import subprocess
+def _fresh_cli(args: list[str], statuses: tuple[int | None, ...], unused: tuple[str, ...]) -> str:
+    """Run the command in a new interpreter; assert its exit status is one of ``statuses`` and
+    that none of the modules ``unused`` was imported; return its stdout."""
     code = (
         "import sys\n"
         "from injurycli.cli import main\n"
         "try:\n"
-        "    main(['--version'])\n"
+        f"    main({args!r})\n"
         "except SystemExit as exc:\n"
-        "    assert exc.code in (0, None), exc.code\n"
-        "heavy = [m for m in ('numpy', 'h5py', 'yaml', 'jsonschema', 'importlib.metadata', 'tomllib',\n"
-        "         'multiprocessing', 'injurycli.core.catalogue', 'injurycli.cli.render',\n"
-        "         'injurycli.files.readers') if m in sys.modules]\n"
-        "assert not heavy, heavy\n"
+        f"    assert exc.code in {statuses!r}, exc.code\n"
+        f"imported = [m for m in {unused!r} if m in sys.modules]\n"
+        "assert not imported, imported\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == f"injury-score, version {__version__}"
+    return out.stdout
+
+
+def test_version_starts_without_numpy_or_h5py():
+    out = _fresh_cli(["--version"], (0, None), (
+        "numpy", "h5py", "yaml", "jsonschema", "importlib.metadata", "tomllib", "multiprocessing",
+        "injurycli.core.catalogue", "injurycli.cli.render", "injurycli.files.readers"))
+    assert out.strip() == f"injury-score, version {__version__}"
 
 
 def test_scoring_one_log_imports_only_what_it_uses():
     """One log: no worker pool, no monitor, and no jsonschema for a log that embeds a bundled
     schema (the recorded samples do, under their recorder's header comment)."""
-    import subprocess
     sample = Path(__file__).resolve().parent.parent / "samples" / "head_first.h5"
-    code = (
-        "import sys\n"
-        "from injurycli.cli import main\n"
-        "try:\n"
-        f"    main([{str(sample)!r}])\n"
-        "except SystemExit as exc:\n"
-        "    assert exc.code in (0, 1), exc.code\n"
-        "unused = [m for m in ('jsonschema', 'multiprocessing', 'concurrent.futures', 'injurycli.core.monitor',\n"
-        "          'numpy.ma') if m in sys.modules]\n"
-        "assert not unused, unused\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    assert "D_H" in out.stdout
+    out = _fresh_cli([str(sample)], (0, 1), (
+        "jsonschema", "multiprocessing", "concurrent.futures", "injurycli.core.monitor", "numpy.ma"))
+    assert "D_H" in out
 
 
 def test_importing_the_package_imports_nothing_numeric_until_a_name_is_used():
