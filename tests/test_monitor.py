@@ -46,11 +46,11 @@ def sliced(log: dict, index) -> tuple[dict, dict]:
     return pick(log["segments"]), pick(log["joints"])
 
 
-def offline(t: np.ndarray, log: dict, hic: str):
+def offline(t: np.ndarray, log: dict, hic: str, **options):
     segs, joints = constants()
     s, j = sliced(log, slice(None))
     return score_arrays(t, {r: {**segs[r], **s[r]} for r in s},
-                        {r: {**joints[r], **j[r]} for r in j}, hic=hic,
+                        {r: {**joints[r], **j[r]} for r in j}, hic=hic, **options,
                         guard=False)  # the online monitor keeps no signal for the artefact guard
 
 
@@ -274,3 +274,66 @@ def test_options_and_an_outside_measure_equal_the_offline_scorer():
         assert_same(m.report(), ref)
     finally:
         catalogue.unregister("D_XO")
+
+
+def write_step(inputs, log: dict, i: int) -> None:
+    """Write step ``i`` of ``log`` into a monitor's :class:`StepInputs` arrays, as an engine would."""
+    seg, jnt = log["segments"], log["joints"]
+    for k, role in enumerate(inputs.acceleration_roles):
+        inputs.acceleration[k] = seg[role]["acceleration"][i]
+    for k, role in enumerate(inputs.orientation_roles):
+        inputs.orientation[:, k] = seg[role]["orientation"][i]
+    for k, role in enumerate(inputs.joint_roles):
+        for side, name in enumerate(("force_on_parent", "force_on_child")):
+            if name in jnt[role]:
+                inputs.force[side, k] = jnt[role][name][i]
+            else:  # a side not fed: whatever is there is replaced by the other side's negative
+                inputs.force[side, k] = np.nan
+
+
+@pytest.mark.parametrize("options", [{}, dict(acceleration="kinematic", quaternion="xyzw", hic="fixed")])
+def test_steps_written_into_the_monitors_arrays_equal_updates(options):
+    # One monitor fed through update, a twin through step_inputs / update_inputs (the first
+    # step through update, which fixes the channels): the same state at every step, bit for
+    # bit, events and a restart included; and the offline scorer's values at the end.
+    rng = np.random.default_rng(11)
+    n = 400
+    t = np.cumsum(rng.choice([1e-4, 3e-4, 3e-4, 3e-4], size=n))  # uniform stretches, and not
+    log = random_log(rng, n)
+    segs, joints = constants()
+    events: list = [[], []]
+    ref, live = (Monitor(segs, joints, levels=[0.5, 1.0], on_event=e.append, **options) for e in events)
+    assert live.step_inputs() is None  # before the first update
+    for m in (ref, live):
+        m.update(float(t[0]), *sliced(log, 0))
+    inputs = live.step_inputs()
+    # The roles some measure reads (no measure reads the arms' accelerations).
+    assert {"head", "chest", "foot_l"} <= set(inputs.acceleration_roles) <= set(SEGMENTS)
+    assert set(inputs.joint_roles) == set(JOINTS)
+    for i in range(1, n):
+        if i == 250:
+            ref.reset(), live.reset()
+        assert ref.update(float(t[i]), *sliced(log, i)) == (write_step(inputs, log, i) or
+                                                             live.update_inputs(float(t[i])))
+        a, b = ref.state(), live.state()
+        for name in ("value", "peak", "window", "short", "time", "samples"):
+            np.testing.assert_array_equal(getattr(b, name), getattr(a, name))
+    assert events[0] == events[1] and len(events[0]) > 0
+    rest = {k: v for k, v in options.items() if k != "hic"}
+    assert_same(live.report(), offline(t[250:], sliced_log(log, slice(250, n)), options.get("hic", "standard"),
+                                       **rest))
+
+
+def test_a_bad_value_written_into_the_monitors_arrays_names_its_channel():
+    m = Monitor({"chest": {}, "head": {}})
+    m.update(0.0, {"chest": {"acceleration": [0, 0, 1.0]}, "head": {"acceleration": [0, 0, 1.0]}})
+    inputs = m.step_inputs()
+    assert Monitor({"chest": {}}, batch=2).step_inputs() is None
+    inputs.acceleration[:] = [[0, 0, 1.0], [0, 0, 2.0]]
+    m.update_inputs(1e-3)
+    inputs.acceleration[inputs.acceleration_roles.index("head")] = [0, np.inf, 1.0]
+    with pytest.raises(InputArrayError, match="segments.head.acceleration: not finite"):
+        m.update_inputs(2e-3)
+    inputs.acceleration[:] = 0.0
+    with pytest.raises(InputArrayError, match="not strictly increasing"):
+        m.update_inputs(1e-3)

@@ -176,3 +176,37 @@ def test_pybullet_recorder_feeds_a_monitor_the_same_way():
             p.disconnect(cid)
     assert scores[0] == scores[1]
     assert scores[0]["mean"] > 0
+
+
+def test_the_live_feed_gives_the_monitor_the_recordings_own_values_bit_for_bit():
+    # After the first sample the recorder writes each one straight into the monitor's
+    # arrays; a twin monitor fed the recording's arrays through update, sample by sample,
+    # ends in the same state exactly: after a clear() (which drops the samples and restarts
+    # the monitor) and on a second monitor attached later (the first then gets no more).
+    model = load_cmu_humanoid()
+    data = mujoco.MjData(model)
+    falling(data)
+    rec = MujocoRecorder(model, data, CMU)
+    first = rec.attach()
+    rec.step(150)
+    rec.clear()
+    rec.step(200)
+    second = rec.attach()
+    rec.step(250)
+    rec_all = rec.arrays()
+    time, bodies, joints = rec_all.time, rec_all.bodies, rec_all.joints
+    segs, jnts = rec.schema.segments, rec.schema.joints
+    assert len(time) == 450
+    for monitor, rows in ((first, range(200)), (second, range(200, 450))):
+        twin = rec.new_monitor()
+        for i in rows:
+            twin.update(float(time[i]),
+                        {r: {k: bodies[s.body][k][i] for k in ("acceleration", "orientation")}
+                         for r, s in segs.items()},
+                        {r: {k: joints[s.joint][k][i] for k in ("force_on_parent", "force_on_child")}
+                         for r, s in jnts.items()})
+        a, b = twin.state(), monitor.state()
+        assert b.samples == len(rows)
+        for name in ("value", "peak", "window", "short", "time"):
+            np.testing.assert_array_equal(getattr(b, name), getattr(a, name))
+    assert np.nanmax(first.state().value) > 0.05  # the fall gave the monitors something to see

@@ -116,6 +116,38 @@ class MonitorState:
     samples: np.ndarray
 
 
+@dataclass(frozen=True)
+class StepInputs:
+    """One step's inputs of a single-character monitor, stacked as it keeps them.
+
+    Write the step's values into the arrays in place, then call
+    :meth:`Monitor.update_inputs`. Units, frames and conventions are those of
+    :meth:`Monitor.update` (the monitor's ``acceleration`` kind and ``quaternion``
+    order).
+
+    Attributes
+    ----------
+    acceleration_roles : tuple of str
+        The segment roles of ``acceleration``'s rows.
+    acceleration : (K, 3) float, m/s²
+    orientation_roles : tuple of str
+        The segment roles of ``orientation``'s columns.
+    orientation : (4, Q) float
+        Quaternions, components first: ``orientation[:, q]`` is role q's.
+    joint_roles : tuple of str
+        The joint roles of ``force``'s second axis.
+    force : (2, J, 3) float, N
+        ``force_on_parent`` (``force[0]``) and ``force_on_child`` (``force[1]``).
+    """
+
+    acceleration_roles: tuple[str, ...]
+    acceleration: np.ndarray
+    orientation_roles: tuple[str, ...]
+    orientation: np.ndarray
+    joint_roles: tuple[str, ...]
+    force: np.ndarray
+
+
 Levels = float | Sequence[float] | Mapping[str, float | Sequence[float]] | None
 
 
@@ -318,6 +350,55 @@ class Monitor:
                 self._blame(segments, joints, n)
         else:
             values = np.zeros((1, self.batch * n))
+        return self._take(times, values)
+
+    def step_inputs(self) -> StepInputs | None:
+        """The arrays one step's inputs are kept in, to be written in place (single character).
+
+        An engine that has its samples in arrays can write each step straight into
+        these and call :meth:`update_inputs`, instead of building the mappings
+        :meth:`update` takes: the same step, without building and copying them.
+        Only the roles and channels the live measures read have rows; write all of
+        them every step (the update normalises quaternions in place). Ask after the
+        first :meth:`update` (which fixes the channels fed); the arrays stay the same
+        for the monitor's life (also across :meth:`reset`).
+
+        Returns
+        -------
+        StepInputs or None
+            None before the first update, for a batch, when no measure is live, or
+            when a joint's ``axis_world`` is fed (use :meth:`update` then).
+        """
+        if not (self._started and self.single and self._live):
+            return None
+        frame = self._frames.get(1) or self._frame(1)
+        if frame.axis_world.shape[0]:
+            return None
+        return StepInputs(tuple(frame.acc_roles), frame.acc[:, 0], tuple(frame.quat_roles), frame.quat[:, :, 0],
+                          tuple(frame.joint_roles), frame.force[:, :, 0])
+
+    def update_inputs(self, t: float) -> list[Event]:
+        """Take in the step at ``t`` (s) written into :meth:`step_inputs`' arrays.
+
+        The same as :meth:`update` with those values (same checks of the time and
+        of finite values; a side of a joint that was not fed is derived again).
+
+        Returns
+        -------
+        list of Event
+            As :meth:`update`.
+        """
+        frame = self._frames[1]
+        for src, dst in frame.negate:
+            np.negative(src, out=dst)
+        values = frame.signals(self.gravity if self.kinematic else None, self.quaternion == "xyzw")
+        if values is None or not np.isfinite(values).all():
+            self._blame(*frame.inputs(), 1)
+        return self._take(self._times(t), values)
+
+    def _take(self, times: np.ndarray, values: np.ndarray) -> list[Event]:
+        """Push one update's times (B, n) and signals (M, B * n) into the ring; its events."""
+        n = times.shape[1]
         self._cache = None
         ring, banks = self.ring, self._banks
         defer = n == 1 and self._deferrable()
@@ -364,8 +445,8 @@ class Monitor:
 
     def _frame(self, n: int) -> Frame:
         """The buffers for updates of ``n`` steps (kept for the few block sizes used)."""
-        if len(self._frames) >= 4:
-            self._frames.clear()
+        if len(self._frames) >= 4:  # the one-step frame stays (:meth:`step_inputs` hands it out)
+            self._frames = {k: f for k, f in self._frames.items() if k == 1}
         self._frames[n] = Frame(self._measures, self._first, self._reads, (self.batch, n), self.single)
         return self._frames[n]
 

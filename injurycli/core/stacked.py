@@ -193,6 +193,13 @@ class Frame:
         for src, dst in self.negate:
             np.negative(src, out=dst)
 
+    def inputs(self) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, np.ndarray]]]:
+        """The buffers as the ``(segments, joints)`` mappings :meth:`fill` takes (views)."""
+        out: dict[str, dict[str, dict[str, np.ndarray]]] = {"segments": {}, "joints": {}}
+        for group, role, channel, dst, _ in self.plan:
+            out[group].setdefault(role, {})[channel] = dst
+        return out["segments"], out["joints"]
+
     def _reshaped(self, value: Any, want: tuple[int, ...], key: str) -> np.ndarray:
         arr = np.asarray(value, dtype=float)
         if arr.shape == want:

@@ -60,6 +60,7 @@ import numpy as np
 
 from injurycli.core.errors import InjuryError, MissingDependencyError
 from injurycli.core.inputs import JOINT_ROLES
+from injurycli.core.monitor import StepInputs
 from injurycli.engines.loading import SchemaLike, load_recorder_schema, raise_problems
 from injurycli.core.rotation import cross
 from injurycli.engines.recorder import Recorder, Recording, gravity_problems
@@ -142,6 +143,72 @@ class JointChain:
     chain: tuple[str, ...]
 
 
+_CYCLES = np.array([(np.arange(3) + s) % 3 for s in (0, 1, 2, 0, 1)])
+"""The components of a vector in the cyclic orders a cross product reads: ``a[_CYCLES[s]]``."""
+
+
+class LiveFeed:
+    """One sample's monitor inputs gathered from ``MjData`` into a monitor's own arrays.
+
+    Each quantity is one :func:`numpy.take` from a flat view of ``MjData`` (whose
+    arrays never move) into a preallocated buffer, its components laid out in the
+    cyclic orders the cross products of :func:`proper_acceleration` read, so that
+    the proper acceleration is that function's arithmetic, operation for operation
+    (the values are those the recording holds), with no temporaries.
+
+    Parameters
+    ----------
+    rec : MujocoRecorder
+    inputs : StepInputs
+        The attached monitor's (:meth:`Monitor.step_inputs`); its roles are the schema's.
+    """
+
+    def __init__(self, rec: "MujocoRecorder", inputs: StepInputs) -> None:
+        d, seg = rec.data, rec.schema.segments
+        self.inputs = inputs
+        bodies = np.array([rec._body_id(seg[r].body) for r in inputs.acceleration_roles], dtype=np.int64)
+        roots = np.asarray(rec.model.body_rootid)[bodies]
+        quats = np.array([rec._body_id(seg[r].body) for r in inputs.orientation_roles], dtype=np.int64)
+        chains = [rec.joint_chains[r] for r in inputs.joint_roles]
+        sides = np.array([[c.first_body for c in chains], [c.child_body for c in chains]], dtype=np.int64)
+        cyc = _CYCLES[:, :, None]
+        # cvel: w in five orders, then the linear velocity in three; cacc: alpha in orders 1
+        # and 2, then the linear acceleration; xipos and the root's subtree com in five.
+        cvel = np.concatenate([6 * bodies + cyc, 6 * bodies + 3 + cyc[:3]])
+        cacc = np.concatenate([6 * bodies + cyc[1:3], 6 * bodies + 3 + cyc[:1]])
+        self._gathers = [(d.cvel.reshape(-1), cvel), (d.cacc.reshape(-1), cacc),
+                         (d.xipos.reshape(-1), 3 * bodies + cyc), (d.subtree_com.reshape(-1), 3 * roots + cyc),
+                         (d.xquat.reshape(-1), 4 * quats + np.arange(4)[:, None]),
+                         (d.cfrc_int.reshape(-1), 6 * sides[:, :, None] + 3 + np.arange(3))]
+        self._bufs = [np.empty(idx.shape) for _, idx in self._gathers[:4]] + [inputs.orientation, inputs.force]
+        k = len(bodies)
+        self._r, self._u, self._v = np.empty((5, 3, k)), np.empty((3, 3, k)), np.empty((3, 3, k))
+        self._tmp = np.empty((3, 3, k))
+
+    def gather(self) -> None:
+        """Write the sample ``data`` holds now into the monitor's input arrays."""
+        for (src, idx), buf in zip(self._gathers, self._bufs):
+            np.take(src, idx, out=buf, mode="clip")
+        cv, ca, xi, com = self._bufs[:4]
+        w, lin, alpha, r, u, v, tmp = cv[:5], cv[5:], ca[:2], self._r, self._u, self._v, self._tmp
+        np.subtract(xi, com, out=r)
+        # w x r in the three orders, then v = lin + w x r (:func:`cross`, component first).
+        np.multiply(w[1:4], r[2:5], out=u)
+        np.multiply(w[2:5], r[1:4], out=tmp)
+        np.subtract(u, tmp, out=u)
+        np.add(lin, u, out=v)
+        a, b, c = tmp
+        np.multiply(alpha[0], r[2], out=a)
+        np.multiply(alpha[1], r[1], out=b)
+        np.subtract(a, b, out=a)
+        np.add(ca[2], a, out=a)  # the linear acceleration + alpha x r
+        np.multiply(w[1], v[2], out=c)
+        np.multiply(w[2], v[1], out=b)
+        np.subtract(c, b, out=c)
+        np.add(a, c, out=self.inputs.acceleration.T)  # + w x v
+        np.negative(self.inputs.force[0], out=self.inputs.force[0])  # on the parent: minus
+
+
 class MujocoRecorder(Recorder):
     """Log segment kinematics and joint forces of a MuJoCo simulation.
 
@@ -195,6 +262,7 @@ class MujocoRecorder(Recorder):
         self._n = 0
         self._last: float | None = None
         self._step_fills_cacc: bool | None = None
+        self._live: LiveFeed | None = None
         self._allocate(max(int(capacity), 1))
 
     # -- set-up -------------------------------------------------------------------
@@ -368,22 +436,40 @@ class MujocoRecorder(Recorder):
         stage of :data:`_STAGE` samples; the recorded bodies are picked out of a full stage
         in one call per quantity (:meth:`_flush`), and at once when a monitor is attached.
         """
-        if self._n == len(self._time):
-            self._grow()
-        k, s = self._n, self._staged
-        for stage, src in zip(self._stage, self._sources):
-            stage[s] = src
-        self._time[k] = t
+        if self._keep:  # (nothing is kept for a monitor attached with keep=False)
+            if self._n == len(self._time):
+                self._grow()
+            k, s = self._n, self._staged
+            for stage, src in zip(self._stage, self._sources):
+                stage[s] = src
+            self._time[k] = t
+            self._n, self._staged = k + 1, s + 1
+            if self._staged == _STAGE:
+                self._flush()
         self._last = t
-        self._n, self._staged = k + 1, s + 1
-        if self._staged == _STAGE or self._monitor is not None:
-            self._flush()
         if self._monitor is not None:
-            rec = self._arrays(slice(k, k + 1))
-            self._feed(t, rec["acceleration"][0], self._quat[k], rec["force_on_parent"][0],
-                       rec["force_on_child"][0])
-            if not self._keep:
-                self._n = 0
+            self._feed_live(t)
+
+    def _feed_live(self, t: float) -> None:
+        """Give the sample at ``t`` to the attached monitor, read from ``data`` directly.
+
+        The first one goes through :meth:`Monitor.update`, which fixes the channels;
+        after it every sample is gathered straight into the monitor's own input arrays
+        (:class:`LiveFeed`), and taken in by :meth:`Monitor.update_inputs`.
+        """
+        assert self._monitor is not None
+        feed = self._live
+        if feed is not None:
+            feed.gather()
+            self._monitor.update_inputs(t)
+            return
+        d, b, nj = self.data, self._body_ids, len(self.joint_names)
+        acc = proper_acceleration(d.cvel[b], d.cacc[b], d.xipos[b] - d.subtree_com[self._root_ids])
+        force = d.cfrc_int[self._force_ids, 3:]
+        self._feed(t, acc, d.xquat[b], -force[nj:], force[:nj].copy())
+        inputs = self._monitor.step_inputs()
+        if inputs is not None:
+            self._live = LiveFeed(self, inputs)
 
     def _flush(self) -> None:
         """Move the staged samples' recorded rows into the buffers."""

@@ -87,6 +87,7 @@ class Recorder(ABC):
     schema_text: str
     _monitor: Monitor | None = None
     _keep: bool = True
+    _live: Any = None
 
     def attach(self, monitor: Monitor | None = None, *, keep: bool = True, **options: Any) -> Monitor:
         """Feed every sample to an online monitor as it is recorded.
@@ -111,6 +112,7 @@ class Recorder(ABC):
         body = {role: spec.body for role, spec in self.schema.segments.items()}
         joint = {role: spec.joint for role, spec in self.schema.joints.items()}
         self._feed_plan = (body, joint)
+        self._live = None  # how samples reach the new monitor is set up by the next sample
         return self._monitor
 
     def new_monitor(self, **options: Any) -> Monitor:
