@@ -31,6 +31,9 @@ from typing import Any, Iterator
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pybullet_contacts import ground  # noqa: E402
+
 MEASURES = ("D_H", "D_C")
 SOLREFS = (0.0006, 0.002, 0.005, 0.015, 0.04)
 COMPLIANT = {"contactStiffness": 3e4, "contactDamping": 30.0}
@@ -66,17 +69,11 @@ def pybullet_fall(timestep: float, contact: dict[str, float], duration: float = 
     """PyBullet's humanoid (ragdoll) dropped head first from 1 m, scored with the guard;
     ``free_limits`` widens the knee and elbow limits (PyBullet's limits are rigid) to ±100 rad."""
     import pybullet as p
-    import pybullet_data
 
     from injurycli import score_arrays
     from injurycli.engines.pybullet import PyBulletRecorder, relax_joints
 
-    cid = p.connect(p.DIRECT)
-    try:
-        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
-        p.setGravity(0, 0, -9.80665, physicsClientId=cid)
-        p.setTimeStep(timestep, physicsClientId=cid)
-        p.loadURDF("plane.urdf", physicsClientId=cid)
+    with ground(timestep) as cid:
         with _quiet_stdout():
             body = p.loadURDF("humanoid/humanoid.urdf", [0, 0, 1.4], p.getQuaternionFromEuler([-math.pi / 2, 0, 0]),
                               globalScaling=0.25, physicsClientId=cid)
@@ -88,8 +85,6 @@ def pybullet_fall(timestep: float, contact: dict[str, float], duration: float = 
         rec = PyBulletRecorder(body, "pybullet-humanoid", client=cid)
         rec.step(int(round(duration / timestep)))
         return score_arrays(*rec.inputs(), schema="pybullet-humanoid", guard=True)
-    finally:
-        p.disconnect(cid)
 
 
 def support(report: Any, mid: str) -> tuple[float, int, int, float]:

@@ -25,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from guard_engines import _quiet_stdout  # noqa: E402
+from pybullet_contacts import ground  # noqa: E402
 
 CASES: dict[str, dict[str, Any]] = {
     "rigid contacts, 1 ms, 10 solver iterations": {},
@@ -43,18 +44,12 @@ def deviation(dt: float = 1 / 1000, params: dict[str, Any] | None = None, links:
               ragdoll: bool = True, duration: float = 1.0) -> dict[str, tuple[float, float]]:
     """``{joint: (max |F - m a|, max |F|)}`` after touchdown, where the child touches nothing."""
     import pybullet as p
-    import pybullet_data
 
     from injurycli.engines.pybullet import PyBulletRecorder, relax_joints
 
-    cid = p.connect(p.DIRECT)
-    try:
-        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
-        p.setGravity(0, 0, -9.80665, physicsClientId=cid)
-        p.setTimeStep(dt, physicsClientId=cid)
+    with ground(dt) as cid:
         if params:
             p.setPhysicsEngineParameter(**params, physicsClientId=cid)
-        plane = p.loadURDF("plane.urdf", physicsClientId=cid)
         with _quiet_stdout():
             body = p.loadURDF("humanoid/humanoid.urdf", [0, 0, 0.6], p.getQuaternionFromEuler([0, 0, -math.pi / 2]),
                               globalScaling=0.25, physicsClientId=cid)
@@ -72,10 +67,8 @@ def deviation(dt: float = 1 / 1000, params: dict[str, Any] | None = None, links:
         touching = []
         for _ in range(int(round(duration / dt))):
             rec.step()
-            touching.append({c[3] for c in p.getContactPoints(body, plane, physicsClientId=cid)})
+            touching.append({c[3] for c in p.getContactPoints(bodyA=body, physicsClientId=cid)})  # the plane's
         data = rec.arrays()
-    finally:
-        p.disconnect(cid)
     landed = np.cumsum([bool(s) for s in touching]) > 0
     out = {}
     for joint, child in (("right_wrist", "right_wrist"), ("neck", "neck")):
