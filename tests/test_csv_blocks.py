@@ -8,13 +8,18 @@ import io
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
-from injurycli.core.errors import LogError
+from injurycli import score_file
+from injurycli.api import _load_and_score
+from injurycli.core.errors import InjuryError, LogError
+from injurycli.files.chunks import LogSource, open_source
 from injurycli.files.assemble import assemble
 from injurycli.files.readers import csv as reader
 from injurycli.files.readers import read_log
 from injurycli.files.schema import load_schema
 from logmaker import G
+from test_stream import budget_for, check_source, exact, random_log
 
 HEADER = "time,bodies/head/acceleration.x,bodies/head/acceleration.y,bodies/head/acceleration.z,note,q.w,q.x"
 
@@ -155,8 +160,6 @@ def test_the_check_takes_the_readers_arrays_and_converts_them_in_place(tmp_path)
 
 @pytest.mark.parametrize("gzipped", [False, True])
 def test_a_csv_file_streams_as_a_chunk_source_that_agrees_with_the_whole_log(tmp_path, small_blocks, gzipped):
-    from injurycli.files.chunks import LogSource, open_source
-    from test_stream import check_source
 
     data = table(2500)
     text = text_of(data, blanks=30)
@@ -168,3 +171,64 @@ def test_a_csv_file_streams_as_a_chunk_source_that_agrees_with_the_whole_log(tmp
         for rows in (1, 2500, 4000, *rng.integers(2, 600, size=4)):
             check_source(source, reference, HEADER.split(","), int(rows))
         assert np.array_equal(source.log().vectors["bodies/head/acceleration"][1], data[:, 1:4])
+
+
+def csv_of(log: dict, rng: np.random.Generator, blanks: int) -> bytes:
+    """A log of ``tests/test_stream.py``'s ``random_log`` as CSV, every value exact (17
+    digits), attributes as comment lines, blank lines scattered through it."""
+    names, columns = [], []
+    for name, array in log["arrays"].items():
+        suffixes = ("",) if array.ndim == 1 else ("w", "x", "y", "z") if array.shape[1] == 4 else ("x", "y", "z")
+        names += [f"{name}.{s}" if s else name for s in suffixes]
+        columns.append(array.reshape(len(array), -1))
+    table = np.column_stack(columns)
+    comments = [f"# {group}/{key}: {value}" for group, attrs in log["attrs"].items() for key, value in attrs.items()]
+    lines = [",".join(f"{v:.17g}" for v in row) for row in table]
+    for i in sorted(rng.integers(0, len(lines) + 1, size=blanks), reverse=True):
+        lines.insert(int(i), "")
+    return "\n".join(comments + [",".join(names)] + lines + [""]).encode()
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(n=st.integers(2, 90), seed=st.integers(0, 2 ** 32 - 1), uniform=st.booleans(), gzipped=st.booleans(),
+       sizes=st.lists(st.integers(1, 130), min_size=1, max_size=3))
+def test_a_csv_streamed_in_chunks_of_any_size_scores_bit_for_bit_as_in_memory(
+        tmp_path_factory, n, seed, uniform, gzipped, sizes):
+
+    rng = np.random.default_rng(seed)
+    text = csv_of(random_log(rng, n, uniform), rng, blanks=int(rng.integers(0, 4)))
+    path = tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gzipped else "log.csv")
+    path.write_bytes(gzip.compress(text) if gzipped else text)
+    try:
+        whole = exact(score_file(path, memory_budget=None))
+    except InjuryError as exc:
+        for rows in sizes:
+            with pytest.raises(InjuryError) as streamed:
+                score_file(path, memory_budget=budget_for(path, rows))
+            assert str(streamed.value) == str(exc)
+        return
+    _, _, data, report = _load_and_score(path, schema=None, allow_coarse=False, stdin=None,
+                                         memory_budget=budget_for(path, 1))
+    assert type(data).__name__ == "Streamed" and exact(report) == whole  # one sample a chunk
+    for rows in sizes:
+        assert exact(score_file(path, memory_budget=budget_for(path, rows))) == whole, rows
+
+
+@pytest.mark.parametrize("cell, row", [("x", 40), ("", 299), ("1e999", 150)])
+def test_a_bad_cell_gets_the_whole_logs_message_when_streamed(tmp_path, cell, row):
+
+    rng = np.random.default_rng(9)
+    lines = csv_of(random_log(rng, 300, True), rng, blanks=0).split(b"\n")
+    start = next(k for k, line in enumerate(lines) if line.startswith(b"time,"))
+    cells = lines[start + 1 + row].split(b",")
+    cells[4] = cell.encode()
+    lines[start + 1 + row] = b",".join(cells)
+    path = tmp_path / "bad.csv"
+    path.write_bytes(b"\n".join(lines))
+    with pytest.raises(LogError) as whole:
+        score_file(path, memory_budget=None)
+    assert f"sample {row}" in str(whole.value)
+    for rows in (7, 64, 299):
+        with pytest.raises(LogError) as streamed:
+            score_file(path, memory_budget=budget_for(path, rows))
+        assert str(streamed.value) == str(whole.value)
