@@ -207,11 +207,21 @@ def test_a_csv_streamed_in_chunks_of_any_size_scores_bit_for_bit_as_in_memory(
                 score_file(path, memory_budget=budget_for(path, rows))
             assert str(streamed.value) == str(exc)
         return
-    _, _, data, report = _load_and_score(path, schema=None, allow_coarse=False, stdin=None,
-                                         memory_budget=budget_for(path, 1))
-    assert type(data).__name__ == "Streamed" and exact(report) == whole  # one sample a chunk
-    for rows in sizes:
+    for rows in sizes + [1]:
         assert exact(score_file(path, memory_budget=budget_for(path, rows))) == whole, rows
+
+
+@pytest.mark.parametrize("gzipped", [False, True])
+def test_a_csv_beyond_the_budget_is_streamed(tmp_path, gzipped):
+    rng = np.random.default_rng(10)
+    text = csv_of(random_log(rng, 400, True), rng, blanks=3)
+    path = tmp_path / ("log.csv.gz" if gzipped else "log.csv")
+    path.write_bytes(gzip.compress(text) if gzipped else text)
+    whole = exact(score_file(path, memory_budget=None))
+    for rows in (1, 37, 90):
+        _, _, data, report = _load_and_score(path, schema=None, allow_coarse=False, stdin=None,
+                                             memory_budget=budget_for(path, rows))
+        assert type(data).__name__ == "Streamed" and exact(report) == whole, rows
 
 
 @pytest.mark.parametrize("cell, row", [("x", 40), ("", 299), ("1e999", 150)])
