@@ -200,7 +200,7 @@ def test_a_csv_streamed_in_chunks_of_any_size_scores_bit_for_bit_as_in_memory(
     path = tmp_path_factory.mktemp("csv") / ("log.csv.gz" if gzipped else "log.csv")
     path.write_bytes(gzip.compress(text) if gzipped else text)
     try:
-        whole = exact(score_file(path, memory_budget=None))
+        whole = exact(score_file(path, memory_budget=None, guard=False))  # the guard is not streamed
     except InjuryError as exc:
         for rows in sizes:
             with pytest.raises(InjuryError) as streamed:
@@ -208,7 +208,7 @@ def test_a_csv_streamed_in_chunks_of_any_size_scores_bit_for_bit_as_in_memory(
             assert str(streamed.value) == str(exc)
         return
     for rows in sizes + [1]:
-        assert exact(score_file(path, memory_budget=budget_for(path, rows))) == whole, rows
+        assert exact(score_file(path, memory_budget=budget_for(path, rows), guard=False)) == whole, rows
 
 
 @pytest.mark.parametrize("gzipped", [False, True])
@@ -217,9 +217,9 @@ def test_a_csv_beyond_the_budget_is_streamed(tmp_path, gzipped):
     text = csv_of(random_log(rng, 400, True), rng, blanks=3)
     path = tmp_path / ("log.csv.gz" if gzipped else "log.csv")
     path.write_bytes(gzip.compress(text) if gzipped else text)
-    whole = exact(score_file(path, memory_budget=None))
+    whole = exact(score_file(path, memory_budget=None, guard=False))  # the guard is not streamed
     for rows in (1, 37, 90):
-        _, _, data, report = _load_and_score(path, schema=None, allow_coarse=False, stdin=None,
+        _, _, data, report = _load_and_score(path, schema=None, allow_coarse=False, stdin=None, guard=False,
                                              memory_budget=budget_for(path, rows))
         assert type(data).__name__ == "Streamed" and exact(report) == whole, rows
 
