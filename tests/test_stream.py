@@ -52,13 +52,15 @@ def test_hdf5_source_slices_the_file(tmp_path: Path) -> None:
     source.close()
 
 
-def test_a_reader_without_chunks_is_read_whole(tmp_path: Path) -> None:
-    path = write_csv(tmp_path / "fall.csv", hand_checked_log(n=11))
-    source = open_source(path)
-    blocks = list(source.blocks(["time", "bodies/head/acceleration.x"], 4))
-    assert [b["time"].size for b in blocks] == [4, 4, 3]
-    assert np.array_equal(np.concatenate([b["time"] for b in blocks]), np.arange(11) * 0.0005)
-    source.close()
+def test_the_csv_chunk_source_keeps_the_contract(tmp_path: Path) -> None:
+    for name in ("fall.csv", "fall.csv.gz"):
+        path = write_csv(tmp_path / name, hand_checked_log(n=11))
+        source = open_source(path)
+        names = [n for n in source.names() if n.startswith(("time", "bodies/head", "joints/neck"))]
+        with LogSource(read_log(path)) as reference:
+            for rows in (1, 4, 11, 50):
+                check_source(source, reference, names, rows)
+        source.close()
 
 
 # --- the scans: the whole-log kernels over chunks ---------------------------------------
