@@ -196,12 +196,13 @@ def test_filtered_criteria_are_refused_online():
 @given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]),
        rate=st.sampled_from([1e4, 3300.0, 2000.0, 1234.5]), n=st.integers(2, 160),
        uneven_from=st.one_of(st.none(), st.integers(1, 150)), levels=st.sampled_from([1.0, 50.0]),
-       every=st.sampled_from([11, 40]))
+       every=st.sampled_from([11, 40]), block=st.sampled_from([1, 1, 5, 30]))
 def test_uniform_steps_take_the_fast_path_and_still_equal_the_offline_scorer(seed, hic, rate, n, uneven_from,
-                                                                            levels, every):
+                                                                            levels, every, block):
     # Uniform steps: windows of whole steps (10 kHz; 10 ms at 3.3 kHz) and of steps and a
     # fraction (3 ms at 3.3 kHz); then, from ``uneven_from`` on, jittered steps. With levels
-    # out of reach the steps wait in blocks until a result is asked for (every ``every``).
+    # out of reach the steps wait in blocks until a result is asked for (every ``every``),
+    # whether they come one per update or ``block`` per update.
     from injurycli.core.online import UniformWindows
 
     rng = np.random.default_rng(seed)
@@ -212,9 +213,14 @@ def test_uniform_steps_take_the_fast_path_and_still_equal_the_offline_scorer(see
     log = random_log(rng, n)
     segs, joints = constants()
     m = Monitor(segs, joints, hic=hic, levels=levels)
-    for i in range(n):
-        m.update(t[i], *sliced(log, i))
-        if i >= 1 and (i % every == 0 or i == n - 1):
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
+        if block == 1:
+            m.update(t[lo], *sliced(log, lo))
+        else:
+            m.update(t[lo:hi], *sliced(log, slice(lo, hi)))
+        i = hi - 1
+        if i >= 1 and (i // every > lo // every or lo % every == 0 or i == n - 1):
             assert_same(m.report(), offline(t[:i + 1], sliced_log(log, slice(0, i + 1)), hic))
     if uneven_from is None or uneven_from >= n - 1:
         assert isinstance(m._windows, UniformWindows)  # the fast path held throughout

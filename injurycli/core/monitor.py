@@ -401,8 +401,8 @@ class Monitor:
         n = times.shape[1]
         self._cache = None
         ring, banks = self.ring, self._banks
-        defer = n == 1 and self._deferrable()
-        for i in range(n):
+        for i in range(n):  # a block's steps, too, are taken in together while they may wait
+            defer = self._deferrable()
             ring.reserve(min(b.oldest() for b in banks) - self._pending)
             ring.push(times[:, i], values[:, i::n] if n > 1 else values)
             self._pending += 1
