@@ -25,7 +25,7 @@ segments:
   foot_l:      {body: lfoot, mass: 0.5529203070318036}
   foot_r:      {body: rfoot, mass: 0.5529203070318036}
 joints:
-  neck:    {joint: neck, parent_body: thorax, child_body: head, axis: [0.0, 0.9984603532054123, 0.055470019622522855], axis_frame: child}
+  neck:    {joint: neck, parent_body: thorax, child_body: head, axis: [0.0, 0.9984603532054123, 0.055470019622522855], axis_frame: child, forward: [0.0, 0.0, 1.0]}
   wrist_l: {joint: lwrist, parent_body: lradius, child_body: lhand}
   wrist_r: {joint: rwrist, parent_body: rradius, child_body: rhand}
   ankle_l: {joint: lankle, parent_body: ltibia, child_body: lfoot}

@@ -12,7 +12,8 @@
 # Long axes are in each link's centre-of-mass frame, which for this URDF is parallel to its
 # link frame: the thigh and shank run along their local -y, from the joint above to the
 # joint below; the neck axis is the head's local +y, from the neck joint (and the chest)
-# towards the head. Neither depends on globalScaling (PyBullet's own examples load this
+# towards the head, and its forward axis (Nij's and BrIC's anterior X) the head's local +x,
+# the character's left crossed with up. None of these depends on globalScaling (PyBullet's own examples load this
 # model with globalScaling=0.25, about 1.6 m tall).
 #
 # The model is built y-up. The recorder logs proper accelerations in PyBullet's world frame,
@@ -45,7 +46,7 @@ segments:
   foot_l:      {body: left_ankle, mass: 1.0}
   foot_r:      {body: right_ankle, mass: 1.0}
 joints:
-  neck:    {joint: neck, axis: [0, 1, 0], axis_frame: child}
+  neck:    {joint: neck, axis: [0, 1, 0], axis_frame: child, forward: [1, 0, 0]}
   wrist_l: {joint: left_wrist}
   wrist_r: {joint: right_wrist}
   ankle_l: {joint: left_ankle}

@@ -538,6 +538,14 @@ def test_cmu_schema_masses_and_axes_are_the_models(cmu, cmu_schema):
     np.testing.assert_allclose(neck["axis"], local / np.linalg.norm(local), atol=1e-12)
     assert neck["axis_frame"] == "child"
     assert local[1] > 0.99 * np.linalg.norm(local)  # along the head's +Y, away from the chest
+    # forward: where the toes point (foot to toes, level), in the head frame
+    toes = data.xpos[body_id(cmu, "ltoes")] - data.xpos[body_id(cmu, "lfoot")]
+    toes[2] = 0.0
+    toes = data.xmat[head].reshape(3, 3).T @ (toes / np.linalg.norm(toes))
+    forward = np.asarray(neck["forward"])
+    assert np.linalg.norm(forward) == pytest.approx(1.0, abs=1e-12)
+    assert forward @ toes > 0.99  # the feet toe out by about 4 degrees
+    assert abs(forward @ (data.xmat[head].reshape(3, 3).T @ [0.0, 0.0, 1.0])) < 1e-12  # level
     assert cmu_schema["gravity"] == pytest.approx(list(cmu.opt.gravity))
 
 

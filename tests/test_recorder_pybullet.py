@@ -414,6 +414,10 @@ def test_humanoid_schema_axes_follow_the_bones(client, humanoid):
     axis_world = rotation(head[1]) @ np.asarray(neck["axis"], dtype=float)
     np.testing.assert_allclose(axis_world, joint_to_head / np.linalg.norm(joint_to_head), atol=1e-6)
     assert axis_world @ (np.asarray(head[0]) - np.asarray(chest[0])) > 0
+    # forward (Nij's and BrIC's anterior axis): the character's left crossed with up
+    left = np.asarray(state(links["left_shoulder"])[4]) - np.asarray(state(links["right_shoulder"])[4])
+    forward_world = np.cross(left / np.linalg.norm(left), [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(rotation(head[1]) @ np.asarray(neck["forward"], dtype=float), forward_world, atol=1e-6)
 
 
 def test_humanoid_drop_records_every_mapped_channel(client, humanoid, tmp_path):

@@ -20,6 +20,10 @@ Neck axis (the neck's Y axis, pointing from the chest towards the head): the
 direction from the ``lowerneck`` origin (the base of the neck) to the ``head``
 origin (the head-neck joint), in the head's local frame at the model's
 reference pose, normalised.
+Neck forward axis (Nij's and BrIC's anterior X, docs/crash.md): the character's
+left (``rhumerus`` origin to ``lhumerus`` origin) crossed with the world's up
+(against gravity), in the head's local frame at the reference pose, normalised;
+x forward, y left, z up make a right-handed frame.
 """
 
 from __future__ import annotations
@@ -100,6 +104,25 @@ def neck_axis(model: Any) -> np.ndarray:
     return local / np.linalg.norm(local)
 
 
+def neck_forward(model: Any) -> np.ndarray:
+    """Unit anterior direction (left x up), head frame, reference pose.
+
+    Returns
+    -------
+    (3,) float
+    """
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    left = data.xpos[_body(model, "lhumerus")] - data.xpos[_body(model, "rhumerus")]
+    up = -np.asarray(model.opt.gravity, dtype=float)
+    world = np.cross(left, up)
+    local = data.xmat[_body(model, "head")].reshape(3, 3).T @ world
+    local = local / np.linalg.norm(local)
+    return np.where(np.abs(local) < 1e-12, 0.0, local)  # rounding noise of the rotation
+
+
 def build(model: Any) -> dict[str, Any]:
     """Return the schema mapping for the compiled CMU humanoid ``model``."""
     segments: dict[str, dict[str, Any]] = {}
@@ -113,6 +136,7 @@ def build(model: Any) -> dict[str, Any]:
         joints[role] = {"joint": name, "parent_body": parent, "child_body": child}
     joints["neck"]["axis"] = [float(x) for x in neck_axis(model)]
     joints["neck"]["axis_frame"] = "child"
+    joints["neck"]["forward"] = [float(x) for x in neck_forward(model)]
     return {
         "name": "cmu-humanoid",
         "description": "dm_control CMU humanoid (MuJoCo, suite/humanoid_CMU.xml)",
