@@ -70,11 +70,21 @@ def _csv(path: Path, megabytes: float) -> Path:
 def _run(args: list[str]) -> tuple[float, float, int]:
     """Wall time (s), peak RSS (MB) and exit status of ``injury-score args`` in its own process."""
     start = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "injurycli", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
+    # Started from a fresh, small Python: a child's ru_maxrss counts the memory of the process
+    # it was forked from, so run straight from a bench that holds a big table it would report
+    # the bench's size, not the command's.
+    proc = subprocess.run([sys.executable, "-c", _LAUNCH, sys.executable, "-m", "injurycli", *args],
+                          stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     elapsed = time.perf_counter() - start
-    return elapsed, usage.ru_maxrss / 1024, os.waitstatus_to_exitcode(status)
+    peak_kib, status = proc.stdout.split()
+    return elapsed, int(peak_kib) / 1024, int(status)
+
+
+_LAUNCH = """import os, subprocess, sys
+proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+_, status, usage = os.wait4(proc.pid, 0)
+print(usage.ru_maxrss, os.waitstatus_to_exitcode(status))
+"""
 
 
 def main() -> None:
