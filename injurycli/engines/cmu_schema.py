@@ -87,6 +87,15 @@ def long_axis(model: Any, body: str, child: str) -> np.ndarray:
     return pos / np.linalg.norm(pos)
 
 
+def _reference_pose(model: Any) -> Any:
+    """An ``MjData`` of ``model`` at its reference pose, body frames computed."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return data
+
+
 def neck_axis(model: Any) -> np.ndarray:
     """Unit vector from the neck base to the head origin, head frame, reference pose.
 
@@ -94,10 +103,7 @@ def neck_axis(model: Any) -> np.ndarray:
     -------
     (3,) float
     """
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
+    data = _reference_pose(model)
     head, base = _body(model, "head"), _body(model, NECK_BASE)
     world = data.xpos[head] - data.xpos[base]
     local = data.xmat[head].reshape(3, 3).T @ world
@@ -111,10 +117,7 @@ def neck_forward(model: Any) -> np.ndarray:
     -------
     (3,) float
     """
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
+    data = _reference_pose(model)
     left = data.xpos[_body(model, "lhumerus")] - data.xpos[_body(model, "rhumerus")]
     up = -np.asarray(model.opt.gravity, dtype=float)
     world = np.cross(left, up)
