@@ -12,12 +12,14 @@ The search is exact, not approximate. A window is a start sample i and a lag
 k (its end is j = i + k); writing ``I`` for its integral and ``L`` for its
 length, HIC = L**-1.5 * I**2.5 = L * mean**2.5. A tile of windows, starts in
 [i0, i1] and lags in [k0, k1], holds no window with an integral above
-c[i1 + k1] - c[i0] (|a| >= 0) nor one shorter than k0 steps, nor one whose
-mean is above the largest sample: together they bound every HIC in the tile.
-Tiles covering all windows up to W are bounded at once, those that cannot beat
-the best window found so far are dropped, and the rest are halved, level by
-level, down to single windows evaluated exactly. The result is the maximum a
-brute force over all sample pairs finds, bit for bit.
+c[i1 + k1] - c[i0] nor above the largest integral of its starts' longest windows
+(|a| >= 0: a window holds no more than one that contains it), nor one shorter
+than k0 steps, nor one whose mean is above the largest sample: together they
+bound every HIC in the tile. Tiles covering all windows up to W are bounded at
+once, those that cannot beat the best window found so far are dropped, and the
+rest are quartered, level by level, down to tiles of a few windows evaluated
+exactly. The result is the maximum a brute force over all sample pairs finds,
+bit for bit.
 """
 
 from __future__ import annotations
@@ -141,15 +143,27 @@ def hic_mean(value: float, duration: float) -> float:
     return float((value / duration) ** (1 / 2.5))
 
 
-def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
-    """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
+def _uniform_lag(t: np.ndarray, limit: float) -> int | None:
+    """m when every start i's last j with t[j] - t[i] <= limit is min(i + m, N - 1), else None."""
     n = t.size
-    # On near-uniform steps a guess from the mean step is usually right: j = i + m (the last
-    # sample for the last starts). Keep it where the criterion itself confirms it is the last
-    # such j (t[j] - t[i] never falls as j grows); contiguous slices, no gathers.
+    # On near-uniform steps a guess from the mean step is usually right. Keep it where the
+    # criterion itself confirms it (t[j] - t[i] never falls as j grows); contiguous slices.
     m = int(min(limit * (n - 1) / (t[-1] - t[0]), n - 1))
     if m >= 0 and bool(np.all(t[m:] - t[:n - m] <= limit)) and bool(np.all(t[-1] - t[n - m:] <= limit)) \
             and bool(np.all(t[m + 1:] - t[:n - m - 1] > limit)):
+        return m
+    return None
+
+
+def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
+    """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
+    return _ends(t, limit, _uniform_lag(t, limit))
+
+
+def _ends(t: np.ndarray, limit: float, m: int | None) -> np.ndarray:
+    """:func:`_last_within`, given :func:`_uniform_lag`'s ``m``."""
+    n = t.size
+    if m is not None:
         return np.minimum(np.arange(m, n + m), n - 1)
     j = np.searchsorted(t, t + limit, side="right") - 1
     # searchsorted compares t[j] with t[i] + limit; the criterion is t[j] - t[i] <= limit.
@@ -171,6 +185,56 @@ def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
         return HicResult(0.0, float(t[0]), float(t[1]))
     best, i, j = found
     return HicResult(best, float(t[i]), float(t[j]))
+
+
+class _Best:
+    """The best window found so far, kept as the brute force would: of equal values the first."""
+
+    def __init__(self, t: np.ndarray, c: np.ndarray) -> None:
+        self.t, self.c = t, c
+        self.value, self.i, self.j = -np.inf, 0, 1
+
+    def consider(self, i: np.ndarray, j: np.ndarray) -> None:
+        """Evaluate windows (i, j) exactly and keep the best."""
+        if i.size == 0:
+            return
+        h = _window_hic(self.t, self.c, i, j)
+        k = int(np.argmax(h))
+        if h[k] < self.value:
+            return
+        tied = np.flatnonzero(h == h[k])
+        if tied.size > 1:
+            k = int(tied[np.lexsort((j[tied], i[tied]))[0]])
+        if h[k] > self.value or (int(i[k]), int(j[k])) < (self.i, self.j):
+            self.value, self.i, self.j = float(h[k]), int(i[k]), int(j[k])
+
+
+def _block_maxima(v: np.ndarray, levels: int) -> list[np.ndarray]:
+    """``out[l][b]`` = max of ``v`` (>= 0) over the aligned block ``[b 2**l, (b + 1) 2**l)``, for
+    l < levels (past its end ``v`` counts as 0)."""
+    size = 1 << (levels - 1)
+    out = [np.zeros(-(-v.size // size) * size)]
+    out[0][:v.size] = v
+    for _ in range(levels - 1):
+        out.append(np.maximum(out[-1][0::2], out[-1][1::2]))
+    return out
+
+
+def _reach(c: np.ndarray, jmax: np.ndarray, lag: int, m: int | None) -> np.ndarray:
+    """(owned,) The integral of each start i's window to ``min(i + lag, jmax[i])``: no window
+    from i of at most ``lag`` steps holds more (|a| >= 0 and c never falls, in floating point
+    too). ``m``: the uniform lag of ``jmax`` (:func:`_uniform_lag`), or None."""
+    owned = jmax.size
+    if m is None:
+        return c[np.minimum(np.arange(lag, owned + lag), jmax)] - c[:owned]
+    inside = max(0, min(owned, c.size - lag))  # starts whose window ends i + lag (lag <= m)
+    out = np.full(owned, c[-1])
+    out[:inside] = c[lag:lag + inside]
+    out -= c[:owned]
+    return out
+
+
+_DENSE = 4  # tiles of this side (16 windows) are evaluated window by window
 
 
 def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
@@ -203,72 +267,59 @@ def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
     """
     n = t.size
     owned = n if owned is None else owned
-    jmax = _last_within(t, window * (1.0 + WINDOW_RTOL))[:owned]  # of the starts owned
-    lags = jmax - np.arange(owned)
-    kmax = int(np.max(lags))
+    limit = window * (1.0 + WINDOW_RTOL)
+    m = _uniform_lag(t, limit)
+    jmax = _ends(t, limit, m)[:owned]  # of the starts owned
+    kmax = m if m is not None else int(np.max(jmax - np.arange(owned)))
     if kmax == 0:
         return None
     step = float(np.min(np.diff(t)))
-
-    best, best_i, best_j = -np.inf, 0, 1
-
-    def consider(i: np.ndarray, j: np.ndarray) -> None:
-        """Evaluate windows (i, j) exactly and keep the best (of equal ones, the first)."""
-        nonlocal best, best_i, best_j
-        if i.size == 0:
-            return
-        h = _window_hic(t, c, i, j)
-        k = int(np.argmax(h))
-        if h[k] < best:
-            return
-        tied = np.flatnonzero(h == h[k])
-        if tied.size > 1:
-            k = int(tied[np.lexsort((j[tied], i[tied]))[0]])
-        if h[k] > best or (int(i[k]), int(j[k])) < (best_i, best_j):
-            best, best_i, best_j = float(h[k]), int(i[k]), int(j[k])
-
+    best = _Best(t, c)
+    longest = _reach(c, jmax, kmax, m)
     # Incumbent: the longest window with the largest integral (on even steps, the best of
     # the windows of length W).
-    first = int(np.argmax(c[jmax] - c[:owned]))
-    if lags[first] == 0:  # no window holds any area: any window will do
-        first = int(np.argmax(lags))
-    consider(np.array([first]), jmax[first:first + 1])
+    first = int(np.argmax(longest))
+    if longest[first] == 0.0:  # no window holds any area: all are 0, the first is the answer
+        first = int(np.argmax(jmax > np.arange(owned)))
+        return 0.0, first, first + 1
+    best.consider(np.array([first]), jmax[first:first + 1])
 
-    # Tiles of windows: starts i in [i0, i1], lags k = j - i in [k0, k1], halved
-    # each level. Lags rather than ends keep a tile's windows of nearly one length.
+    # Tiles of windows: starts i in [i0, i0 + s), lags k = j - i in [k0, k0 + s), s a power
+    # of two and i0, k0 - 1 multiples of s, quartered each level. Lags rather than ends keep a
+    # tile's windows of nearly one length.
+    levels = max(1, int(np.ceil(np.log2(max(2, kmax)))) - 1)
+    side = 1 << (levels - 1)
+    most = _block_maxima(longest, levels)  # the reach of each aligned block of starts
     peak = float(np.max(a)) ** 2.5  # a window's mean is at most the largest sample
-    size = 1 << max(0, int(np.ceil(np.log2(max(2, kmax)))) - 2)
-    starts = np.arange(0, owned, size)
-    ends = np.minimum(starts + size - 1, owned - 1)
-    reach = np.maximum.reduceat(lags, starts)  # longest lag of any start in the block
-    count = (reach + size - 1) // size  # lag blocks [1, size], [size + 1, 2 size], ...
-    i0, i1 = np.repeat(starts, count), np.repeat(ends, count)
-    k0 = (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)) * size + 1
-    k1 = k0 + size - 1
-    while i0.size:
-        # A tile's windows have integrals <= c[i1 + k1] - c[i0] (|a| >= 0, ends
-        # within reach), lengths >= t[i0 + k0] - t[i1] and >= k0 shortest steps,
-        # and lengths <= t[i1 + k1] - t[i0] with means <= the largest sample.
+    count = -(-kmax // side)
+    i0 = np.repeat(np.arange(0, owned, side), count)
+    k0 = np.tile(np.arange(count) * side + 1, i0.size // count)
+    level = levels - 1
+    while i0.size and side > _DENSE:
+        i1 = np.minimum(i0 + (side - 1), owned - 1)
+        k1 = k0 + (side - 1)
+        # A tile's windows have integrals <= c[i1 + k1] - c[i0] and <= its starts' reach,
+        # lengths >= t[i0 + k0] - t[i1] and >= k0 shortest steps, and lengths
+        # <= t[i1 + k1] - t[i0] with means <= the largest sample.
         top = np.minimum(i1 + k1, jmax[i1])
+        area = np.minimum(c[top] - c[i0], most[level][i0 >> level])
         shortest = np.maximum(np.maximum(t[np.minimum(i0 + k0, n - 1)] - t[i1], 0.0), k0 * step)
         with np.errstate(divide="ignore", over="ignore", invalid="ignore"):  # steps of 1e-300 s: inf, a true bound
-            bound = np.fmin((c[top] - c[i0]) ** 2.5 / shortest ** 1.5, (t[top] - t[i0]) * peak)
-        few = min(64, bound.size)
-        pick = np.argpartition(bound, bound.size - few)[bound.size - few:]
-        pick = pick[i0[pick] + k0[pick] <= jmax[i0[pick]]]
-        consider(i0[pick], np.minimum(i0[pick] + k1[pick], jmax[i0[pick]]))
-        keep = bound >= best * (1.0 - _PRUNE_RTOL)
-        i0, i1, k0, k1 = i0[keep], i1[keep], k0[keep], k1[keep]
-        single = (i0 == i1) & (k0 == k1)
-        ok = single & (i0 + k0 <= jmax[i0])
-        consider(i0[ok], i0[ok] + k0[ok])
-        i0, i1, k0, k1 = i0[~single], i1[~single], k0[~single], k1[~single]
-        # Halve both sides (a side of one sample or lag stays whole).
-        im, km = (i0 + i1) // 2, (k0 + k1) // 2
-        ia = np.concatenate([i0, i0, im + 1, im + 1])
-        ib = np.concatenate([im, im, i1, i1])
-        ka = np.concatenate([k0, km + 1, k0, km + 1])
-        kb = np.concatenate([km, k1, km, k1])
-        live = (ia <= ib) & (ka <= kb) & (ia + ka <= jmax[ib])
-        i0, i1, k0, k1 = ia[live], ib[live], ka[live], kb[live]
-    return best, best_i, best_j
+            bound = np.fmin(area ** 2.5 / shortest ** 1.5, (t[top] - t[i0]) * peak)
+        keep = (bound >= best.value * (1.0 - _PRUNE_RTOL)) & (i0 + k0 <= jmax[i1])
+        i0, k0 = i0[keep], k0[keep]
+        side >>= 1
+        level -= 1
+        i0 = np.concatenate([i0, i0, i0 + side, i0 + side])
+        k0 = np.concatenate([k0, k0 + side, k0, k0 + side])
+        live = i0 < owned
+        i0, k0 = i0[live], k0[live]
+    # The tiles left, window by window.
+    d = np.arange(side * side)
+    i = (i0[:, None] + d // side).ravel()
+    k = (k0[:, None] + d % side).ravel()
+    ok = i < owned
+    i, k = i[ok], k[ok]
+    ok = i + k <= jmax[i]
+    best.consider(i[ok], i[ok] + k[ok])
+    return best.value, best.i, best.j
