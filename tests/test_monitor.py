@@ -343,3 +343,39 @@ def test_a_bad_value_written_into_the_monitors_arrays_names_its_channel():
     inputs.acceleration[:] = 0.0
     with pytest.raises(InputArrayError, match="not strictly increasing"):
         m.update_inputs(1e-3)
+
+
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]),
+       block=st.sampled_from([1, 1, 7]), scale=st.sampled_from([0.3, 1.0]))
+def test_events_come_in_the_update_whose_log_first_reaches_the_level(seed, hic, block, scale):
+    # Uniform steps (the steps wait in blocks and are bounded, not scored, until a level may
+    # be near): every (measure or region, level) event is returned by exactly the update
+    # after which the offline score of the log so far first reaches the level.
+    rng = np.random.default_rng(seed)
+    n = 260
+    t = 0.5 + np.arange(n) / 3300.0
+    log = random_log(rng, n)
+    for group in log.values():  # quiet at first, louder later: levels are reached mid-way
+        for ch in group.values():
+            for k, v in ch.items():
+                if k != "orientation":
+                    v *= scale * np.linspace(0.05, 1.0, n)[:, None] ** 2
+    levels = [0.02, 0.1, 0.3, 1.0]
+    segs, joints = constants()
+    m = Monitor(segs, joints, hic=hic, levels=levels)
+    reached: set = set()
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
+        got = (m.update(t[lo], *sliced(log, lo)) if hi - lo == 1
+               else m.update(t[lo:hi], *sliced(log, slice(lo, hi))))
+        now = set()
+        if hi >= 2:
+            ref = offline(t[:hi], sliced_log(log, slice(0, hi)), hic)
+            scores = {k: r.value for k, r in ref.measures.items() if r.available}
+            scores.update({k: v for k, v in ref.regions.items() if v == v})
+            now = {(k, level) for k, v in scores.items() for level in levels if v >= level}
+        assert sorted((e.id, e.level) for e in got) == sorted(now - reached), hi
+        reached |= now
+    assert len(reached) > 10

@@ -272,6 +272,7 @@ class Monitor:
         self._hics = [(k, RunningHic(self.ring, k, live[k].window)) for k in hic_std]
         self._banks = [self._windows] + [h for _, h in self._hics]
         self._pending = 0  # samples in the ring the running maxima have not taken in yet
+        self._block = 0
         self._families_only = all(family(m) is not None for m in self._measures)
         self._cols = np.array([self.ids.index(c.id) for c in live], dtype=np.int64)
         self._length = np.array([c.window for c in live])
@@ -282,6 +283,7 @@ class Monitor:
         self._crossed_m = np.zeros((self.batch, len(self.ids), self._levels[0].shape[1]), dtype=bool)
         self._crossed_r = np.zeros((self.batch, len(self.regions), self._levels[1].shape[1]), dtype=bool)
         self._next_levels()
+        self._settle()
         self._started = True
 
     def reset(self, mask: ArrayLike | None = None) -> None:
@@ -297,6 +299,7 @@ class Monitor:
             bank.restart(m)
         self._crossed_m[m] = self._crossed_r[m] = False
         self._next_levels()
+        self._settle()
         self._cache = None
 
     # -- updates --
@@ -400,18 +403,34 @@ class Monitor:
         """Push one update's times (B, n) and signals (M, B * n) into the ring; its events."""
         n = times.shape[1]
         self._cache = None
-        ring, banks = self.ring, self._banks
+        ring = self.ring
         for i in range(n):  # a block's steps, too, are taken in together while they may wait
-            defer = self._deferrable()
-            ring.reserve(min(b.oldest() for b in banks) - self._pending)
+            if self._fast and self._room >= 2:
+                self._room -= 2  # (see :meth:`_reserve`)
+            else:
+                self._reserve()
             ring.push(times[:, i], values[:, i::n] if n > 1 else values)
             self._pending += 1
-            if not defer:
+            if not self._fast or self._pending >= self._block:
                 self._catch_up()
-        return self._events()
+        return self._events(n)
 
-    def _deferrable(self) -> bool:
-        """Whether the running maxima may take in this step later, in a block of steps.
+    def _reserve(self) -> None:
+        """Make room in the ring for the next sample, and note how long the room lasts.
+
+        While the steps may wait (:attr:`_fast`) the oldest sample the maxima need moves
+        back by at most one per step (the waiting steps) as the newest moves on by one,
+        so the ring has room for ``(capacity - need) // 2`` more steps without a look.
+        """
+        ring = self.ring
+        oldest = min(b.oldest() for b in self._banks) - self._pending
+        ring.reserve(oldest)
+        self._room = ring.capacity - (ring.last + 2 - oldest)
+        # Steps wait in blocks of at most this many (the block's arrays stay small).
+        self._block = min(32, (1 << 18) // (self.batch * (ring.capacity + 32)))
+
+    def _settle(self) -> None:
+        """Whether later steps may wait (:attr:`_fast`) and be taken in together, in a block.
 
         On uniform steps, once every window is full, the steps can wait until a result
         is asked for, an event may have happened (:meth:`_quiet` bounds what they
@@ -419,10 +438,9 @@ class Monitor:
         own kinds (never negative, which the bounds need).
         """
         w = self._windows
-        if not (isinstance(w, UniformWindows) and w.settled and self._families_only):
-            return False
-        block = min(32, (1 << 18) // (self.batch * (self.ring.capacity + 32)))
-        return self._pending + 1 < block
+        self._fast = isinstance(w, UniformWindows) and w.settled and self._families_only
+        self._room = 0
+        self._calm = self._loose = None
 
     def _catch_up(self) -> None:
         """Let the running maxima take in the samples they have not taken in yet."""
@@ -431,13 +449,18 @@ class Monitor:
             return
         r, w = self.ring, self._windows
         lo, hi = r.last - pending + 1, r.last
+        self._calm = self._loose = None  # the maxima change
         if isinstance(w, UniformWindows):
+            settled = w.settled
             w.push() if pending == 1 else w.push_block(lo, hi)
             if w.broken:  # a step off the uniform case: the general form, for good
                 self._windows = self._banks[0] = g = w.general()
                 for j in range(w.broken_at, hi + 1):
                     with r.as_of(j):
                         g.push()
+                self._settle()
+            elif w.settled != settled:
+                self._settle()
         else:
             w.push()  # (never deferred)
         for _, h in self._hics:
@@ -626,14 +649,21 @@ class Monitor:
 
     def _next_levels(self) -> None:
         """The lowest level not yet reached, per character and measure / region (+inf if none)."""
-        self._thresholds = None
+        self._thresholds = self._calm = self._loose = None
         self._next = tuple(np.where(crossed, np.inf, table[None]).min(axis=2)
                            for crossed, table in ((self._crossed_m, self._levels[0]),
                                                   (self._crossed_r, self._levels[1])))
 
-    def _quiet(self) -> bool:
+    def _quiet(self, fresh: int) -> bool:
         """Whether surely no measure or region has reached a new level (checked on the
-        running maxima against each one's lowest level not yet reached, as an integral)."""
+        running maxima against each one's lowest level not yet reached, as an integral,
+        and on the ``fresh`` newest samples if they wait)."""
+        if self._calm is None:  # the maxima and levels are as at the last look until a catch-up
+            self._calm = self._maxima_quiet()
+        return self._calm and (not self._pending or self._pending_quiet(fresh))
+
+    def _maxima_quiet(self) -> bool:
+        """Whether no running maximum has reached its bound (:meth:`_bounds`)."""
         w = self._windows
         if not isinstance(w, UniformWindows) or not w.settled:
             return False
@@ -643,18 +673,32 @@ class Monitor:
         windowed, hics = self._thresholds[1]
         if (w.best_e >= windowed).any() or (w.best_s >= windowed).any():
             return False
-        if any((h.best >= bound).any() for (_, h), bound in zip(self._hics, hics)):
-            return False
-        return not self._pending or self._pending_quiet(w, windowed, hics)
+        return not any((h.best >= bound).any() for (_, h), bound in zip(self._hics, hics))
 
-    def _pending_quiet(self, w: UniformWindows, windowed: np.ndarray, hics: list[np.ndarray]) -> bool:
-        """Whether the newest sample, not yet taken in, surely adds no window reaching a level.
+    def _pending_quiet(self, fresh: int) -> bool:
+        """Whether the ``fresh`` newest samples, not yet taken in, surely add no window reaching a level.
 
         Signals are never negative here, so a window's integral is at most the integral
         since the earliest sample any window of the newest sample starts in, and a HIC
-        window's at most that integral times its largest sample to the power 1.5.
+        window's at most that integral times its largest sample to the power 1.5. Those
+        earliest samples only move on with later samples, so the bounds of one sample
+        hold for the next ones too, looser: checked first, as two comparisons
+        (:meth:`_loose_bounds`), and only where they fail, exactly (one sample; a block
+        of them is taken in instead).
         """
         r = self.ring
+        if self._loose is not None:
+            ceiling, largest = self._loose
+            if fresh == 1:
+                top = r.v_last
+            else:  # integrals only grow: the newest's bounds the block's; its largest values
+                lo = (r.last + 1 - fresh) % r.capacity
+                top = r.v[lo:lo + fresh].max(axis=0)
+            if not ((r.c_last >= ceiling).any() or (top > largest).any()):
+                return True
+        if fresh > 1:
+            return False
+        w, (windowed, hics) = self._windows, self._thresholds[1]
         j, cap = r.last, r.capacity
         slot = ((j - 1 - w.lag) % cap)[None]
         if (r.c_last[w.columns] - w._rows(r.c, slot, w.columns[:, None])[0] >= windowed).any():
@@ -666,7 +710,29 @@ class Monitor:
             integral = r.c_last[k] - r.c[h.first % cap, k, h.rows]
             if (largest ** 1.5 * integral >= bound).any():
                 return False
+        self._loose = self._loose_bounds(w, windowed, hics)
         return True
+
+    def _loose_bounds(self, w: UniformWindows, windowed: np.ndarray,
+                      hics: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds for every sample after the newest: (ceiling, largest), (M, B) each.
+
+        A later sample surely adds no window reaching a level while its integral is below
+        ``ceiling`` and its value at most ``largest`` (+inf where a signal has no bound).
+        """
+        r = self.ring
+        j, cap = r.last, r.capacity
+        ceiling = np.full(r.c_last.shape, np.inf)
+        largest = np.full(r.c_last.shape, np.inf)
+        slot = ((j - w.lag) % cap)[None]  # the earliest start of any later sample's window
+        ceiling[w.columns] = w._rows(r.c, slot, w.columns[:, None])[0] + windowed
+        for (k, h), bound in zip(self._hics, hics):
+            lo = int(h.first.min())
+            top = r.v[lo % cap:lo % cap + j - lo + 1, k].max(axis=0)
+            with np.errstate(all="ignore"):
+                ceiling[k] = r.c[h.first % cap, k, h.rows] + bound / top ** 1.5
+            largest[k] = top
+        return ceiling, largest
 
     def _bounds(self, columns: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
         """The running maxima (window integrals, HICs) at which a new level may be reached."""
@@ -682,12 +748,13 @@ class Monitor:
         hics = [np.where(level[:, k] > 0, peak[:, k] * (1.0 - 1e-9), -np.inf) for k, _ in self._hics]
         return np.ascontiguousarray(bound[:, columns].T), hics
 
-    def _events(self) -> list[Event]:
-        if self._quiet():
+    def _events(self, fresh: int) -> list[Event]:
+        """The events of an update that took in ``fresh`` samples."""
+        if self._quiet(fresh):
             return []
         if self._pending:  # the bound on the waiting steps was not enough: take them in, look again
             self._catch_up()
-            if self._quiet():
+            if self._quiet(fresh):
                 return []
         value = self._current()[0]
         by_region = self._regions(value)

@@ -68,6 +68,7 @@ class Ring:
         self.t = np.zeros((2 * capacity, batch))
         self.v = np.zeros((2 * capacity, width, batch))
         self.c = np.zeros((2 * capacity, width, batch))
+        self._slots()
         self.last = -1
         self.first = np.zeros(batch, dtype=np.int64)
         self.t_first = np.zeros(batch)
@@ -102,6 +103,13 @@ class Ring:
         for new in (keep % cap, keep % cap + cap):
             t[new], v[new], c[new] = self.t[old], self.v[old], self.c[old]
         self.t, self.v, self.c, self.capacity = t, v, c, cap
+        self._slots()
+
+    def _slots(self) -> None:
+        """Each slot's views (t, v, c, and the same slot's second copy), made once."""
+        cap = self.capacity
+        self.views = [(self.t[s], self.v[s], self.c[s], self.t[s + cap], self.v[s + cap], self.c[s + cap])
+                      for s in range(cap)]
 
     def push(self, t: np.ndarray, v: np.ndarray) -> None:
         """Append one sample per character: times (B,) s, values (M, B)."""
@@ -110,22 +118,25 @@ class Ring:
             self._young(j, t)
         elif not (t > self.t_last).all():
             self._not_increasing(t, np.zeros(self.batch, dtype=bool))
-        # The offline integral: C[i] = C[i-1] + 0.5 * (v[i] + v[i-1]) * (t[i] - t[i-1]).
-        c = 0.5 * (v + self.v_last)
+        t_now, v_now, c, t_far, v_far, c_far = self.views[j % self.capacity]
+        # The offline integral: C[i] = C[i-1] + 0.5 * (v[i] + v[i-1]) * (t[i] - t[i-1]),
+        # computed in the ring's own slot (halving is exact: 0.5 * x == x * 0.5).
+        np.add(v, self.v_last, out=c)
+        c *= 0.5
         c *= t - self.t_last
         c += self.c_last
         if self.young:
             fresh = self.first == j
             c[:, fresh] = 0.0
             self.young -= 1
-        slot = j % self.capacity
-        far = slot + self.capacity
-        self.t[slot] = self.t[far] = t
-        self.v[slot] = self.v[far] = v
-        self.c[slot] = self.c[far] = c
+        t_now[...] = t
+        v_now[...] = v
+        t_far[...] = t
+        v_far[...] = v
+        c_far[...] = c
         # The newest sample as views of the ring (the caller's arrays may be reused).
         self.t_prev, self.v_prev, self.c_prev = self.t_last, self.v_last, self.c_last
-        self.t_last, self.v_last, self.c_last, self.last = self.t[slot], self.v[slot], self.c[slot], j
+        self.t_last, self.v_last, self.c_last, self.last = t_now, v_now, c, j
 
     def _young(self, j: int, t: np.ndarray) -> None:
         fresh = self.first == j
@@ -630,7 +641,23 @@ class RunningHic:
         np.copyto(self.best, best, where=better)
         np.copyto(self.t1, ti[k[p, self.rows], self.rows], where=better)
         np.copyto(self.t2, tj[p, 0, self.rows], where=better)
-        self._advance_first()
+        self._advance_block()
+
+    def _advance_block(self) -> None:
+        """:meth:`_advance_first` after a block of samples, in one pass over the starts.
+
+        A character's times increase from its first sample on, so the starts more than
+        W before the newest sample are a run from its first start: counted at once.
+        """
+        r = self.ring
+        j, first = r.last, self.first
+        lo = int(first.min())
+        if lo >= j:
+            return
+        span = slice(lo % r.capacity, lo % r.capacity + j - lo)  # contiguous: the ring keeps them
+        ahead = r.t_last - r.t[span] > self.limit  # (starts, B)
+        ahead &= np.arange(lo, j)[:, None] >= first
+        first += ahead.sum(axis=0)
 
     def _advance_first(self) -> np.ndarray:
         """Move each character's first start to the earliest within W of the newest sample."""
