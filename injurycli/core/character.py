@@ -170,16 +170,17 @@ class CharacterCheck:
 
     def series(self, value: ArrayLike, width: int, t: np.ndarray, key: str,
                quantity: str | None = None) -> np.ndarray:
-        """A checked (N, width) float copy (or, owned, the array itself); with a ``quantity``,
-        in SI and plausible."""
+        """A checked (N, width) float64 array; with a ``quantity``, in SI and plausible.
+
+        A float64 array in SI is itself the checked one (nothing here writes to it unless
+        owned); another is converted to a new array (or, owned, in place)."""
         name = self.name(key)
-        arr = checks.check_series(value, width, t, name, copy=not self.owned, offset=self.offset,
-                                  layout=self.layout)
-        if quantity is not None:
-            factor = self.units.get(quantity, 1.0)
-            if factor != 1.0:
-                arr *= factor
-            check_plausible(arr, quantity, time=t, key=name, offset=self.offset)
+        factor = 1.0 if quantity is None else self.units.get(quantity, 1.0)
+        arr = checks.check_series(value, width, t, name, copy=False, offset=self.offset, layout=self.layout,
+                                  quantity=quantity if factor == 1.0 else None)
+        if factor != 1.0:
+            arr = np.multiply(arr, factor, out=arr if self.owned else None)
+            check_plausible(arr, quantity, time=t, key=name, offset=self.offset)  # type: ignore[arg-type]
         return arr
 
     def segment(self, role: str, seg: Segment, t: np.ndarray) -> SegmentArrays:
@@ -193,8 +194,8 @@ class CharacterCheck:
             out.acceleration = a - gravity if gravity is not None else a
         if seg.orientation is not None:
             q = self.series(seg.orientation, 4, t, f"{key}.orientation")
-            checks.check_quaternions(q, t, self.name(f"{key}.orientation"), offset=self.offset)
-            out.orientation = to_wxyz(q, quaternion, overwrite=True)  # q: a copy, or owned
+            norm = checks.check_quaternions(q, t, self.name(f"{key}.orientation"), offset=self.offset)
+            out.orientation = to_wxyz(q, quaternion, overwrite=self.owned, norm=norm)
         if seg.mass is not None:
             name = self.name(f"{key}.mass")
             out.mass = checks.check_mass(seg.mass * self.units.get("mass", 1.0), name)

@@ -103,8 +103,8 @@ def check_layout(dtype: np.dtype, shape: tuple[int, ...], width: int, n: int, ke
 
 
 def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, copy: bool = True,
-                 offset: int = 0, layout: bool = True) -> np.ndarray:
-    """One (N, width) channel: numbers, the right shape and length, all finite.
+                 offset: int = 0, layout: bool = True, quantity: str | None = None) -> np.ndarray:
+    """One (N, width) channel: numbers, the right shape and length, all finite (and plausible).
 
     Parameters
     ----------
@@ -121,6 +121,12 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, co
     layout : bool
         Check the dtype and shape (:func:`check_layout`); False for a chunk of a streamed
         log, whose layout was checked whole.
+    quantity : str, optional
+        Also check the values, as they are (in SI), against the plausibility bound of this
+        quantity (:func:`~injurycli.core.plausible.check_plausible`, same message). A channel
+        whose largest and smallest values are within the bound is finite and plausible: the
+        two reductions are the whole check; only a channel failing them is looked at sample
+        by sample, non-finite values reported first.
 
     Returns
     -------
@@ -142,16 +148,30 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, co
     if layout:
         check_layout(arr.dtype, arr.shape, width, time.shape[0], key)
     arr = arr.astype(float, copy=copy)
+    if quantity is not None:
+        from injurycli.core.plausible import bounds, check_plausible  # plausible imports this module
+
+        limit = bounds()[quantity]
+        if arr.size == 0 or (arr.max() <= limit and arr.min() >= -limit):  # False for NaN: then look closer
+            return arr
     finite = np.isfinite(arr)
     if not finite.all():
         i = int(np.flatnonzero(~finite.all(axis=1))[0])
         raise InputArrayError(f"not finite ({arr[i][~finite[i]][0]}) at {at(time, i, offset)}", key=key)
+    if quantity is not None:
+        check_plausible(arr, quantity, time=time, key=key, offset=offset)
     return arr
 
 
 def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
-                      tolerance: float = QUATERNION_TOLERANCE, *, offset: int = 0) -> None:
-    """Reject finite quaternions whose length is further than ``tolerance`` from 1.
+                      tolerance: float = QUATERNION_TOLERANCE, *, offset: int = 0) -> np.ndarray:
+    """Reject finite quaternions (N, 4) whose length is further than ``tolerance`` from 1.
+
+    Returns
+    -------
+    (N,) float
+        Each row's length (:func:`~injurycli.core.rotation.row_norm`), for
+        :func:`~injurycli.core.rotation.to_wxyz` to normalise with.
 
     Examples
     --------
@@ -161,15 +181,17 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
     ...
     injurycli.core.errors.InputArrayError: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
     """
-    norm = row_norm(np.clip(q, -2.0, 2.0))  # clipped: no overflow, and still far from 1
+    with np.errstate(over="ignore"):  # a length past 1e154 overflows to inf: far from 1 all the same
+        norm = row_norm(q)
     bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
     if bad.size:
         i = int(bad[0])
-        size = f"{norm[i]:.6g}"
+        size = f"{norm[i]:.6g}"  # a row within 2 of 0 in every component: its length did not overflow
         if np.any(np.abs(q[i]) > 2.0):
             size = f"more than 2, a component {q[i][np.argmax(np.abs(q[i]))]:.6g}"
         raise InputArrayError(f"quaternion far from unit length (|q| = {size}) at {at(time, i, offset)}",
                               key=key)
+    return norm
 
 
 def check_mass(value: float, key: str) -> float:

@@ -24,8 +24,22 @@ from injurycli.core.units import STANDARD_GRAVITY
 
 
 def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise dot products of (..., 3) arrays, (...)."""
-    return np.einsum("...j,...j->...", a, b)
+    """Row-wise dot products of (..., 3) arrays, (...).
+
+    The arithmetic of ``numpy.einsum("...j,...j->...", a, b)`` on C-ordered rows,
+    ``(a0 b0 + a2 b2) + a1 b1`` with no negative zero, a component at a time.
+
+    Examples
+    --------
+    >>> row_dot(np.array([[1.0, 2.0, 3.0]]), np.array([[4.0, 5.0, 6.0]]))
+    array([32.])
+    """
+    out = a[..., 0] * b[..., 0]
+    term = a[..., 2] * b[..., 2]
+    out += term
+    out += np.multiply(a[..., 1], b[..., 1], out=term)
+    out += 0.0  # -0 + 0 = +0, as einsum's sum, which starts from zero
+    return out
 
 
 # The signals' arithmetic on rows with any leading axes: one measure's (N, 3) inputs,
@@ -33,28 +47,47 @@ def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def resultant_of(a: np.ndarray) -> np.ndarray:
     """|a| in g of proper accelerations (..., 3) m/s²."""
-    return row_norm(a) / STANDARD_GRAVITY
+    out = row_norm(a)
+    out /= STANDARD_GRAVITY
+    return out
 
 
 def joint_load_of(on_parent: np.ndarray, on_child: np.ndarray) -> np.ndarray:
     """|F_parent| + |F_child| in kN of forces (..., 3) N."""
-    return (row_norm(on_parent) + row_norm(on_child)) / 1e3
+    out = row_norm(on_parent)
+    out += row_norm(on_child)
+    out /= 1e3
+    return out
+
+
+def _in_kn(mass: np.ndarray | float, x: np.ndarray) -> np.ndarray:
+    """mass * x / 1e3, kN from N per kg, in place in ``x`` when the shapes allow."""
+    out = np.multiply(mass, x, out=x if np.shape(mass) == () else None)
+    out /= 1e3
+    return out
 
 
 def axial_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray) -> np.ndarray:
     """m |a . u| in kN: mass kg (broadcast against (...)), accelerations and axes (..., 3)."""
-    return mass * np.abs(row_dot(a, u)) / 1e3
+    along = row_dot(a, u)
+    return _in_kn(mass, np.abs(along, out=along))
 
 
 def planar_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray) -> np.ndarray:
     """m |a - (a . u) u| in kN, as :func:`axial_of`."""
-    along = row_dot(a, u)[..., None] * u
-    return mass * row_norm(a - along) / 1e3
+    along = row_dot(a, u)
+    across = np.empty(np.broadcast_shapes(a.shape, u.shape)[:-1] + (3,))
+    for k in range(3):  # a - (a . u) u, a component at a time
+        np.subtract(a[..., k], np.multiply(along, u[..., k], out=across[..., k]), out=across[..., k])
+    return _in_kn(mass, row_norm(across))
 
 
 def neck_of(on_parent: np.ndarray, on_child: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(F_head . y_N, F_chest . y_N) in kN from the neck's forces (..., 3) N and axis y_N (..., 3)."""
-    return row_dot(on_child, y) / 1e3, row_dot(on_parent, y) / 1e3
+    on_head, on_chest = row_dot(on_child, y), row_dot(on_parent, y)
+    on_head /= 1e3
+    on_chest /= 1e3
+    return on_head, on_chest
 
 
 def compression_of(on_head: np.ndarray, on_chest: np.ndarray) -> np.ndarray:

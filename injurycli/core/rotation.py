@@ -7,7 +7,8 @@ import numpy as np
 from injurycli.core.errors import InputArrayError
 
 
-def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False) -> np.ndarray:
+def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False,
+            norm: np.ndarray | None = None) -> np.ndarray:
     """Return quaternions ``(N, 4)`` in ``wxyz`` order, normalised to unit length.
 
     Parameters
@@ -17,6 +18,10 @@ def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False) -> np.ndarray
     order : {"wxyz", "xyzw"}
     overwrite : bool
         Normalise ``q`` itself (a float array the caller owns) rather than a copy.
+    norm : (N,) float, optional
+        The rows' lengths, :func:`row_norm` of ``q``, when already known and checked (finite,
+        non-zero; :func:`~injurycli.core.checks.check_quaternions`): used for ``wxyz``
+        order, not computed again.
 
     Examples
     --------
@@ -24,17 +29,15 @@ def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False) -> np.ndarray
     array([[1., 0., 0., 0.]])
     """
     if order == "xyzw":
-        q, overwrite = q[:, [3, 0, 1, 2]], True
+        q, overwrite, norm = q[:, [3, 0, 1, 2]], True, None  # the lengths summed in wxyz order
     elif order != "wxyz":
         raise InputArrayError(f"unknown quaternion order {order!r} (known: wxyz, xyzw)",
                               key="quaternion")
-    norm = row_norm(q)[:, None]
-    if np.any(norm == 0) or not np.all(np.isfinite(norm)):
-        raise InputArrayError("quaternions must be finite and non-zero", key="orientation")
-    if overwrite:
-        q /= norm
-        return q
-    return q / norm
+    if norm is None:
+        norm = row_norm(q)
+        if np.any(norm == 0) or not np.all(np.isfinite(norm)):
+            raise InputArrayError("quaternions must be finite and non-zero", key="orientation")
+    return np.divide(q, norm[:, None], out=q if overwrite else None)
 
 
 def row_norm(a: np.ndarray) -> np.ndarray:
@@ -49,8 +52,9 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     if a.size <= 4096 and a.shape[-1] < 8:  # few rows: one reduction (in order below 8), fewer calls
         return np.sqrt(np.add.reduce(a * a, axis=-1))
     total = a[..., 0] * a[..., 0]
+    square = np.empty_like(total)
     for k in range(1, a.shape[-1]):
-        total += a[..., k] * a[..., k]
+        total += np.multiply(a[..., k], a[..., k], out=square)
     return np.sqrt(total, out=total)
 
 
@@ -77,11 +81,32 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     >>> np.round(rotate(np.array([[s, 0, 0, s]]), np.array([1.0, 0, 0])), 12) + 0.0
     array([[0., 1., 0.]])
     """
-    w = q_wxyz[:, :1]
-    u = q_wxyz[:, 1:]
-    v = np.broadcast_to(v, u.shape)
-    uv = cross(u, v)
-    return v + 2.0 * (w * uv + cross(u, uv))
+    # v + 2 (w (u x v) + u x (u x v)), u the vector part, in :func:`cross`'s arithmetic,
+    # a component at a time (long runs instead of rows of three).
+    n = q_wxyz.shape[0]
+    w, u = q_wxyz[:, 0], [q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]]
+    v = np.asarray(v, dtype=float)
+    vk = list(v) if v.ndim == 1 else [v[:, 0], v[:, 1], v[:, 2]]
+    uv = np.empty((3, n))
+    _cross_into(u, vk, uv)
+    out = np.empty((n, 3))
+    cu = np.empty((3, n))
+    _cross_into(u, uv, cu)
+    for k in range(3):
+        row = np.multiply(w, uv[k], out=uv[k])
+        row += cu[k]
+        row *= 2.0
+        np.add(vk[k], row, out=out[:, k])
+    return out
+
+
+def _cross_into(a: list, b: list, out: np.ndarray) -> None:
+    """The components of a x b (:func:`cross`'s arithmetic) into ``out`` (3, N): a, b lists of
+    three components, each (N,) or a scalar."""
+    tmp = np.empty(out.shape[1])
+    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(a[i], b[j], out=out[k])
+        out[k] -= np.multiply(a[j], b[i], out=tmp)
 
 
 def rotation_form(v: np.ndarray) -> np.ndarray:
