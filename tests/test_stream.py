@@ -123,6 +123,70 @@ def test_scans_equal_the_whole_log_kernels_bit_for_bit(case: tuple) -> None:
     assert hics.result() == hic_checked(t, v, window)
 
 
+@st.composite
+def impacts(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, float, list[slice]]:
+    """A long log (uniform or uneven steps) of impact-like signals: noise, a few bursts,
+    flat and repeated stretches (ties), sometimes below zero; a window and a chunking."""
+    n = draw(st.integers(500, 4000))
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    if draw(st.booleans()):
+        t = np.arange(n) * 3e-4 + 0.35
+    else:
+        t = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-4, 6e-4, n - 1))])
+    v = np.abs(rng.normal(0, 1, n))
+    for _ in range(int(rng.integers(1, 4))):
+        at, width = int(rng.integers(0, n)), int(rng.integers(5, 80))
+        v[at:at + width] += rng.uniform(5, 100) * np.hanning(len(v[at:at + width]) + 2)[1:-1]
+    if draw(st.booleans()):
+        v[n // 3: n // 3 + 700] = np.tile(v[:100], 7)[: len(v[n // 3: n // 3 + 700])]  # repeats: equal windows
+    if draw(st.booleans()):
+        v -= draw(st.sampled_from([0.5, 50.0]))  # below zero: no bounds, every window evaluated
+    window = draw(st.sampled_from([0.003, 0.0035, 0.01, 0.015, 0.036]))
+    sizes = draw(st.lists(st.integers(1, n), min_size=1, max_size=4))
+    return t, v, window, split(n, sizes)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(impacts())
+def test_window_scans_skip_blocks_and_still_equal_the_whole_log(case: tuple) -> None:
+    t, v, window, chunks = case
+    scan = TimeScan()
+    for s in chunks:
+        scan.push(t[s])
+    lags = LagScan(scan.summary, [window], [])
+    for s in chunks:
+        lags.push(t[s])
+    summary = lags.finish()
+    rows = np.stack([v, v[::-1], np.roll(v, 7)])
+    windows = WindowScan(window, summary, rows=3)
+    for s in chunks:
+        windows.push(t[s], rows[:, s])
+    assert windows.result() == [window_max_checked(t, r, window) for r in rows]
+
+
+def test_window_scans_skip_the_blocks_below_the_peak() -> None:
+    """A burst early, then noise far below it and a lower burst: most later windows are never
+    evaluated, and the peak is still the whole log's."""
+    rng = np.random.default_rng(11)
+    n = 6000
+    t = np.arange(n) * 3e-4
+    v = np.abs(rng.normal(0, 1, n))
+    v[300:340] += 80.0
+    v[4000:4040] += 79.0  # a second burst, a little lower
+    for window, every in ((0.01, 2 * n), (0.015, n)):  # a window of no whole steps (two sets), and of 50
+        scan = TimeScan()
+        scan.push(t)
+        lags = LagScan(scan.summary, [window], [])
+        lags.push(t)
+        summary = lags.finish()
+        windows = WindowScan(window, summary, rows=1)
+        for start in range(0, n, 500):
+            windows.push(t[start:start + 500], v[None, start:start + 500])
+        whole = window_max_checked(t, v, window)
+        assert windows.result() == [whole] and whole.t0 < t[340]
+        assert windows.evaluated < every / 4
+
+
 # --- whole logs: streamed equals in memory ----------------------------------------------
 
 import json  # noqa: E402

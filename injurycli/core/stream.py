@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from itertools import chain
-from typing import Any, Callable, Iterable, Iterator, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -158,6 +158,11 @@ class LagScan:
         return s
 
 
+BLOCK = 64
+"""Candidate windows are bounded, and skipped if none can be the peak, this many at a time
+(:meth:`WindowScan._worth`)."""
+
+
 class _Buffer:
     """The samples a scan still needs: times (N,), B signals (B, N) and the log's cumulative
     integral of each (B, N), from the log's sample ``base`` on."""
@@ -168,19 +173,26 @@ class _Buffer:
         self.c = np.empty((rows, 0))
         self.base = 0
 
-    def push(self, t: np.ndarray, v: np.ndarray) -> int:
-        """Append a chunk (times (L,), signals (B, L)); return the buffer index of its first sample."""
-        if self.t.size == 0:  # the log's first chunk: cumulative_integral's arithmetic
-            c = cumulative_integral(t, v)
+    def push(self, t: np.ndarray, v: Sequence[np.ndarray]) -> int:
+        """Append a chunk (times (L,) and B signals (L,)); return the buffer index of its first sample."""
+        start, rows = self.t.size, self.c.shape[0]
+        size = start + t.size
+        tt, vv = np.empty(size), np.empty((rows, size))
+        tt[:start], tt[start:] = self.t, t
+        vv[:, :start] = self.v
+        for r in range(rows):
+            vv[r, start:] = v[r]
+        if start == 0:  # the log's first chunk: cumulative_integral's arithmetic
+            cc = cumulative_integral(tt, vv)
         else:  # the trapezoids from the last sample on, summed on from its integral
-            area = np.add(v, np.concatenate([self.v[:, -1:], v[:, :-1]], axis=1), dtype=float)
+            cc = np.empty((rows, size))
+            cc[:, :start] = self.c
+            area = cc[:, start:]
+            np.add(vv[:, start:], vv[:, start - 1:-1], out=area)
             area *= 0.5
-            area *= np.diff(t, prepend=self.t[-1])
-            c = np.cumsum(np.concatenate([self.c[:, -1:], area], axis=1), axis=1)[:, 1:]
-        start = self.t.size
-        self.t = np.concatenate([self.t, t])
-        self.v = np.concatenate([self.v, v], axis=1)
-        self.c = np.concatenate([self.c, c], axis=1)
+            area *= np.diff(tt[start - 1:])
+            np.cumsum(cc[:, start - 1:], axis=1, out=cc[:, start - 1:])
+        self.t, self.v, self.c = tt, vv, cc
         return start
 
     def drop(self, keep_from: int) -> None:
@@ -193,6 +205,13 @@ class _Buffer:
 
 class WindowScan:
     """:func:`~injurycli.core.window.window_max_rows` of B signals arriving in chunks.
+
+    Candidate windows are evaluated with the whole-log kernel's arithmetic, :data:`BLOCK`
+    consecutive ones at a time, and a block is skipped when no window of it can beat the
+    best found so far: for a signal >= 0 the cumulative integral (as computed) never
+    decreases, so a window's value is at most ``c[hi] - c[lo]`` over the samples around the
+    block (with a margin for rounding). A skipped window is never the peak: the peak, the
+    first of the largest, beats everything before it.
 
     Parameters
     ----------
@@ -214,14 +233,19 @@ class WindowScan:
         self.start_limit = summary.end + self.tol
         self.best_start, self.start_at = np.full(rows, -np.inf), np.full(rows, np.nan)
         self.best_end, self.end_at = np.full(rows, -np.inf), np.full(rows, np.nan)
+        self.bounded = True  # every signal so far >= 0 (then blocks are bounded)
+        self.evaluated = 0  # candidate windows evaluated (for the tests: fewer than there are)
 
-    def push(self, t: np.ndarray, v: np.ndarray) -> None:
-        """The next chunk: times (L,) s and signals (B, L)."""
+    def push(self, t: np.ndarray, v: Sequence[np.ndarray]) -> None:
+        """The next chunk: times (L,) s and B signals (L,) (or (B, L))."""
         b = self.buf
         first = b.push(t, v)
         if self.short:
             b.drop(b.t.size)
-        elif self.m is not None:
+            return
+        if self.bounded and t.size:
+            self.bounded = bool(np.min(b.v[:, first:]) >= 0)
+        if self.m is not None:
             self._lag_windows(first)
         else:
             self._end_windows(first)
@@ -229,9 +253,32 @@ class WindowScan:
             keep = np.searchsorted(b.t, b.t[-1] - self.w, side="right") - 1
             b.drop(min(int(keep), self.next_start - b.base))
 
+    def _worth(self, hi: np.ndarray, lo: np.ndarray, best: np.ndarray, count: int) -> np.ndarray | slice:
+        """The candidates ``[0, count)`` worth evaluating, in blocks: block p's windows lie within
+        samples ``lo[p]..hi[p]`` (buffer indices). A slice if all of them."""
+        if self.bounded and np.all(best > -np.inf):
+            c = self.buf.c
+            reach = c[:, hi] - c[:, lo]  # (B, P): no window of the block integrates more
+            reach += 1e-12 * (np.abs(reach) + np.abs(c[:, hi])) + 1e-300  # rounding, generously
+            take = ~np.all(reach <= best[:, None], axis=0)  # (not nan: taken)
+            if not take.all():
+                chosen = np.flatnonzero(np.repeat(take, BLOCK)[:count])
+                self.evaluated += chosen.size
+                return chosen
+        self.evaluated += count
+        return slice(0, count)
+
+    @staticmethod
+    def _blocks(start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """The first and last index of each block of ``[start, stop)``."""
+        first = np.arange(start, stop, BLOCK)
+        return first, np.minimum(first + BLOCK, stop) - 1
+
     @staticmethod
     def _keep(best: np.ndarray, at: np.ndarray, values: np.ndarray, where: np.ndarray) -> None:
         """Each row's first largest of ``values`` (B, M) where it beats ``best``, at ``where`` (M,) s."""
+        if values.shape[1] == 0:
+            return
         k = np.argmax(values, axis=1)
         top = values[np.arange(values.shape[0]), k]
         better = top > best
@@ -240,31 +287,51 @@ class WindowScan:
     def _lag_windows(self, first: int) -> None:
         b, m = self.buf, self.m
         assert m is not None
+        n = b.t.size
         lo = max(first, m - b.base)  # windows ending at the chunk's samples j >= m
-        if lo < b.t.size:
-            self._keep(self.best_start, self.start_at, b.c[:, lo:] - b.c[:, lo - m:b.t.size - m],
-                       b.t[lo - m:b.t.size - m])
-        b.drop(b.t.size - m)
+        if lo < n:
+            ends, last = self._blocks(lo, n)
+            j = self._worth(last, ends - m, self.best_start, n - lo)
+            if isinstance(j, slice):
+                sums, where = b.c[:, lo:] - b.c[:, lo - m:n - m], b.t[lo - m:n - m]
+            else:
+                j = j + lo
+                sums, where = b.c[:, j] - b.c[:, j - m], b.t[j - m]
+            self._keep(self.best_start, self.start_at, sums, where)
+        b.drop(n - m)
 
     def _end_windows(self, first: int) -> None:
         b = self.buf
-        j = np.arange(first, b.t.size)
-        j = j[b.t[j] >= self.first_end_time]
-        if j.size:
-            starts_at = np.maximum(b.t[j] - self.w, self.s.t0)
-            self._keep(self.best_end, self.end_at, b.c[:, j] - integral_to(b.t, b.v, b.c, starts_at), starts_at)
+        n = b.t.size
+        lo = max(first, int(np.searchsorted(b.t, self.first_end_time, side="left")))
+        if lo >= n:
+            return
+        ends, last = self._blocks(lo, n)
+        reach = np.clip(np.searchsorted(b.t, np.maximum(b.t[ends] - self.w, self.s.t0), side="right") - 1,
+                        0, n - 2)  # integral_to's sample before each block's first start
+        j = self._worth(last, reach, self.best_end, n - lo)
+        j = slice(lo, n) if isinstance(j, slice) else j + lo
+        starts_at = np.maximum(b.t[j] - self.w, self.s.t0)
+        self._keep(self.best_end, self.end_at, b.c[:, j] - integral_to(b.t, b.v, b.c, starts_at), starts_at)
 
     def _start_windows(self, final: bool) -> None:
         b = self.buf
-        i = np.arange(self.next_start - b.base, b.t.size)
-        i = i[b.t[i] + self.w <= self.start_limit]
-        ends_at = np.minimum(b.t[i] + self.w, self.s.end)
+        n = b.t.size
+        lo = self.next_start - b.base
+        starts = b.t[lo:]
+        count = int(np.count_nonzero(starts + self.w <= self.start_limit))  # a prefix: t increases
+        ends_at = np.minimum(starts[:count] + self.w, self.s.end)
         if not final:
-            ready = ends_at < b.t[-1]
-            i, ends_at = i[ready], ends_at[ready]
-        if i.size:
-            self._keep(self.best_start, self.start_at, integral_to(b.t, b.v, b.c, ends_at) - b.c[:, i], b.t[i])
-            self.next_start = b.base + int(i[-1]) + 1
+            count = int(np.count_nonzero(ends_at < b.t[-1]))
+            ends_at = ends_at[:count]
+        if count == 0:
+            return
+        first, last = self._blocks(0, count)
+        reach = np.clip(np.searchsorted(b.t, ends_at[last], side="right") - 1, 0, n - 2) + 1
+        i = self._worth(reach, first + lo, self.best_start, count)
+        self._keep(self.best_start, self.start_at, integral_to(b.t, b.v, b.c, ends_at[i]) - b.c[:, lo:][:, i],
+                   starts[i])
+        self.next_start = b.base + lo + count
 
     def result(self) -> list[WindowMax]:
         """Each row's :class:`~injurycli.core.window.WindowMax` over the whole log, once every chunk is in."""
@@ -360,7 +427,7 @@ class Scans:
         for mid, scan in self.hic.items():
             scan.push(t, signals[mid])
         for w, ids in self.rows.items():
-            self.windows[w].push(t, np.stack([signals[mid] for mid in ids]))
+            self.windows[w].push(t, [signals[mid] for mid in ids])
 
     def peaks(self) -> dict[str, Peak]:
         """Each measure's peak over the whole log, once every chunk is in."""
