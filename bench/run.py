@@ -158,25 +158,39 @@ def csv_rows(megabytes: float, repeat: int) -> list[Row]:
     """The CSV reader's time against ``pandas.read_csv`` on one file (a canonical log of
     white-noise channels, ``bench_hostile``'s), and the peak resident memory of
     ``injury-score`` scoring it, end to end in its own process, against the file's size."""
+    import importlib.util
+
     import pandas
     from bench_hostile import _csv, _run
 
+    from injurycli.files.readers import csv as reader
     from injurycli.files.readers import read_log
 
+    arrow = importlib.util.find_spec("pyarrow") is not None
     with tempfile.TemporaryDirectory() as tmp:
         path = _csv(Path(tmp) / "big.csv", megabytes)
         size = path.stat().st_size
         label = f"CSV log, {size / 1e6:.0f} MB"
         ours = best_of(lambda: dict(read_log(path).arrays), repeat)
         base = best_of(lambda: pandas.read_csv(path, skiprows=1), repeat)
+        if arrow:  # the same file by numpy's parser alone, as without the csv extra
+            default, reader.ARROW_BYTES = reader.ARROW_BYTES, 1 << 62
+            try:
+                plain = best_of(lambda: dict(read_log(path).arrays), repeat)
+            finally:
+                reader.ARROW_BYTES = default
         runs = [_run([str(path)]) for _ in range(repeat)]
     peak, status = min(r[1] for r in runs), max(r[2] for r in runs)  # MiB; exit status
     mib = size / 2 ** 20
     if status != 0:
         return [(f"{label}: injury-score failed (exit {status})", "-", "-", "-")]
-    return [(f"{label}: read (vs pandas.read_csv)", ms(ours), ms(base), f"{ours / base:.2f}x pandas"),
-            (f"{label}: injury-score peak RSS (vs the file's size)", f"{peak:.0f} MiB", f"{mib:.0f} MiB",
-             f"{peak / mib:.2f}x its size")]
+    parser = "pyarrow's parser (the csv extra)" if arrow else "numpy's parser (no csv extra)"
+    rows = [(f"{label}: read, {parser} (vs pandas.read_csv)", ms(ours), ms(base), f"{ours / base:.2f}x pandas")]
+    if arrow:
+        rows.append((f"{label}: read, numpy's parser alone (vs pandas.read_csv)", ms(plain), ms(base),
+                     f"{plain / base:.2f}x pandas"))
+    return rows + [(f"{label}: injury-score peak RSS (vs the file's size)", f"{peak:.0f} MiB", f"{mib:.0f} MiB",
+                    f"{peak / mib:.2f}x its size")]
 
 
 def huge_rows(samples: int, budget: str | None) -> list[Row]:

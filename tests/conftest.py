@@ -59,7 +59,8 @@ def errors(result) -> list[str]:
 
 # The engine and plotting tests skip where an extra is not installed, but CI
 # installs every extra (`.[all]`): there a missing one must fail, not skip.
-OPTIONAL = ("mujoco", "pybullet", "matplotlib", "selenium", "gymnasium", "pandas", "dask", "distributed")
+OPTIONAL = ("mujoco", "pybullet", "matplotlib", "selenium", "gymnasium", "pandas", "dask", "distributed",
+            "pyarrow")
 BROWSER = ("chromium", "chromedriver")
 """The programs of the browser test (Debian's chromium and chromium-driver; tools/setup-tests.sh
 installs them), required under CI like the extras."""
@@ -78,3 +79,16 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         if absent:
             raise pytest.UsageError(f"CI needs the browser test's programs; missing: {', '.join(absent)} "
                                     "(tools/setup-tests.sh installs them)")
+
+
+@pytest.fixture(params=["numpy", "pyarrow"])
+def csv_engine(request, monkeypatch) -> str:
+    """A CSV test run twice: with numpy's reader alone, as without the ``csv`` extra, and with
+    pyarrow's parsing every block it can of every log, however small (where it is installed:
+    always under CI)."""
+    from injurycli.files.readers import csv as reader
+
+    if request.param == "pyarrow":
+        pytest.importorskip("pyarrow", reason="the csv extra (pyarrow) is not installed")
+    monkeypatch.setattr(reader, "ARROW_BYTES", 0 if request.param == "pyarrow" else 1 << 62)
+    return request.param

@@ -21,6 +21,8 @@ from injurycli.files.schema import load_schema
 from logmaker import G
 from test_stream import budget_for, check_source, exact, random_log
 
+pytestmark = pytest.mark.usefixtures("csv_engine")  # numpy's reader, and pyarrow's (tests/conftest.py)
+
 HEADER = "time,bodies/head/acceleration.x,bodies/head/acceleration.y,bodies/head/acceleration.z,note,q.w,q.x"
 
 

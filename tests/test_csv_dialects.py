@@ -8,6 +8,8 @@ import pytest
 from injurycli.core.hic import hic
 from injurycli.files.readers import read_log
 
+pytestmark = pytest.mark.usefixtures("csv_engine")  # numpy's reader, and pyarrow's (tests/conftest.py)
+
 SCHEMA = "name: s\nunits: {{time: {t}, acceleration: {a}}}\nsegments:\n  head: {{body: head}}\n"
 
 

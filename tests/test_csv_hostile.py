@@ -13,6 +13,8 @@ from injurycli.core.errors import LogError
 from injurycli.files.readers.csv import read_csv_bytes
 from logmaker import small_log, write_csv
 
+pytestmark = pytest.mark.usefixtures("csv_engine")  # numpy's reader, and pyarrow's (tests/conftest.py)
+
 
 def _csv(tmp_path, mutate) -> tuple:
     path = write_csv(tmp_path / "log.csv", small_log(n=4001))

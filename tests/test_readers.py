@@ -24,6 +24,7 @@ def without_file(rec):
     return {k: v for k, v in rec.items() if k != "file"}
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_hdf5_and_csv_of_the_same_log_give_identical_json(run, logs):
     _, from_h5 = run.json(logs["h5"])
     _, from_csv = run.json(logs["csv"])
@@ -33,6 +34,7 @@ def test_hdf5_and_csv_of_the_same_log_give_identical_json(run, logs):
     assert from_h5["measures"]["D_FPL"]["available"]  # masses and long axes came through both
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_stdin(run, logs):
     _, from_file = run.json(logs["csv"])
     result, from_stdin = run.json("-", input=logs["csv"].read_bytes())
@@ -41,6 +43,7 @@ def test_stdin(run, logs):
     assert without_file(from_stdin) == without_file(from_file)
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_stdin_gzip_and_hdf5_are_sniffed(run, logs):
     _, from_file = run.json(logs["small"])
     _, gz = run.json("-", input=gzip.compress(csv_text(small_log()).encode()))
@@ -48,6 +51,7 @@ def test_stdin_gzip_and_hdf5_are_sniffed(run, logs):
     assert without_file(gz) == without_file(h5) == without_file(from_file)
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_format_is_found_by_content_not_extension(run, logs, tmp_path):
     shutil.copy(logs["small"], tmp_path / "run.dat")
     shutil.copy(logs["small_csv"], tmp_path / "run.txt")
@@ -67,6 +71,7 @@ segments:
 """
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_custom_named_csv_export_is_read_through_a_schema(run, logs, tmp_path):
     log = small_log()
     head, chest = log["bodies"]["head"], log["bodies"]["chest"]
@@ -118,6 +123,7 @@ def test_schema_mass_wins_over_the_log_attribute(run, tmp_path):
     assert rec["measures"]["D_FAR"]["value"] == pytest.approx(10 * 273 / 1000 / 9.1)
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_csv_attributes_come_from_leading_comment_lines(tmp_path):
     path = tmp_path / "x.csv"
     path.write_text("# schema: canonical\n# bodies/upper_leg_l/long_axis: [0, 0, 1]\n"
@@ -145,6 +151,7 @@ from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
 
+@pytest.mark.usefixtures("csv_engine")
 @settings(max_examples=25, deadline=None)
 @given(arrays(np.float64, (7, 3), elements=st.floats(-1e6, 1e6, allow_nan=False, width=64)))
 def test_csv_and_hdf5_hold_the_same_numbers(tmp_path_factory, values):
@@ -159,6 +166,7 @@ def test_csv_and_hdf5_hold_the_same_numbers(tmp_path_factory, values):
     assert np.array_equal(a, values) and np.array_equal(b, values)
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_csv_attribute_lines_read_exponent_numbers():
     from injurycli.files.readers.csv import read_csv_bytes
 

@@ -52,6 +52,7 @@ def test_hdf5_source_slices_the_file(tmp_path: Path) -> None:
     source.close()
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_the_csv_chunk_source_keeps_the_contract(tmp_path: Path) -> None:
     for name in ("fall.csv", "fall.csv.gz"):
         path = write_csv(tmp_path / name, hand_checked_log(n=11))
@@ -396,6 +397,7 @@ def test_the_command_line_takes_a_memory_budget(tmp_path: Path) -> None:
     assert run("--memory-budget", "5 apples").returncode == 2
 
 
+@pytest.mark.usefixtures("csv_engine")
 def test_a_csv_log_beyond_the_budget_streams_from_its_chunk_source(tmp_path: Path) -> None:
     log = random_log(np.random.default_rng(10), 300, uniform=False)
     names, columns = [], []

@@ -20,6 +20,15 @@ or two, whatever a cell's length, in time linear in rows and columns. A large fi
 blocks are parsed by as many processes as there are cores, into shared memory. Only a
 block with an error is read again, line by line, to name the first bad row or cell. The
 same blocks stream a log too long for memory (:class:`CsvSource`).
+
+With the ``csv`` extra (pyarrow) installed, the blocks of a log of :data:`ARROW_BYTES` or
+more are parsed by pyarrow's CSV reader instead, by as many threads as there are cores.
+Its numbers are taken only when they are certainly numpy's: every cell of the block
+parsed as a float64 (correctly rounded, as numpy's reader is), no quotes (pyarrow is not
+told of any), no null, every value finite, one row per sample line. Anything else (a
+quoted cell, a cell pyarrow refuses, ``nan``) sends the block to numpy's reader as
+without the extra, so the numbers and the errors are the same either way
+(``tests/test_csv_arrow.py``).
 """
 
 from __future__ import annotations
@@ -32,7 +41,7 @@ import os
 import threading
 import warnings
 import zlib
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterator, Sequence
@@ -49,7 +58,10 @@ BLOCK = 1 << 20
 """Bytes of samples parsed at a time (1 MiB)."""
 PARALLEL_BYTES = 16 << 20
 """Samples of at least this many bytes are parsed by several processes (where there are
-cores, ``os.fork`` and no other thread)."""
+cores, ``os.fork`` and no other thread), or threads where pyarrow parses them."""
+ARROW_BYTES = 4 << 20
+"""Samples of at least this many bytes are parsed by pyarrow where it is installed (a
+smaller log is parsed sooner than pyarrow is imported)."""
 GZIP_SIGNATURE = b"\x1f\x8b"
 VECTOR_SUFFIXES = ("x", "y", "z", "w")
 _GZIP_ERRORS = (EOFError, OSError, zlib.error)
@@ -192,6 +204,8 @@ class CsvSource:
         if not self._pieces:
             raise LogError("no samples (a header but no rows)", file=name)
         self._rows: int | None = None
+        big = sum(p.length for p in self._pieces) >= ARROW_BYTES
+        self._arrow = _arrow_parser(self.delimiter, len(self.header)) if big else None
 
     def names(self) -> list[str]:
         """Every column, in header order."""
@@ -231,7 +245,7 @@ class CsvSource:
         """
         groups, workers = _groups(self.header), self._workers()
         lines = sum(p.lines for p in self._pieces)
-        arrays = [_empty((lines, g.stop - g.start), workers > 1) for g in groups]
+        arrays = [_empty((lines, g.stop - g.start), workers > 1 and self._arrow is None) for g in groups]
         counts, bad = self._parse_all(list(zip(groups, arrays)), workers)
         if bad is not None:
             self._raise(bad, before=sum(counts[:bad]))
@@ -268,16 +282,17 @@ class CsvSource:
         self._fh.seek(piece.offset)
         return self._fh.read(piece.length)
 
-    def _table(self, piece: _Piece) -> np.ndarray | None:
-        """A block's samples as a (samples, width) float array, or None if it has an error."""
-        return _parse(self._bytes(piece), self.delimiter, len(self.header), piece.lines)
+    def _parsed(self, block: bytes, lines: int) -> Parsed | None:
+        """A block's samples (a table or its columns: :func:`_parse`), or None if it has an error."""
+        return _parse(block, self.delimiter, len(self.header), lines, self._arrow)
 
     def _tables(self) -> Iterator[np.ndarray]:
         self._seen = 0
         for k, piece in enumerate(self._pieces):
-            table = self._table(piece)
-            if table is None:
+            parsed = self._parsed(self._bytes(piece), piece.lines)
+            if parsed is None:
                 self._raise(k, before=self._seen)
+            table = parsed if isinstance(parsed, np.ndarray) else np.column_stack(parsed)
             self._seen += table.shape[0]
             yield table
 
@@ -287,10 +302,10 @@ class CsvSource:
                   last=k == len(self._pieces) - 1)
 
     def _workers(self) -> int:
-        """How many processes parse the log (1: this one alone)."""
+        """How many processes (or, where pyarrow parses, threads) parse the log (1: this one alone)."""
         size = sum(p.length for p in self._pieces)
-        if (size < PARALLEL_BYTES or not hasattr(os, "fork") or isinstance(self._fh, gzip.GzipFile)
-                or threading.active_count() > 1):
+        forks = hasattr(os, "fork") and not isinstance(self._fh, gzip.GzipFile) and threading.active_count() == 1
+        if size < PARALLEL_BYTES or not (forks or self._arrow is not None):
             return 1
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         return max(1, min(cores, len(self._pieces) // 4))
@@ -302,19 +317,56 @@ class CsvSource:
         row = sum(p.lines for p in self._pieces[:first])
         counts: list[int] = []
         for k in range(first, stop):
-            table = self._table(self._pieces[k])
-            if table is None:
+            m = self._fill(self._bytes(self._pieces[k]), self._pieces[k].lines, row, out)
+            if m is None:
                 return counts, k
-            m = table.shape[0]
-            for group, array in out:
-                array[row:row + m] = table[:, group.start:group.stop]
             counts.append(m)
             row += self._pieces[k].lines
         return counts, None
 
+    def _fill(self, block: bytes, lines: int, row: int, out: list[tuple[_Group, np.ndarray]]) -> int | None:
+        """Parse a block into ``out`` from ``row`` on; its samples, or None if it has an error."""
+        parsed = self._parsed(block, lines)
+        if parsed is None:
+            return None
+        table = isinstance(parsed, np.ndarray)
+        m = parsed.shape[0] if table else parsed[0].shape[0]
+        for group, array in out:
+            if table:
+                array[row:row + m] = parsed[:, group.start:group.stop]
+            else:
+                for j in range(group.start, group.stop):
+                    array[row:row + m, j - group.start] = parsed[j]
+        return m
+
+    def _parse_threads(self, out: list[tuple[_Group, np.ndarray]], workers: int
+                       ) -> tuple[list[int], int | None]:
+        """Parse every block into ``out`` by ``workers`` threads (pyarrow's parser lets go of
+        the GIL), the blocks read here in order, a few ahead; as :meth:`_parse_range` does."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        counts: list[int] = []
+        ahead: deque = deque()
+        pieces, row = iter(self._pieces), 0
+        with ThreadPoolExecutor(workers) as pool:
+            while True:
+                while len(ahead) < 2 * workers and (piece := next(pieces, None)) is not None:
+                    ahead.append(pool.submit(self._fill, self._bytes(piece), piece.lines, row, out))
+                    row += piece.lines
+                if not ahead:
+                    return counts, None
+                m = ahead.popleft().result()
+                if m is None:
+                    for future in ahead:
+                        future.cancel()
+                    return counts, len(counts)
+                counts.append(m)
+
     def _parse_all(self, out: list[tuple[_Group, np.ndarray]], workers: int) -> tuple[list[int], int | None]:
         """Parse every block into ``out`` (by ``workers`` processes, this one and forked ones:
         then ``out`` is in shared memory), as :meth:`_parse_range` does all of them."""
+        if workers > 1 and self._arrow is not None:
+            return self._parse_threads(out, workers)
         cuts = _split(self._pieces, workers)
         ranges = list(zip(cuts[1:-1], cuts[2:]))
         children = [_fork(lambda a=a, b=b: self._parse_range(a, b, out)) for a, b in ranges]
@@ -468,13 +520,38 @@ def _compact(pieces: list[_Piece], counts: list[int], arrays: list[np.ndarray]) 
     return row
 
 
-def _parse(block: bytes, delimiter: str, width: int, lines: int) -> np.ndarray | None:
+Parsed = np.ndarray | list[np.ndarray]
+"""A block's samples: a (samples, width) table (numpy's reader), or its ``width`` columns
+of (samples,) each (pyarrow's)."""
+
+
+def _parse(block: bytes, delimiter: str, width: int, lines: int, arrow: _ArrowParser | None = None
+           ) -> Parsed | None:
     """A block's (samples, width) floats, or None if any line is not ``width`` numbers
-    (``lines`` of them, some perhaps blank)."""
+    (``lines`` of them, some perhaps blank); by pyarrow's parser, as its columns, where
+    ``arrow`` is given and that parser is sure of them, else by numpy's."""
     if delimiter != ",":
         block = block.replace(b",", b".")  # a decimal comma
     if block.count(b"\r") != block.count(b"\r\n"):
         return None  # a lone carriage return: a line break numpy would see and this reader not
+    if arrow is not None and arrow.on:
+        columns = arrow.columns(block)
+        if columns is not None and _rows_agree(columns[0].shape[0], block, lines):
+            return columns
+    table = _numpy_table(block, delimiter, width, lines)
+    if table is not None and arrow is not None:
+        arrow.on = False  # a dialect pyarrow refuses and numpy reads: numpy's reader from now on
+    return table
+
+
+def _rows_agree(rows: int, block: bytes, lines: int) -> bool:
+    """Whether ``rows`` rows parsed from a block are one per sample line of it."""
+    return rows == lines or rows == _samples(block)
+
+
+def _numpy_table(block: bytes, delimiter: str, width: int, lines: int) -> np.ndarray | None:
+    """A block's (samples, width) floats by numpy's reader, or None if any line is not
+    ``width`` numbers (``block`` as :func:`_parse` prepared it)."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data": blank lines
@@ -484,9 +561,67 @@ def _parse(block: bytes, delimiter: str, width: int, lines: int) -> np.ndarray |
         return None
     if table.size == 0:
         table = np.empty((0, width))
-    if table.shape[1] != width or table.shape[0] != lines and table.shape[0] != _samples(block):
+    if table.shape[1] != width or not _rows_agree(table.shape[0], block, lines):
         return None  # a quoted line break: each half has a stray quote
     return table
+
+
+class _ArrowParser:
+    """pyarrow's CSV reader set up for a log's blocks: ``width`` columns, each read as
+    float64, with no quote character and no null values (a quoted or empty cell is then an
+    error, and the block numpy's).
+
+    Parameters
+    ----------
+    pa, pa_csv : module
+        ``pyarrow`` and ``pyarrow.csv``.
+    delimiter : str
+    width : int
+        The header's columns.
+    """
+
+    def __init__(self, pa: Any, pa_csv: Any, delimiter: str, width: int) -> None:
+        names = [str(j) for j in range(width)]
+        self.on = True
+        """False once a block that pyarrow refused was numpy's: numpy reads the rest."""
+        self._pa, self._csv, self._names = pa, pa_csv, names
+        self._parse = pa_csv.ParseOptions(delimiter=delimiter, quote_char=False, escape_char=False,
+                                          newlines_in_values=False, ignore_empty_lines=True)
+        self._convert = pa_csv.ConvertOptions(column_types=dict.fromkeys(names, pa.float64()), null_values=[],
+                                              strings_can_be_null=False, quoted_strings_can_be_null=False,
+                                              check_utf8=False)
+
+    def columns(self, block: bytes) -> list[np.ndarray] | None:
+        """The block's columns, float64 (N,) each (views of pyarrow's buffers), or None
+        unless every cell is a finite number and the block has samples."""
+        options = self._csv.ReadOptions(column_names=self._names, use_threads=False, block_size=len(block) + 1)
+        try:
+            table = self._csv.read_csv(self._pa.py_buffer(block), read_options=options,
+                                       parse_options=self._parse, convert_options=self._convert)
+        except (self._pa.ArrowException, ValueError):
+            return None
+        if table.num_rows == 0 or table.num_columns != len(self._names):
+            return None
+        columns = []
+        for column in table.columns:
+            if column.num_chunks != 1 or column.null_count or column.type != self._pa.float64():
+                return None
+            chunk = column.chunk(0)  # its data buffer as it is (to_numpy would import pandas)
+            values = np.frombuffer(chunk.buffers()[1], dtype=float, count=len(chunk), offset=8 * chunk.offset)
+            if not np.isfinite(values).all():  # nan or inf: numpy's (the sign of a nan)
+                return None
+            columns.append(values)
+        return columns
+
+
+def _arrow_parser(delimiter: str, width: int) -> _ArrowParser | None:
+    """pyarrow's parser for a log's blocks, or None without the ``csv`` extra."""
+    try:
+        import pyarrow
+        import pyarrow.csv
+    except ImportError:
+        return None
+    return _ArrowParser(pyarrow, pyarrow.csv, delimiter, width)
 
 
 def _rechunk(tables: Iterator[np.ndarray], rows: int) -> Iterator[np.ndarray]:
