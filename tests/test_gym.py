@@ -120,3 +120,22 @@ def test_vector_env_matches_single_envs_and_starts_characters_over_on_autoreset(
         ended[new] = k
         done |= new
     assert restarted, "no episode ended within the run: the autoreset path was not exercised"
+
+
+def test_scores_read_after_later_steps_are_still_their_steps_own():
+    # info["injury"] is worked out when first read: read at the end of the episode, each
+    # step's holds what reading it at once gives (a twin env, read every step).
+    eager, lazy = InjuryWrapper(gym.make("Humanoid-v5")), InjuryWrapper(gym.make("Humanoid-v5"))
+    eager.reset(seed=5), lazy.reset(seed=5)
+    now, later = [], []
+    for a in actions(eager, 10):
+        now.append(dict(eager.step(a)[4]["injury"]))
+        later.append(lazy.step(a)[4]["injury"])
+    for a, b in zip(now, later):
+        assert set(b) == set(a)
+        np.testing.assert_array_equal(b["aggregate"], a["aggregate"])
+        for k in ("measures", "regions", "aggregates"):
+            assert b[k].keys() == a[k].keys()
+            for name in a[k]:
+                np.testing.assert_array_equal(b[k][name], a[k][name])
+    assert len({float(x["aggregate"]) for x in now}) > 3  # the scores moved during the episode

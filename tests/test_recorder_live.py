@@ -165,6 +165,18 @@ def test_pybullet_recorder_feeds_a_monitor_the_same_way():
                 time, segments, joints = rec.inputs()
                 want = score_arrays(time, segments, joints)
                 got = monitor.report()
+                # The samples written straight into the monitor's arrays are the recording's:
+                # a twin fed them through update, sample by sample, ends in the same state.
+                twin = rec.new_monitor()
+                for i in range(len(time)):
+                    twin.update(float(time[i]),
+                                {r: {"acceleration": s.acceleration[i], "orientation": s.orientation[i]}
+                                 for r, s in segments.items()},
+                                {r: {"force_on_parent": j.force_on_parent[i], "force_on_child": j.force_on_child[i]}
+                                 for r, j in joints.items()})
+                a, b = twin.state(), monitor.state()
+                for name in ("value", "peak", "window", "short", "time", "samples"):
+                    np.testing.assert_array_equal(getattr(b, name), getattr(a, name))
                 for mid, m in want.measures.items():
                     assert m.available == got.measures[mid].available, mid
                     if m.available:

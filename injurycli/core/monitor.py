@@ -603,14 +603,29 @@ class Monitor:
 
     def state(self) -> MonitorState:
         """Every character's measures, regions and aggregates on its samples so far."""
-        value, peak, window, short = self._current()
+        return self.state_later()()
+
+    def state_later(self) -> Callable[[], MonitorState]:
+        """:meth:`state` as of now, to be worked out when (and if) it is called.
+
+        Only the running maxima are looked at now (the cost of a :meth:`state` less
+        the regions, the aggregates and the record); later updates do not change
+        what the returned function gives.
+        """
+        value, peak, window, short = self._current()  # (new arrays each update, never changed)
+        if self._started:
+            samples, time = self.ring.count(), self.ring.t_last.copy()
+        else:
+            samples, time = np.zeros(self.batch, dtype=np.int64), np.full(self.batch, np.nan)
+        return lambda: self._state(value, peak, window, short, time, samples)
+
+    def _state(self, value: np.ndarray, peak: np.ndarray, window: np.ndarray, short: np.ndarray,
+               time: np.ndarray, samples: np.ndarray) -> MonitorState:
         live = sorted(self.ids.index(c.id) for c in self._live) if self._started else []
         by_region = self._regions(value) if self._started else np.full((self.batch, len(self.regions)), np.nan)
         regions = {r: by_region[:, k] for k, r in enumerate(self.regions)}
         aggs = {name: (fn(value[:, live]) if live else np.full(self.batch, np.nan))
                 for name, fn in AGGREGATES.items()}
-        samples = self.ring.count() if self._started else np.zeros(self.batch, dtype=np.int64)
-        time = self.ring.t_last.copy() if self._started else np.full(self.batch, np.nan)
         state = MonitorState(self.ids, value, peak, window, short, regions, aggs, time, samples)
         if self.single:
             for name in ("value", "peak", "window", "short", "time", "samples"):

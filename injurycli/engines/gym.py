@@ -17,7 +17,10 @@ default), ``aggregates``, ``measures`` (id -> value), ``regions`` (region ->
 value, NaN where the character has none of its measures) and ``events`` (the
 :class:`~injurycli.core.monitor.Event` list of this step: measures and regions
 that first reached a level). For a vector, every value is an array over the
-sub-environments.
+sub-environments. It is an :class:`InjuryInfo` mapping: a step only looks at the
+monitor's running maxima, and the entries are worked out when first read (a
+step whose ``info["injury"]`` is not read costs that look, not a whole
+:meth:`~injurycli.Monitor.state`).
 
 With ``penalty`` > 0 the reward of a step loses ``penalty`` times the increase
 of the aggregate over that step, so an episode's penalties add up to
@@ -33,7 +36,7 @@ rewards' time scale) while the physics and the log run k times finer.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -101,11 +104,46 @@ class _Substeps:
         return r.time, segments, joints
 
 
-def _info(monitor: Monitor, events: list) -> dict[str, Any]:
-    s = monitor.state()
-    return {"aggregate": s.aggregates[monitor.aggregate], "aggregates": s.aggregates,
-            "measures": dict(zip(s.ids, np.moveaxis(np.asarray(s.value), -1, 0))),
-            "regions": s.regions, "events": events}
+class InjuryInfo(Mapping):
+    """``info["injury"]``: the episode's scores after a step, worked out when first read.
+
+    Each step looks at the monitor's running maxima only (:meth:`Monitor.state_later`:
+    the cost of :meth:`Monitor.state` less the regions, the aggregates and the
+    record, about a tenth of a millisecond for one character); the entries are worked out
+    from that look the first time one of them is read, at any later time, and are
+    the step's. ``events`` costs nothing. With a penalty the aggregate is read every
+    step, so every step costs a whole :meth:`Monitor.state`.
+    """
+
+    def __init__(self, later: Callable[[], Any], aggregate: str, events: list) -> None:
+        self._later, self._aggregate, self._events = later, aggregate, events
+        self._entries: dict[str, Any] | None = None
+
+    def _worked_out(self) -> dict[str, Any]:
+        if self._entries is None:
+            s = self._later()
+            self._entries = {"aggregate": s.aggregates[self._aggregate], "aggregates": s.aggregates,
+                             "measures": dict(zip(s.ids, np.moveaxis(np.asarray(s.value), -1, 0))),
+                             "regions": s.regions, "events": self._events}
+        return self._entries
+
+    def __getitem__(self, key: str) -> Any:
+        if key == "events":
+            return self._events
+        return self._worked_out()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(("aggregate", "aggregates", "measures", "regions", "events"))
+
+    def __len__(self) -> int:
+        return 5
+
+    def __repr__(self) -> str:
+        return f"InjuryInfo({self._worked_out()!r})"
+
+
+def _info(monitor: Monitor, events: list) -> InjuryInfo:
+    return InjuryInfo(monitor.state_later(), monitor.aggregate, events)
 
 
 def _penalised(reward: Any, before: Any, after: Any, penalty: float) -> Any:
@@ -155,9 +193,10 @@ def _make_gym_wrapper() -> type:
             t, segments, joints = self.substeps.take()
             events = self.monitor.update(t, segments, joints) if t.size else []
             info["injury"] = _info(self.monitor, events)
-            score = info["injury"]["aggregate"]
-            reward = _penalised(reward, self._score, score, self.penalty)
-            self._score = score
+            if self.penalty:  # (the scores are worked out only when something reads them)
+                score = info["injury"]["aggregate"]
+                reward = _penalised(reward, self._score, score, self.penalty)
+                self._score = score
             return obs, reward, terminated, truncated, info
 
     return InjuryWrapper
@@ -213,9 +252,10 @@ def _make_vector_wrapper() -> type:
             events = self.monitor.update(*_stack(taken, n)) if n else []
             self.monitor.reset(fresh)  # the stand-in samples of reset environments are forgotten
             info["injury"] = _info(self.monitor, [e for e in events if not fresh[e.character]])
-            score = info["injury"]["aggregate"]
-            reward = _penalised(reward, self._score, score, self.penalty)
-            self._score = np.where(fresh, 0.0, score)
+            if self.penalty:
+                score = info["injury"]["aggregate"]
+                reward = _penalised(reward, self._score, score, self.penalty)
+                self._score = np.where(fresh, 0.0, score)
             return obs, reward, terminated, truncated, info
 
     return InjuryVectorWrapper

@@ -284,8 +284,9 @@ class PyBulletRecorder(Recorder):
         self._links = sorted({i for i in self._plan.bodies.values() if i >= 0}
                              | set(self._plan.joints.values()))
         self._time = float(start_time)
-        self.body_index = {b: b for b in self._plan.bodies}
-        self.joint_index = {j: j for j in self._plan.joints}
+        # Each sample's bodies and joints are rows of arrays, in the plan's order.
+        self.body_index = {b: k for k, b in enumerate(self._plan.bodies)}
+        self.joint_index = {j: k for k, j in enumerate(self._plan.joints)}
         self.clear()
 
     def clear(self) -> None:
@@ -296,12 +297,14 @@ class PyBulletRecorder(Recorder):
         self._times: list[float] = []
         self._steps: list[float] = []
         self._gravity: list[np.ndarray] = []
-        self._acc: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
-        self._orn: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
-        self._omega: dict[str, list[np.ndarray]] = {b: [] for b in self._plan.bodies}
-        self._force: dict[str, list[np.ndarray]] = {j: [] for j in self._plan.joints}
-        self._moment: dict[str, list[np.ndarray]] = {j: [] for j in self._plan.joints}
-        self._v_prev = self._velocities(self._link_states())
+        # Per sample: accelerations (bodies, 3), orientations xyzw (bodies, 4), angular
+        # velocities (bodies, 3); forces on the child and moments (joints, 3).
+        self._acc: list[np.ndarray] = []
+        self._orn: list[np.ndarray] = []
+        self._omega: list[np.ndarray] = []
+        self._force: list[np.ndarray] = []
+        self._moment: list[np.ndarray] = []
+        self._v_prev = self._rows(self._link_states(), 2, 3)
 
     # -- sampling -----------------------------------------------------------------
 
@@ -318,8 +321,9 @@ class PyBulletRecorder(Recorder):
             states[-1] = (pos, orn, lin, ang)
         return states
 
-    def _velocities(self, states: Mapping[int, tuple]) -> dict[str, np.ndarray]:
-        return {name: np.asarray(states[i][2], dtype=float) for name, i in self._plan.bodies.items()}
+    def _rows(self, states: Mapping[int, tuple], item: int, width: int) -> np.ndarray:
+        """One quantity of every recorded body, (bodies, width), in the plan's order."""
+        return np.array([states[i][item] for i in self._plan.bodies.values()], dtype=float).reshape(-1, width)
 
     def _engine(self) -> tuple[float, np.ndarray, Mapping[str, Any]]:
         params = self._pb.getPhysicsEngineParameters(physicsClientId=self.client)
@@ -336,41 +340,67 @@ class PyBulletRecorder(Recorder):
         """
         dt, g, _ = self._engine()
         states = self._link_states()
-        velocities = self._velocities(states)
-        for name, index in self._plan.bodies.items():
-            self._acc[name].append((velocities[name] - self._v_prev[name]) / dt - g)  # proper
-            self._orn[name].append(np.asarray(states[index][1], dtype=float))        # xyzw
-            self._omega[name].append(np.asarray(states[index][3], dtype=float))
-        if self._plan.joints:
-            children = list(self._plan.joints.values())
-            rows = self._pb.getJointStates(self.body, children, physicsClientId=self.client)
-            for (name, child), row in zip(self._plan.joints.items(), rows):
-                com, orn, _, _, anchor = states[child]
-                rot = _rotation(self._pb, orn)
-                force = rot @ np.asarray(row[2][:3], dtype=float)
-                lever = np.asarray(com, dtype=float) - np.asarray(anchor, dtype=float)
-                self._force[name].append(force)
-                self._moment[name].append(rot @ np.asarray(row[2][3:], dtype=float) + np.cross(lever, force))
+        velocities = self._rows(states, 2, 3)
+        acc = (velocities - self._v_prev) / dt - g  # proper
+        orn = self._rows(states, 1, 4)  # xyzw
+        force, moment = self._joint_loads(states)
         self._v_prev = velocities
         self._time += dt
-        self._times.append(self._time)
-        self._steps.append(dt)
-        self._gravity.append(g)
+        if self._keep:  # (nothing is kept for a monitor attached with keep=False)
+            self._times.append(self._time)
+            self._steps.append(dt)
+            self._gravity.append(g)
+            self._acc.append(acc)
+            self._orn.append(orn)
+            self._omega.append(self._rows(states, 3, 3))
+            self._force.append(force)
+            self._moment.append(moment)
         if self._monitor is not None:
-            self._feed_last()
+            self._feed_live(self._time, acc, orn, force)
 
-    def _feed_last(self) -> None:
-        """Give the sample just recorded to the attached monitor; drop it unless kept."""
-        names = self._plan.bodies
-        force = {j: self._force[j][-1] for j in self._plan.joints}
-        self._feed(self._times[-1], {b: self._acc[b][-1] for b in names},
-                   {b: self._orn[b][-1][XYZW_TO_WXYZ] for b in names},
-                   {j: -f for j, f in force.items()}, force)
-        if not self._keep:
-            for series in (self._times, self._steps, self._gravity, *self._acc.values(),
-                           *self._orn.values(), *self._omega.values(), *self._force.values(),
-                           *self._moment.values()):
-                series.pop()
+    def _joint_loads(self, states: Mapping[int, tuple]) -> tuple[np.ndarray, np.ndarray]:
+        """The force on each joint's child and its moment about the anchor, (joints, 3) each."""
+        n = len(self._plan.joints)
+        force, moment = np.empty((n, 3)), np.empty((n, 3))
+        if n:
+            children = list(self._plan.joints.values())
+            rows = self._pb.getJointStates(self.body, children, physicsClientId=self.client)
+            for k, (child, row) in enumerate(zip(children, rows)):
+                com, orn, _, _, anchor = states[child]
+                rot = _rotation(self._pb, orn)
+                f = rot @ np.asarray(row[2][:3], dtype=float)
+                lever = np.asarray(com, dtype=float) - np.asarray(anchor, dtype=float)
+                force[k] = f
+                moment[k] = rot @ np.asarray(row[2][3:], dtype=float) + np.cross(lever, f)
+        return force, moment
+
+    def _feed_live(self, t: float, acc: np.ndarray, orn_xyzw: np.ndarray, force: np.ndarray) -> None:
+        """Give the sample at ``t`` to the attached monitor.
+
+        The first one goes through :meth:`Monitor.update` (which fixes the channels);
+        after it each sample is written straight into the monitor's own input arrays
+        (:meth:`Monitor.step_inputs`), one :func:`numpy.take` per quantity, and taken
+        in by :meth:`Monitor.update_inputs`: no mappings built per step.
+        """
+        assert self._monitor is not None
+        live = self._live
+        if live is not None:
+            inputs, (acc_at, orn_at, joint_at) = live
+            np.take(acc.reshape(-1), acc_at, out=inputs.acceleration)
+            np.take(orn_xyzw.reshape(-1), orn_at, out=inputs.orientation)
+            np.take(force, joint_at, axis=0, out=inputs.force[1])
+            np.negative(inputs.force[1], out=inputs.force[0])
+            self._monitor.update_inputs(t)
+            return
+        self._feed(t, acc, orn_xyzw[:, XYZW_TO_WXYZ], -force, force)
+        inputs = self._monitor.step_inputs()
+        if inputs is not None:
+            seg, jnt = self._feed_plan
+            bodies = lambda roles: np.array([self.body_index[seg[r]] for r in roles], dtype=np.int64)  # noqa: E731
+            acc_at = 3 * bodies(inputs.acceleration_roles)[:, None] + np.arange(3)
+            orn_at = 4 * bodies(inputs.orientation_roles)[None, :] + np.array(XYZW_TO_WXYZ)[:, None]
+            joint_at = np.array([self.joint_index[jnt[r]] for r in inputs.joint_roles], dtype=np.int64)
+            self._live = (inputs, (acc_at, orn_at, joint_at))
 
     def step(self, n: int = 1) -> None:
         """Advance the simulation ``n`` steps, sampling after each."""
@@ -396,22 +426,25 @@ class PyBulletRecorder(Recorder):
             ``moment_on_parent`` (N, 3) N·m about the joint's anchor}}; ``masses``
             {body: kg} from ``getDynamicsInfo``.
         """
-        n = len(self._times)
+        n, nb, nj = len(self._times), len(self._plan.bodies), len(self._plan.joints)
 
-        def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
-            return np.array(rows, dtype=float).reshape(n, width)
+        def stack(rows: list[np.ndarray], count: int, width: int) -> np.ndarray:
+            return np.array(rows, dtype=float).reshape(n, count, width)
 
+        acc, orn, omega = stack(self._acc, nb, 3), stack(self._orn, nb, 4), stack(self._omega, nb, 3)
+        force, moment = stack(self._force, nj, 3), stack(self._moment, nj, 3)
+        column = np.ascontiguousarray
         return Recording(
             time=np.array(self._times, dtype=float),
-            bodies={name: {"acceleration": stack(self._acc[name], 3),
-                           "orientation": stack(self._orn[name], 4)[:, XYZW_TO_WXYZ],
-                           "angular_velocity": stack(self._omega[name], 3)}
-                    for name in self._plan.bodies},
-            joints={name: {"force_on_child": stack(self._force[name], 3),
-                           "force_on_parent": -stack(self._force[name], 3),
-                           "moment_on_child": stack(self._moment[name], 3),
-                           "moment_on_parent": -stack(self._moment[name], 3)}
-                    for name in self._plan.joints},
+            bodies={name: {"acceleration": column(acc[:, k]),
+                           "orientation": column(orn[:, k][:, XYZW_TO_WXYZ]),
+                           "angular_velocity": column(omega[:, k])}
+                    for k, name in enumerate(self._plan.bodies)},
+            joints={name: {"force_on_child": column(force[:, k]),
+                           "force_on_parent": -force[:, k],
+                           "moment_on_child": column(moment[:, k]),
+                           "moment_on_parent": -moment[:, k]}
+                    for k, name in enumerate(self._plan.joints)},
             masses={name: float(self._pb.getDynamicsInfo(self.body, i, physicsClientId=self.client)[0])
                     for name, i in self._plan.bodies.items()},
         )
