@@ -64,6 +64,67 @@ def test_the_csv_chunk_source_keeps_the_contract(tmp_path: Path) -> None:
         source.close()
 
 
+
+@pytest.mark.parametrize("layout", [
+    {"dtype": "<f4"}, {"dtype": ">f8"}, {"dtype": "<i2"}, {"dtype": "<f8"},
+    {"dtype": "<f4", "userblock": 1024}, {"dtype": "<f4", "chunks": (7, 3)},
+    {"dtype": "<f4", "chunks": (16, 3), "compression": "gzip"},
+])
+def test_blocks_read_straight_from_the_file_or_through_hdf5(tmp_path: Path, layout: dict) -> None:
+    """A contiguous dataset is read from the file's bytes (FileRows), a chunked or compressed one
+    through HDF5: the same blocks as h5py's slices either way, and as float64 the same values
+    as the checks' conversion."""
+    import h5py
+
+    from injurycli.files.chunks import FileRows
+
+    x = (np.arange(303) * 7 % 101 - 50).reshape(101, 3).astype(layout["dtype"])
+    path = tmp_path / "rows.h5"
+    with h5py.File(path, "w", userblock_size=layout.get("userblock", 0)) as f:
+        f["time"] = np.arange(101) * 1e-3
+        f.create_dataset("a", data=x, chunks=layout.get("chunks"), compression=layout.get("compression"))
+    source = open_source(path)
+    with h5py.File(path, "r") as f:
+        raw = FileRows.of(f["a"])
+        assert (raw is None) == ("chunks" in layout)
+        if raw is not None:
+            assert raw(5, 9).dtype == x.dtype and np.array_equal(raw(5, 9), x[5:9])
+            raw.close()
+    for rows in (1, 10, 101):
+        blocks = list(source.blocks(["time", "a"], rows))
+        assert np.array_equal(np.concatenate([b["a"] for b in blocks]), x)
+        assert all(b["a"].dtype == x.dtype for b in blocks)
+        floats = list(source.float_blocks(["time", "a"], rows))
+        assert len(floats) == len(blocks)
+        for b, fb in zip(blocks, floats):
+            assert fb["a"].dtype == np.float64 and np.array_equal(fb["a"], b["a"].astype(float))
+            assert np.array_equal(fb["time"], b["time"])
+    source.close()
+
+
+def test_read_ahead_hands_on_items_in_order_and_errors_where_they_fall() -> None:
+    import threading
+
+    from injurycli.files.chunks import read_ahead
+
+    def made(n: int, fail_at: int | None = None):  # noqa: ANN202
+        for k in range(n):
+            if k == fail_at:
+                raise LogError("bad value at sample 7", file="x.h5", key="a")
+            yield k
+
+    assert list(read_ahead(made(50))) == list(range(50))
+    got = []
+    with pytest.raises(LogError, match="sample 7"):
+        for k in read_ahead(made(50, fail_at=5)):
+            got.append(k)
+    assert got == [0, 1, 2, 3, 4]
+    before = threading.active_count()
+    ahead = read_ahead(made(10 ** 6))
+    assert next(ahead) == 0
+    ahead.close()  # the consumer stops early: the thread ends too
+    assert threading.active_count() == before
+
 # --- the scans: the whole-log kernels over chunks ---------------------------------------
 
 from hypothesis import given, settings, strategies as st  # noqa: E402

@@ -5,7 +5,10 @@ channels are read block by block, each block checked, converted and scored, and 
 window's worth of samples is kept between blocks. Where the blocks come from is a
 :class:`ChunkSource`. A reader provides one by setting ``Reader.chunks`` (a function
 ``(path, name) -> ChunkSource``); HDF5 slices only the mapped datasets with h5py
-(:func:`injurycli.files.readers.hdf5.open_hdf5_source`). A log of any other reader is
+(:func:`injurycli.files.readers.hdf5.open_hdf5_source`); a dataset stored contiguously and
+unfiltered (HDF5's default layout) is read straight from the file's bytes (:class:`FileRows`),
+and the scoring pass's blocks are read and converted in a thread while the blocks before them
+are scored. A log of any other reader is
 read whole as today and wrapped in :class:`LogSource`, so that its scoring is still
 chunked.
 
@@ -31,6 +34,10 @@ A class with the attributes and methods of :class:`ChunkSource`:
 - optionally ``rows(names, start, stop)``: samples ``[start, stop)`` of each channel, as a
   block is (the artefact guard reads each peak window's samples again; without it they are
   found by reading blocks from the start).
+- optionally ``float_blocks(names, rows)``: :meth:`blocks` with every numeric channel already
+  converted to float64 as the checks would (``astype``), for the scoring pass; a source may
+  read and convert them in a thread ahead of the scoring (:func:`read_ahead`). Without it the
+  checks convert each block.
 - ``close()``.
 
 ``Reader.chunks(path, name)`` may return None for content it recognises but does not
@@ -96,6 +103,7 @@ class LogSource:
     def __init__(self, log: LogData) -> None:
         self._log = log
         self.file, self.format, self.attrs = log.file, log.format, log.attrs
+        self._raws: dict[str, FileRows | None] = {}
 
     def names(self) -> list[str]:
         return list(self._log.arrays)
@@ -124,13 +132,46 @@ class LogSource:
 
         arrays = self._log.arrays
         if hasattr(arrays, "rows"):  # an HDF5 log's datasets: each a reader of slices
-            return {n: arrays.rows(n) for n in names}
+            return {n: self._raw(n) or arrays.rows(n) for n in names}
         return {n: (lambda a: lambda i, j: np.array(a[i:j]))(arrays[n]) for n in names}  # copies: converted in place
+
+    def _raw(self, name: str) -> FileRows | None:
+        """A reader of a dataset's rows straight from the file, if it is stored whole and plain."""
+        if name not in self._raws:
+            node = self._log.arrays.dataset(name)  # type: ignore[attr-defined]
+            self._raws[name] = None if node is None else FileRows.of(node)
+        return self._raws[name]
+
+    def float_blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
+        """:meth:`blocks` with every numeric channel as float64 (the checks' conversion, done
+        here), read ahead in a thread (:func:`read_ahead`)."""
+        return read_ahead(self._float_blocks(names, rows))
+
+    def _float_blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
+        import numpy as np
+
+        readers = self._readers(names)
+        total = max((self.layout(n)[1][0] for n in names), default=0)  # type: ignore[index]
+        for start in range(0, total, max(1, rows)):
+            stop = min(start + rows, total)
+            block = {}
+            for n, read in readers.items():
+                if isinstance(read, FileRows):  # read into its scratch buffer unless no conversion is due
+                    values = read(start, stop, scratch=read.dtype != np.float64)
+                else:
+                    values = read(start, stop)
+                convert = values.dtype.kind in "fiu" and (values.dtype != np.float64 or not values.flags.writeable)
+                block[n] = values.astype(np.float64) if convert else values
+            yield block
 
     def log(self) -> LogData:
         return self._log
 
     def close(self) -> None:
+        for raw in self._raws.values():
+            if raw is not None:
+                raw.close()
+        self._raws.clear()
         self._log.close()
 
     def __enter__(self) -> "LogSource":
@@ -138,6 +179,120 @@ class LogSource:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class FileRows:
+    """Rows ``[start, stop)`` of an HDF5 dataset stored contiguously and unfiltered, read from the
+    file with ``os.preadv`` (no HDF5 call per block, and the GIL released while reading).
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    offset : int
+        The dataset's first byte in it.
+    dtype, shape
+        As stored.
+    """
+
+    def __init__(self, path: str, offset: int, dtype: np.dtype[Any], shape: tuple[int, ...]) -> None:
+        import numpy as np
+
+        self.dtype, self.shape, self.offset = dtype, shape, offset
+        self.row = dtype.itemsize * int(np.prod(shape[1:], dtype=np.int64))
+        self._fd = os.open(path, os.O_RDONLY)
+        self._scratch = np.empty(0, dtype=dtype)
+
+    @classmethod
+    def of(cls, node: Any) -> FileRows | None:
+        """For an h5py dataset of a file on disk, stored whole (no chunks, filters or external
+        parts) and of plain numbers; else None. Its first and last rows are read both ways
+        and must agree."""
+        import numpy as np
+
+        if (node.chunks is not None or node.external or node.file.driver != "sec2" or node.dtype.kind not in "fiu"
+                or node.dtype.fields is not None or node.ndim < 1 or node.shape[0] == 0):
+            return None
+        offset = node.id.get_offset()
+        if offset is None or node.id.get_storage_size() != node.size * node.dtype.itemsize:
+            return None
+        try:
+            rows = cls(node.file.filename, offset, node.dtype, tuple(node.shape))
+        except OSError:
+            return None
+        n = node.shape[0]
+        if not (np.array_equal(rows(0, 1), node[0:1]) and np.array_equal(rows(n - 1, n), node[n - 1:n])):
+            rows.close()
+            return None
+        return rows
+
+    def __call__(self, start: int, stop: int, *, scratch: bool = False) -> np.ndarray:
+        """The rows as stored; ``scratch``: in a buffer of its own that the next call overwrites."""
+        import numpy as np
+
+        count = stop - start
+        if scratch:
+            if self._scratch.shape[0] < count:
+                self._scratch = np.empty((count,) + self.shape[1:], dtype=self.dtype)
+            out = self._scratch[:count]
+        else:
+            out = np.empty((count,) + self.shape[1:], dtype=self.dtype)
+        view, at = memoryview(out).cast("B"), self.offset + start * self.row
+        done = 0
+        while done < view.nbytes:
+            got = os.preadv(self._fd, [view[done:]], at + done)
+            if got <= 0:
+                raise OSError(f"the file ends before row {stop} of a dataset")
+            done += got
+        return out
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+
+def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
+    """The items of an iterator, made by a thread up to ``depth`` items ahead of their consumer
+    (so that reading and converting the next blocks overlaps the scoring of this one); an
+    exception raised making an item is raised where that item would have been consumed."""
+    import queue
+    import threading
+
+    ready: queue.Queue[tuple[bool, Any]] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def hand(item: tuple[bool, Any]) -> bool:
+        while not stop.is_set():
+            try:
+                ready.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def make() -> None:
+        try:
+            for item in items:
+                if not hand((True, item)):
+                    return
+            hand((False, None))
+        except BaseException as exc:  # raised in the consumer
+            hand((False, exc))
+
+    worker = threading.Thread(target=make, name="injurycli-read-ahead", daemon=True)
+    worker.start()
+    try:
+        while True:
+            more, item = ready.get()
+            if not more:
+                if item is not None:
+                    raise item
+                return
+            yield item
+    finally:
+        stop.set()
+        worker.join()
 
 
 def open_source(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -> ChunkSource:
@@ -162,4 +317,4 @@ def open_source(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None
     return LogSource(read_log(source, stdin=stdin))
 
 
-__all__ = ["ChunkSource", "Layout", "LogSource", "open_source"]
+__all__ = ["ChunkSource", "FileRows", "Layout", "LogSource", "open_source", "read_ahead"]

@@ -268,7 +268,8 @@ class _Reader:
         and its warnings (absent roles) added to ``warnings``."""
         names = read_names(self.schema, self.head)
         before, offset = -np.inf, 0
-        for block in self.source.blocks(names, self.rows):
+        blocks = getattr(self.source, "float_blocks", self.source.blocks)  # converted, read ahead: optional
+        for block in blocks(names, self.rows):
             self.check.offset = offset
             t = self._time(block, before)
             data = assemble(block_log(self.source, self.layouts, block), self.schema, chunk=(t, offset))
