@@ -9,7 +9,7 @@ arrays (:func:`injurycli.score_arrays`) alike.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -23,18 +23,46 @@ from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.core.rotation import to_wxyz
 
 
+class Deferred:
+    """A checked array computed when first read: the value of a :class:`SegmentArrays`
+    field that no measure may read (a segment's unit quaternions, when only the
+    quaternions' check needs the segment's orientation)."""
+
+    def __init__(self, compute: Callable[[], np.ndarray]) -> None:
+        self.compute = compute
+
+
+class _OnFirstRead:
+    """A dataclass field that may be set to a :class:`Deferred`, computed on first read."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return None  # the field's default
+        value = obj.__dict__[self.slot]
+        if value.__class__ is Deferred:
+            value = obj.__dict__[self.slot] = value.compute()
+        return value
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.slot] = value
+
+
 @dataclass
 class SegmentArrays:
     """A segment's checked inputs.
 
     ``acceleration`` is the proper acceleration, (N, 3) m/s², world frame;
-    ``orientation`` (N, 4) unit quaternions wxyz body -> world; ``mass`` kg;
-    ``long_axis`` (3,) unit vector in the segment frame; ``angular_velocity``
-    (N, 3) rad/s, world frame.
+    ``orientation`` (N, 4) unit quaternions wxyz body -> world (checked; normalised
+    when first read, so that a segment no measure rotates costs its check alone);
+    ``mass`` kg; ``long_axis`` (3,) unit vector in the segment frame;
+    ``angular_velocity`` (N, 3) rad/s, world frame.
     """
 
     acceleration: np.ndarray | None = None
-    orientation: np.ndarray | None = None
+    orientation: np.ndarray | None = _OnFirstRead()  # type: ignore[assignment]
     mass: float | None = None
     long_axis: np.ndarray | None = None
     angular_velocity: np.ndarray | None = None
@@ -195,7 +223,7 @@ class CharacterCheck:
         if seg.orientation is not None:
             q = self.series(seg.orientation, 4, t, f"{key}.orientation")
             norm = checks.check_quaternions(q, t, self.name(f"{key}.orientation"), offset=self.offset)
-            out.orientation = to_wxyz(q, quaternion, overwrite=self.owned, norm=norm)
+            out.orientation = Deferred(lambda: to_wxyz(q, quaternion, norm=norm))  # type: ignore[assignment]
         if seg.mass is not None:
             name = self.name(f"{key}.mass")
             out.mass = checks.check_mass(seg.mass * self.units.get("mass", 1.0), name)

@@ -183,6 +183,10 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
     """
     with np.errstate(over="ignore"):  # a length past 1e154 overflows to inf: far from 1 all the same
         norm = row_norm(q)
+    # The rows furthest from 1 are the longest and the shortest (rounding is monotonic): if
+    # they are within the tolerance, all are; else find the first row that is not.
+    if norm.size == 0 or (norm.max() - 1.0 <= tolerance and 1.0 - norm.min() <= tolerance):
+        return norm
     bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
     if bad.size:
         i = int(bad[0])

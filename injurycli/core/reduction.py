@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Callable, Literal
 if TYPE_CHECKING:  # numpy is imported with the kernels, when a reduction first runs
     import numpy as np
 
+    from injurycli.core.window import TimeGrid
+
 HicMode = Literal["standard", "fixed"]
 HIC_MODES: tuple[str, ...] = ("standard", "fixed")
 
@@ -33,10 +35,14 @@ class Options:
         The artefact guard (docs/artefacts.md): None (default) notes and warns of a peak
         held up by one or two samples; True also reports each peak window's support and
         the sampling against the channel class; False checks nothing.
+    grid : TimeGrid or None
+        The :class:`~injurycli.core.window.TimeGrid` of the time the reductions are given,
+        when one character's measures share it (its steps and uniform lags found once).
     """
 
     hic: HicMode = "standard"
     guard: bool | None = None
+    grid: TimeGrid | None = None
 
 
 @dataclass(frozen=True)
@@ -132,7 +138,8 @@ class Reduction:
 def _window_average(t: np.ndarray, v: np.ndarray, window: float, options: Options) -> Peak:
     from injurycli.core.window import window_max_checked
 
-    w = window_max_checked(t, v, window)
+    grid = options.grid if options.grid is not None and options.grid.t is t else None
+    w = window_max_checked(t, v, window, grid)
     return Peak(w.average, w.t0, w.t1, w.short)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Union
+
 import numpy as np
 
 from injurycli.core.errors import InputArrayError
@@ -23,21 +25,40 @@ def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False,
         non-zero; :func:`~injurycli.core.checks.check_quaternions`): used for ``wxyz``
         order, not computed again.
 
+    Returns
+    -------
+    (N, 4) float
+        Unit quaternions ``wxyz``; for many rows laid out component first (each
+        component's N values contiguous, as :func:`rotate` reads them), unless ``overwrite``.
+
     Examples
     --------
     >>> to_wxyz(np.array([[0.0, 0.0, 0.0, 2.0]]), "xyzw")
     array([[1., 0., 0., 0.]])
     """
-    if order == "xyzw":
-        q, overwrite, norm = q[:, [3, 0, 1, 2]], True, None  # the lengths summed in wxyz order
-    elif order != "wxyz":
+    if order not in ("wxyz", "xyzw"):
         raise InputArrayError(f"unknown quaternion order {order!r} (known: wxyz, xyzw)",
                               key="quaternion")
+    permuted = order == "xyzw"
+    if permuted:
+        norm = None  # the lengths summed in wxyz order
+        if overwrite or q.shape[0] <= SMALL_ROWS:
+            q, overwrite, permuted = q[:, [3, 0, 1, 2]], True, False
+    columns = [q[:, k] for k in ((3, 0, 1, 2) if permuted else range(4))]
     if norm is None:
-        norm = row_norm(q)
+        norm = _columns_norm(columns) if q.shape[0] > SMALL_ROWS else row_norm(q)
         if np.any(norm == 0) or not np.all(np.isfinite(norm)):
             raise InputArrayError("quaternions must be finite and non-zero", key="orientation")
-    return np.divide(q, norm[:, None], out=q if overwrite else None)
+    if overwrite or q.shape[0] <= SMALL_ROWS:
+        return np.divide(q, norm[:, None], out=q if overwrite else None)
+    out = np.empty((4, q.shape[0]))
+    for k, column in enumerate(columns):
+        np.divide(column, norm, out=out[k])
+    return out.T
+
+
+SMALL_ROWS = 1024
+"""Up to this many rows (a monitor's step), arrays are handled whole, not a component at a time."""
 
 
 def row_norm(a: np.ndarray) -> np.ndarray:
@@ -51,10 +72,15 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     """
     if a.size <= 4096 and a.shape[-1] < 8:  # few rows: one reduction (in order below 8), fewer calls
         return np.sqrt(np.add.reduce(a * a, axis=-1))
-    total = a[..., 0] * a[..., 0]
+    return _columns_norm([a[..., k] for k in range(a.shape[-1])])
+
+
+def _columns_norm(columns: list[np.ndarray]) -> np.ndarray:
+    """:func:`row_norm` of the rows whose components are ``columns`` (each (...,)), in order."""
+    total = columns[0] * columns[0]
     square = np.empty_like(total)
-    for k in range(1, a.shape[-1]):
-        total += np.multiply(a[..., k], a[..., k], out=square)
+    for c in columns[1:]:
+        total += np.multiply(c, c, out=square)
     return np.sqrt(total, out=total)
 
 
@@ -81,32 +107,47 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     >>> np.round(rotate(np.array([[s, 0, 0, s]]), np.array([1.0, 0, 0])), 12) + 0.0
     array([[0., 1., 0.]])
     """
-    # v + 2 (w (u x v) + u x (u x v)), u the vector part, in :func:`cross`'s arithmetic,
-    # a component at a time (long runs instead of rows of three).
-    n = q_wxyz.shape[0]
-    w, u = q_wxyz[:, 0], [q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]]
+    # v + 2 (w (u x v) + u x (u x v)), u the vector part, in :func:`cross`'s arithmetic, a
+    # component at a time (long runs instead of rows of three). Terms with a zero component of
+    # a constant v (a bone's axis (0, 0, 1)) are left out: x * 0 is a zero, which adds nothing
+    # to a sum but its sign, and x * 1 is x; every non-zero result is the same double.
     v = np.asarray(v, dtype=float)
-    vk = list(v) if v.ndim == 1 else [v[:, 0], v[:, 1], v[:, 2]]
-    uv = np.empty((3, n))
-    _cross_into(u, vk, uv)
-    out = np.empty((n, 3))
-    cu = np.empty((3, n))
-    _cross_into(u, uv, cu)
+    vk = [float(c) or None for c in v] if v.ndim == 1 else [v[:, 0], v[:, 1], v[:, 2]]
+    w, u = q_wxyz[:, 0], [q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]]
+    uv = _cross_terms(u, vk)
+    c = _cross_terms(u, uv)
+    out = np.empty((q_wxyz.shape[0], 3))
     for k in range(3):
-        row = np.multiply(w, uv[k], out=uv[k])
-        row += cu[k]
-        row *= 2.0
-        np.add(vk[k], row, out=out[:, k])
+        r = _times(_plus(_times(w, uv[k]), c[k]), 2.0)
+        r = _plus(vk[k], r)
+        out[:, k] = 0.0 if r is None else r
     return out
 
 
-def _cross_into(a: list, b: list, out: np.ndarray) -> None:
-    """The components of a x b (:func:`cross`'s arithmetic) into ``out`` (3, N): a, b lists of
-    three components, each (N,) or a scalar."""
-    tmp = np.empty(out.shape[1])
-    for k, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):
-        np.multiply(a[i], b[j], out=out[k])
-        out[k] -= np.multiply(a[j], b[i], out=tmp)
+Term = Union[np.ndarray, float, None]
+"""A component in :func:`rotate`: (N,) values, a constant, or None for an exact zero."""
+
+
+def _times(a: Term, b: Term) -> Term:
+    if a is None or b is None:
+        return None
+    if b.__class__ is float and b in (1.0, -1.0):
+        return a if b == 1.0 else -a
+    return a * b
+
+
+def _plus(a: Term, b: Term) -> Term:
+    return a if b is None else b if a is None else a + b
+
+
+def _minus(a: Term, b: Term) -> Term:
+    return a if b is None else -b if a is None else a - b
+
+
+def _cross_terms(a: list, b: list) -> list:
+    """The components of a x b in :func:`cross`'s arithmetic (``a1 b2 - a2 b1``, ...), each a
+    :data:`Term`."""
+    return [_minus(_times(a[i], b[j]), _times(a[j], b[i])) for i, j in ((1, 2), (2, 0), (0, 1))]
 
 
 def rotation_form(v: np.ndarray) -> np.ndarray:

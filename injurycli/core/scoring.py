@@ -24,7 +24,7 @@ from injurycli.core.inputs import AccelerationKind, Joint, QuaternionOrder, Segm
 from injurycli.core.reasons import DISABLED, Note
 from injurycli.core.reduction import HIC_MODES, HicMode, Options, Peak, Reduction
 from injurycli.core.report import MeasureResult, Report
-from injurycli.core.window import WINDOW_RTOL
+from injurycli.core.window import WINDOW_RTOL, TimeGrid
 
 
 def score_arrays(
@@ -150,7 +150,7 @@ def score_character(
     check_windows({k: v for k, v in (criteria or {}).items() if k in scored}, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
-    options = Options(hic=hic, guard=guard)
+    options = Options(hic=hic, guard=guard, grid=TimeGrid(character.time))
     declared = {m.id: m for m in extras}
     results = {c.id: score_measure(filtered.view(c, notes), catalogue.get(c.id), c,
                                    options, notes, keep_signal=keep_signals) for c in table}

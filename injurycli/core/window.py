@@ -50,7 +50,36 @@ class WindowMax:
         return self.average / iarv
 
 
-def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+class TimeGrid:
+    """What every windowed measure of one character reads of its checked time, computed once:
+    the steps and, per window length, :func:`uniform_lag`.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+        Checked sample times (:func:`check_time`), not changed while the grid is in use.
+    """
+
+    def __init__(self, t: np.ndarray) -> None:
+        self.t = t
+        self._steps: np.ndarray | None = None
+        self._lags: dict[float, int | None] = {}
+
+    @property
+    def steps(self) -> np.ndarray:
+        """``numpy.diff(t)``, (N - 1,) s."""
+        if self._steps is None:
+            self._steps = np.diff(self.t)
+        return self._steps
+
+    def lag(self, window: float) -> int | None:
+        """:func:`uniform_lag` of ``t`` and ``window``."""
+        if window not in self._lags:
+            self._lags[window] = uniform_lag(self.t, window)
+        return self._lags[window]
+
+
+def cumulative_integral(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
     """Trapezoid cumulative integral of the piecewise-linear signal.
 
     Parameters
@@ -58,6 +87,8 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     t : (N,) float, s
     v : (..., N) float
         One signal, or rows of signals sharing ``t``.
+    steps : (N - 1,) float, s, optional
+        ``numpy.diff(t)``, when already known (:attr:`TimeGrid.steps`).
 
     Returns
     -------
@@ -73,7 +104,7 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray) -> np.ndarray:
     out[..., 0] = 0.0
     area = np.add(v[..., 1:], v[..., :-1], dtype=float)
     area *= 0.5
-    area *= np.diff(t)  # the trapezoids 0.5 * (v[i+1] + v[i]) * (t[i+1] - t[i]), in place
+    area *= np.diff(t) if steps is None else steps  # the trapezoids 0.5 * (v[i+1] + v[i]) * (t[i+1] - t[i]), in place
     np.cumsum(area, axis=-1, out=out[..., 1:])
     return out
 
@@ -135,10 +166,11 @@ def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
     return window_max_checked(t, v, window)
 
 
-def window_max_checked(t: np.ndarray, v: np.ndarray, window: float) -> WindowMax:
+def window_max_checked(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | None = None) -> WindowMax:
     """:func:`window_max` of inputs already checked: ``t`` (N,) float s, finite and
-    strictly increasing, ``v`` (N,) float, ``window`` > 0 s (the scoring core's case)."""
-    average, t0, short = window_max_rows(t, v[None, :], window)
+    strictly increasing, ``v`` (N,) float, ``window`` > 0 s (the scoring core's case);
+    ``grid``, :class:`TimeGrid` of ``t``, shared by a character's measures."""
+    average, t0, short = window_max_rows(t, v[None, :], window, grid)
     return WindowMax(float(average[0]), float(t0[0]), float(t0[0] + window), short=bool(short))
 
 
@@ -165,7 +197,8 @@ def uniform_lag(t: np.ndarray, window: float) -> int | None:
     return m
 
 
-def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray, bool]:
+def window_max_rows(t: np.ndarray, v: np.ndarray, window: float,
+                    grid: TimeGrid | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
     """:func:`window_max` of B signals sharing checked sample times, in one pass.
 
     Parameters
@@ -174,6 +207,8 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.nda
         Checked sample times (:func:`check_time`).
     v : (B, N) float
     window : float, s
+    grid : TimeGrid, optional
+        Of ``t``, when several calls share it (its steps and lags computed once).
 
     Returns
     -------
@@ -189,12 +224,12 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float) -> tuple[np.nda
     sliding difference of the cumulative integral; otherwise the candidate windows
     start or end at a sample with the other edge interpolated.
     """
-    c = cumulative_integral(t, v)
+    c = cumulative_integral(t, v, None if grid is None else grid.steps)
     tol = WINDOW_RTOL * window
     if t[-1] - t[0] < window - tol:
         return c[:, -1] / window, np.full(v.shape[0], t[0]), True
     rows = np.arange(v.shape[0])
-    m = uniform_lag(t, window)
+    m = uniform_lag(t, window) if grid is None else grid.lag(window)
     if m is not None:
         sums = c[:, m:] - c[:, :-m]
         a = np.argmax(sums, axis=1)
