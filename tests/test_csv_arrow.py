@@ -178,10 +178,28 @@ def test_threads_report_the_first_error_as_numpy_does(monkeypatch, cell, message
     lines[1234] = f"{1234 * 0.1:.17g},{cell}"
     lines[2000] = "1,2,3"  # a later error: not the one reported
     text = ("time,a\n" + "\n".join(lines) + "\n").encode()
-    if message is None:
-        with pytest.raises(LogError, match="sample 2000"):  # the nan is read, the later row is the error
-            reader.read_csv_bytes(text, "x.csv")
-        return
-    with pytest.raises(LogError) as info:
-        reader.read_csv_bytes(text, "x.csv")
-    assert str(info.value).startswith(f"x.csv: {message}")
+    for read in (lambda: reader.read_csv_bytes(text, "x.csv"),
+                 lambda: list(reader.CsvSource(io.BytesIO(text), "x.csv").blocks(["a"], 100))):
+        with pytest.raises(LogError) as info:
+            read()
+        if message is None:  # the nan is read, the later row is the error
+            assert "sample 2000" in str(info.value)
+        else:
+            assert str(info.value).startswith(f"x.csv: {message}")
+
+
+@pytest.mark.parametrize("workers", [1, 2, 3])
+def test_blocks_streamed_by_threads_are_the_whole_log(monkeypatch, workers):
+    monkeypatch.setattr(reader, "ARROW_BYTES", 0)
+    monkeypatch.setattr(reader, "BLOCK", 512)
+    monkeypatch.setattr(reader, "PARALLEL_BYTES", 0)
+    monkeypatch.setattr(reader.os, "sched_getaffinity", lambda pid: set(range(workers)), raising=False)
+    rng = np.random.default_rng(4)
+    data = rng.normal(size=(2000, 4)) * 10.0 ** rng.integers(-300, 300, size=(2000, 4))
+    text = ("t,a.x,a.y,b\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in data) + "\n").encode()
+    source = reader.CsvSource(io.BytesIO(text), "x.csv")
+    for rows in (1, 333, 5000):
+        blocks = list(source.blocks(["b", "a.y"], rows))
+        assert same_bits(np.concatenate([b["b"] for b in blocks]), data[:, 3])
+        assert same_bits(np.concatenate([b["a.y"] for b in blocks]), data[:, 2])
+    assert source._arrow.on and same_bits(source.log().vectors["a"][1], data[:, 1:3])

@@ -288,8 +288,7 @@ class CsvSource:
 
     def _tables(self) -> Iterator[np.ndarray]:
         self._seen = 0
-        for k, piece in enumerate(self._pieces):
-            parsed = self._parsed(self._bytes(piece), piece.lines)
+        for k, parsed in enumerate(self._parsed_blocks(0, len(self._pieces), self._workers())):
             if parsed is None:
                 self._raise(k, before=self._seen)
             table = parsed if isinstance(parsed, np.ndarray) else np.column_stack(parsed)
@@ -310,63 +309,53 @@ class CsvSource:
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         return max(1, min(cores, len(self._pieces) // 4))
 
-    def _parse_range(self, first: int, stop: int, out: list[tuple[_Group, np.ndarray]]
+    def _parse_range(self, first: int, stop: int, out: list[tuple[_Group, np.ndarray]], workers: int = 1
                      ) -> tuple[list[int], int | None]:
         """Parse blocks ``[first, stop)`` into ``out``, each at the row its lines start on;
         each block's samples, up to the first bad block, and that block's index (or None)."""
         row = sum(p.lines for p in self._pieces[:first])
         counts: list[int] = []
-        for k in range(first, stop):
-            m = self._fill(self._bytes(self._pieces[k]), self._pieces[k].lines, row, out)
-            if m is None:
+        for k, parsed in enumerate(self._parsed_blocks(first, stop, workers), first):
+            if parsed is None:
                 return counts, k
+            m = parsed.shape[0] if isinstance(parsed, np.ndarray) else parsed[0].shape[0]
+            for group, array in out:
+                if isinstance(parsed, np.ndarray):
+                    array[row:row + m] = parsed[:, group.start:group.stop]
+                else:
+                    for j in range(group.start, group.stop):
+                        array[row:row + m, j - group.start] = parsed[j]
             counts.append(m)
             row += self._pieces[k].lines
         return counts, None
 
-    def _fill(self, block: bytes, lines: int, row: int, out: list[tuple[_Group, np.ndarray]]) -> int | None:
-        """Parse a block into ``out`` from ``row`` on; its samples, or None if it has an error."""
-        parsed = self._parsed(block, lines)
-        if parsed is None:
-            return None
-        table = isinstance(parsed, np.ndarray)
-        m = parsed.shape[0] if table else parsed[0].shape[0]
-        for group, array in out:
-            if table:
-                array[row:row + m] = parsed[:, group.start:group.stop]
-            else:
-                for j in range(group.start, group.stop):
-                    array[row:row + m, j - group.start] = parsed[j]
-        return m
-
-    def _parse_threads(self, out: list[tuple[_Group, np.ndarray]], workers: int
-                       ) -> tuple[list[int], int | None]:
-        """Parse every block into ``out`` by ``workers`` threads (pyarrow's parser lets go of
-        the GIL), the blocks read here in order, a few ahead; as :meth:`_parse_range` does."""
+    def _parsed_blocks(self, first: int, stop: int, workers: int) -> Iterator[Parsed | None]:
+        """Blocks ``[first, stop)`` parsed (:meth:`_parsed`), in order; by ``workers`` threads
+        where pyarrow parses them (it lets go of the GIL), read here in order, a few ahead."""
+        if workers == 1 or self._arrow is None:
+            for piece in self._pieces[first:stop]:
+                yield self._parsed(self._bytes(piece), piece.lines)
+            return
         from concurrent.futures import ThreadPoolExecutor
 
-        counts: list[int] = []
         ahead: deque = deque()
-        pieces, row = iter(self._pieces), 0
         with ThreadPoolExecutor(workers) as pool:
-            while True:
-                while len(ahead) < 2 * workers and (piece := next(pieces, None)) is not None:
-                    ahead.append(pool.submit(self._fill, self._bytes(piece), piece.lines, row, out))
-                    row += piece.lines
-                if not ahead:
-                    return counts, None
-                m = ahead.popleft().result()
-                if m is None:
-                    for future in ahead:
-                        future.cancel()
-                    return counts, len(counts)
-                counts.append(m)
+            try:
+                for piece in self._pieces[first:stop]:
+                    ahead.append(pool.submit(self._parsed, self._bytes(piece), piece.lines))
+                    if len(ahead) > 2 * workers:
+                        yield ahead.popleft().result()
+                while ahead:
+                    yield ahead.popleft().result()
+            finally:  # stopped early (an error, a stream left): what has not started is not needed
+                for future in ahead:
+                    future.cancel()
 
     def _parse_all(self, out: list[tuple[_Group, np.ndarray]], workers: int) -> tuple[list[int], int | None]:
         """Parse every block into ``out`` (by ``workers`` processes, this one and forked ones:
         then ``out`` is in shared memory), as :meth:`_parse_range` does all of them."""
         if workers > 1 and self._arrow is not None:
-            return self._parse_threads(out, workers)
+            return self._parse_range(0, len(self._pieces), out, workers)
         cuts = _split(self._pieces, workers)
         ranges = list(zip(cuts[1:-1], cuts[2:]))
         children = [_fork(lambda a=a, b=b: self._parse_range(a, b, out)) for a, b in ranges]
@@ -481,6 +470,8 @@ def _groups(header: list[str]) -> list[_Group]:
 
 def _count(fh: BinaryIO, start: int) -> list[_Piece]:
     """Cut the samples from byte ``start`` into blocks of whole lines, counting each one's lines."""
+    if isinstance(fh, io.BufferedReader):
+        return _count_mapped(fh, start)
     fh.seek(start)
     pieces, offset, rest = [], start, b""
     while True:
@@ -494,6 +485,21 @@ def _count(fh: BinaryIO, start: int) -> list[_Piece]:
             offset += len(block)
         if not chunk:
             return pieces
+
+
+def _count_mapped(fh: io.BufferedReader, start: int) -> list[_Piece]:
+    """:func:`_count` for a file on disk, looked at through a read-only mapping (not copied)."""
+    pieces, offset = [], start
+    with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as text:
+        size = len(text)
+        while offset < size:
+            cut = text.rfind(b"\n", offset, offset + BLOCK) + 1 if offset + BLOCK < size else size
+            if cut <= 0:  # a line longer than a block
+                cut = text.find(b"\n", offset + BLOCK) + 1 or size
+            newlines = int(np.count_nonzero(np.frombuffer(text, np.uint8, cut - offset, offset) == 10))
+            pieces.append(_Piece(offset, cut - offset, newlines + (text[cut - 1] != 10)))
+            offset = cut
+    return pieces
 
 
 def _samples(block: bytes) -> int:
@@ -532,7 +538,7 @@ def _parse(block: bytes, delimiter: str, width: int, lines: int, arrow: _ArrowPa
     ``arrow`` is given and that parser is sure of them, else by numpy's."""
     if delimiter != ",":
         block = block.replace(b",", b".")  # a decimal comma
-    if block.count(b"\r") != block.count(b"\r\n"):
+    if b"\r" in block and block.count(b"\r") != block.count(b"\r\n"):
         return None  # a lone carriage return: a line break numpy would see and this reader not
     if arrow is not None and arrow.on:
         columns = arrow.columns(block)
