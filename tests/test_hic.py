@@ -213,3 +213,59 @@ def test_the_search_finds_the_brute_force_maximum_exactly(values, kind, steps, w
     r = hic(t, a, window)
     assert r.value == ref
     assert ref == 0.0 or r.t2 - r.t1 <= window * (1 + 1e-9)
+
+
+def first_best_window(t, a, window):
+    """Every window lag by lag: the largest HIC and, of equal values, the first window
+    (smallest start, then end), with the integral summed sample by sample."""
+    n = len(t)
+    c = [0.0] * n
+    for k in range(1, n):
+        c[k] = c[k - 1] + 0.5 * (a[k] + a[k - 1]) * (t[k] - t[k - 1])
+    c = np.array(c)
+    best, where = -1.0, None
+    for lag in range(1, n):
+        length = t[lag:] - t[:-lag]
+        starts = np.flatnonzero(length <= window * (1 + 1e-9))
+        if starts.size == 0:
+            break
+        h = length[starts] * ((c[starts + lag] - c[starts]) / length[starts]) ** 2.5
+        top = h.max()
+        first = int(starts[np.flatnonzero(h == top)[0]])
+        if top > best or (top == best and (first, first + lag) < where):
+            best, where = top, (first, first + lag)
+    return best, where
+
+
+def _adversarial(kind, n, rng):
+    """Long enough for the search's wide tiles and start-by-start sweeps to come into play."""
+    if kind == "noise":
+        return rng.uniform(0.0, 100.0, n)
+    if kind == "spikes":  # a few huge spikes on a noise floor
+        a = np.abs(rng.normal(1.0, 0.3, n))
+        a[rng.integers(n, size=3)] = rng.uniform(1e4, 1e6, 3)
+        return a
+    if kind == "plateaus":  # level stretches: many windows of equal HIC
+        return np.repeat(rng.integers(0, 4, n // 20 + 1) * 25.0, 20)[:n]
+    if kind == "constant":
+        return np.full(n, 80.0)
+    a = np.abs(rng.normal(1.0, 0.3, n))  # impacts: half sines on a noise floor
+    for _ in range(3):
+        s, d = int(rng.integers(n)), int(rng.integers(5, 200))
+        a[s:s + d] += rng.uniform(20, 150) * np.sin(np.pi * np.arange(min(d, n - s)) / d)
+    return a
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(["noise", "spikes", "plateaus", "constant", "impacts"]),
+       st.sampled_from(["even", "binary", "uneven", "offset"]), st.integers(300, 1500),
+       st.sampled_from([HIC15, HIC36, 0.004]), st.integers(0, 2**32 - 1))
+def test_the_first_of_the_best_windows_on_longer_adversarial_logs(kind, steps, n, window, seed):
+    """Value and window bit for bit those of a lag-by-lag brute force, of equal values the first."""
+    rng = np.random.default_rng(seed)
+    a = _adversarial(kind, n, rng)
+    dt = {"uneven": rng.uniform(2e-5, 4e-4, n), "binary": np.full(n, 2.0 ** -13)}.get(steps, np.full(n, 1e-4))
+    t = np.cumsum(dt) + (1e3 if steps == "offset" else 0.0)  # binary steps: exact ties of equal windows
+    value, (i, j) = first_best_window(t, a, window)
+    r = hic(t, a, window)
+    assert (r.value, r.t1, r.t2) == (value, t[i], t[j])

@@ -39,6 +39,7 @@ HIC36 = 0.036
 """Longest window of HIC36, s (FMVSS 208; IARV 1000)."""
 
 _PRUNE_RTOL = 1e-9  # keep blocks whose bound is within this of the best: rounding slack
+_TINY = 1e-200  # below this a bound's powers may underflow: no pruning against a best this small
 
 
 @dataclass(frozen=True)
@@ -147,24 +148,20 @@ def _uniform_lag(t: np.ndarray, limit: float) -> int | None:
     """m when every start i's last j with t[j] - t[i] <= limit is min(i + m, N - 1), else None."""
     n = t.size
     # On near-uniform steps a guess from the mean step is usually right. Keep it where the
-    # criterion itself confirms it (t[j] - t[i] never falls as j grows); contiguous slices.
+    # criterion itself confirms it: t[j] - t[i] never falls as j grows nor rises as i grows
+    # (in floating point too), so the extremes of contiguous slices settle it for every i.
     m = int(min(limit * (n - 1) / (t[-1] - t[0]), n - 1))
-    if m >= 0 and bool(np.all(t[m:] - t[:n - m] <= limit)) and bool(np.all(t[-1] - t[n - m:] <= limit)) \
-            and bool(np.all(t[m + 1:] - t[:n - m - 1] > limit)):
-        return m
-    return None
+    if m < 0 or (m > 0 and not (np.max(t[m:] - t[:n - m]) <= limit and t[-1] - t[n - m] <= limit)):
+        return None
+    return m if m == n - 1 or np.min(t[m + 1:] - t[:n - m - 1]) > limit else None
 
 
 def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
     """For each start i, the last j with t[j] - t[i] <= limit (as the brute force computes it)."""
-    return _ends(t, limit, _uniform_lag(t, limit))
-
-
-def _ends(t: np.ndarray, limit: float, m: int | None) -> np.ndarray:
-    """:func:`_last_within`, given :func:`_uniform_lag`'s ``m``."""
-    n = t.size
+    m = _uniform_lag(t, limit)
     if m is not None:
-        return np.minimum(np.arange(m, n + m), n - 1)
+        return np.minimum(np.arange(m, t.size + m), t.size - 1)
+    n = t.size
     j = np.searchsorted(t, t + limit, side="right") - 1
     # searchsorted compares t[j] with t[i] + limit; the criterion is t[j] - t[i] <= limit.
     # The two can differ in the last bit, so settle it with the criterion itself.
@@ -220,21 +217,159 @@ def _block_maxima(v: np.ndarray, levels: int) -> list[np.ndarray]:
     return out
 
 
-def _reach(c: np.ndarray, jmax: np.ndarray, lag: int, m: int | None) -> np.ndarray:
-    """(owned,) The integral of each start i's window to ``min(i + lag, jmax[i])``: no window
-    from i of at most ``lag`` steps holds more (|a| >= 0 and c never falls, in floating point
-    too). ``m``: the uniform lag of ``jmax`` (:func:`_uniform_lag`), or None."""
-    owned = jmax.size
-    if m is None:
-        return c[np.minimum(np.arange(lag, owned + lag), jmax)] - c[:owned]
-    inside = max(0, min(owned, c.size - lag))  # starts whose window ends i + lag (lag <= m)
-    out = np.full(owned, c[-1])
-    out[:inside] = c[lag:lag + inside]
-    out -= c[:owned]
-    return out
+class _Starts:
+    """The windows a search covers: starts i < ``owned``, each with its last end within W."""
+
+    def __init__(self, t: np.ndarray, window: float, owned: int) -> None:
+        self.n, self.owned = t.size, owned
+        limit = window * (1.0 + WINDOW_RTOL)
+        self.m = _uniform_lag(t, limit)  # on uniform steps no table of ends is needed
+        self.jmax = None if self.m is not None else _last_within(t, limit)[:owned]
+        self.kmax = self.m if self.jmax is None else int(np.max(self.jmax - np.arange(owned)))
+
+    def end(self, i: np.ndarray) -> np.ndarray:
+        """The last end within W of each start ``i``."""
+        return np.minimum(i + self.m, self.n - 1) if self.jmax is None else self.jmax[i]
+
+    def first_start(self, j: int) -> int:
+        """The first start whose last end is ``j`` or later."""
+        return max(0, j - self.m) if self.jmax is None else int(np.searchsorted(self.jmax, j))
+
+    def reach(self, c: np.ndarray, lag: int) -> np.ndarray:
+        """(owned,) The integral of each start i's window to ``min(i + lag, end(i))``: no window
+        from i of at most ``lag`` steps holds more (|a| >= 0 and c never falls, in floating
+        point too)."""
+        owned = self.owned
+        if self.jmax is not None:
+            return c[np.minimum(np.arange(lag, owned + lag), self.jmax)] - c[:owned]
+        inside = max(0, min(owned, c.size - lag))  # starts whose window ends at i + lag (lag <= m)
+        out = np.empty(owned)
+        np.subtract(c[lag:lag + inside], c[:inside], out=out[:inside])
+        np.subtract(c[-1], c[inside:owned], out=out[inside:])
+        return out
 
 
-_DENSE = 4  # tiles of this side (16 windows) are evaluated window by window
+def _incumbent(s: _Starts, best: _Best, longest: np.ndarray) -> None:
+    """A good window to prune against: from the start with the largest ``longest`` integral,
+    the best end, then the best start for that end, and once more."""
+    i = int(np.argmax(longest))
+    for _ in range(2):
+        j = np.arange(i + 1, int(s.end(np.array([i]))[0]) + 1)
+        best.consider(np.full(j.size, i), j)
+        i = np.arange(s.first_start(best.j), min(best.j, s.owned))
+        best.consider(i, np.full(i.size, best.j))
+        i = best.i
+
+
+_DENSE = 4096  # tiles holding this many windows in all are evaluated window by window
+_FEW = 256  # as few tiles as this are split in 16, not 4
+_SWEEP = 32  # a lag range whose tiles this wide cover a quarter of the starts is swept
+
+
+class _Search:
+    """The tiles of windows of one search and their bounds (see the module's docstring).
+
+    A tile is the windows of starts i in [i0, i0 + ds) and lags k = j - i in [k0, k0 + dk),
+    ds and dk powers of two, i0 a multiple of ds and k0 - 1 of dk; ds = dk, or ds = 1 (the
+    tiles of one start). Lags rather than ends keep a tile's windows of nearly one length.
+    """
+
+    def __init__(self, t: np.ndarray, a: np.ndarray, c: np.ndarray, s: _Starts,
+                 longest: np.ndarray, best: _Best, levels: int) -> None:
+        self.t, self.c, self.s, self.best = t, c, s, best
+        self.step = float(np.min(np.diff(t)))
+        self.peak = float(np.max(a))  # a window's mean is at most the largest sample
+        self.longest, self.levels = longest, levels
+        self.most: list[np.ndarray] | None = None  # the reach of each aligned block of starts
+
+    def prune(self, i0: np.ndarray, k0: np.ndarray, ds: int, dk: int) -> tuple[np.ndarray, np.ndarray]:
+        """The tiles that may hold a window as good as the best so far."""
+        t, c, s = self.t, self.c, self.s
+        i1 = np.minimum(i0 + (ds - 1), s.owned - 1)
+        # A tile's windows have integrals I <= c[i1 + k1] - c[i0] and <= its starts' reach,
+        # lengths L >= t[i0 + k0] - t[i1], >= k0 shortest steps and >= I / the largest sample
+        # (their mean is no larger), and L <= t[i1 + k1] - t[i0]: HIC = I**2.5 / L**1.5.
+        last = s.end(i1)
+        top = np.minimum(i1 + (k0 + (dk - 1)), last)
+        area = np.minimum(c[top] - c[i0], self.reach(i0, ds))
+        shortest = np.maximum(np.maximum(t[np.minimum(i0 + k0, s.n - 1)] - t[i1], 0.0), k0 * self.step)
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):  # steps of 1e-300 s: inf, a true bound
+            bound = np.fmin(np.fmin(area ** 2.5 / shortest ** 1.5, area * self.peak ** 1.5),
+                            (t[top] - t[i0]) * self.peak ** 2.5)
+        keep = (bound >= self.least()) & (i0 + k0 <= last)
+        return i0[keep], k0[keep]
+
+    def least(self) -> float:
+        """The smallest bound a tile may have and still hold a window as good as the best."""
+        return self.best.value * (1.0 - _PRUNE_RTOL) if self.best.value >= _TINY else 0.0
+
+    def reach(self, i0: np.ndarray, ds: int) -> np.ndarray:
+        """The largest reach (``longest``) of the starts [i0, i0 + ds) of each tile: from a
+        table of every aligned block's once the tiles are many, else from the starts."""
+        if self.most is None and i0.size * ds * 8 < self.s.owned:
+            return self.longest[np.minimum(i0[:, None] + np.arange(ds), self.s.owned - 1)].max(axis=1)
+        if self.most is None:
+            self.most = _block_maxima(self.longest, self.levels)
+        return self.most[ds.bit_length() - 1][i0 // ds]
+
+    def sweep(self, k0: int, dk: int) -> np.ndarray:
+        """The starts whose windows of lags [k0, k0 + dk) may hold one as good as the best so
+        far, by the integral of each start's own window of k0 + dk - 1 steps."""
+        # prune()'s first two bounds for a tile of one start as thresholds on that integral,
+        # lowered a little for their own rounding.
+        least = self.least()
+        if least == 0.0:
+            return np.arange(self.s.owned)
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            least = np.float64(least)
+            enough = np.fmax((least * (k0 * self.step) ** 1.5) ** 0.4, least / self.peak ** 1.5) * (1.0 - 1e-12)
+        if np.isnan(enough):
+            return np.arange(self.s.owned)
+        return np.flatnonzero(self.s.reach(self.c, k0 + dk - 1) >= enough)
+
+    def descend(self, i0: np.ndarray, k0: np.ndarray, ds: int, dk: int) -> None:
+        """Prune the tiles and split the rest, level by level; evaluate the few left."""
+        while i0.size:
+            if 1 < ds <= _SWEEP:
+                i0, k0 = self._sweep_dense(i0, k0, ds, dk)
+            i0, k0 = self.prune(i0, k0, ds, dk)
+            if ds * dk == 1 or i0.size * ds * dk <= _DENSE:
+                break
+            split = 4 if i0.size <= _FEW and dk >= 4 else 2  # few tiles: fewer levels
+            dk //= split
+            if ds > 1:
+                ds //= split
+                di, dj = np.repeat(np.arange(split) * ds, split), np.tile(np.arange(split) * dk, split)
+            else:
+                di, dj = np.zeros(split, dtype=int), np.arange(split) * dk
+            i0, k0 = (i0[:, None] + di).ravel(), (k0[:, None] + dj).ravel()
+            live = (i0 < self.s.owned) & (k0 <= self.s.kmax)
+            i0, k0 = i0[live], k0[live]
+        self.evaluate(i0, k0, ds, dk)
+
+    def _sweep_dense(self, i0: np.ndarray, k0: np.ndarray, ds: int, dk: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lag ranges whose tiles cover a quarter of the starts or more, start by start (one
+        pass over the starts beats bounding that many tiles); the other tiles."""
+        rows = (k0 - 1) // dk
+        swept = np.flatnonzero(np.bincount(rows) * (4 * ds) >= self.s.owned)
+        for row in swept:
+            k = int(row) * dk + 1
+            starts = self.sweep(k, dk)
+            self.descend(starts, np.full(starts.size, k), 1, dk)
+        if swept.size == 0:
+            return i0, k0
+        rest = ~np.isin(rows, swept)
+        return i0[rest], k0[rest]
+
+    def evaluate(self, i0: np.ndarray, k0: np.ndarray, ds: int, dk: int) -> None:
+        """Every window of the tiles, exactly."""
+        d = np.arange(ds * dk)
+        i = (i0[:, None] + d // dk).ravel()
+        k = (k0[:, None] + d % dk).ravel()
+        ok = i < self.s.owned
+        i, k = i[ok], k[ok]
+        ok = i + k <= self.s.end(i)
+        self.best.consider(i[ok], i[ok] + k[ok])
 
 
 def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
@@ -265,61 +400,17 @@ def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
         The largest HIC (g**2.5 s) and its window's sample indices into ``t``; of equal
         values the first window (smallest i, then j); None when no two samples are within W.
     """
-    n = t.size
-    owned = n if owned is None else owned
-    limit = window * (1.0 + WINDOW_RTOL)
-    m = _uniform_lag(t, limit)
-    jmax = _ends(t, limit, m)[:owned]  # of the starts owned
-    kmax = m if m is not None else int(np.max(jmax - np.arange(owned)))
-    if kmax == 0:
+    s = _Starts(t, window, t.size if owned is None else owned)
+    if s.kmax == 0:
         return None
-    step = float(np.min(np.diff(t)))
-    best = _Best(t, c)
-    longest = _reach(c, jmax, kmax, m)
-    # Incumbent: the longest window with the largest integral (on even steps, the best of
-    # the windows of length W).
-    first = int(np.argmax(longest))
-    if longest[first] == 0.0:  # no window holds any area: all are 0, the first is the answer
-        first = int(np.argmax(jmax > np.arange(owned)))
+    longest = s.reach(c, s.kmax)
+    if np.max(longest) == 0.0:  # no window holds any area: all are 0, the first is the answer
+        first = int(np.argmax(s.end(np.arange(s.owned)) > np.arange(s.owned)))
         return 0.0, first, first + 1
-    best.consider(np.array([first]), jmax[first:first + 1])
-
-    # Tiles of windows: starts i in [i0, i0 + s), lags k = j - i in [k0, k0 + s), s a power
-    # of two and i0, k0 - 1 multiples of s, quartered each level. Lags rather than ends keep a
-    # tile's windows of nearly one length.
-    levels = max(1, int(np.ceil(np.log2(max(2, kmax)))) - 1)
-    side = 1 << (levels - 1)
-    most = _block_maxima(longest, levels)  # the reach of each aligned block of starts
-    peak = float(np.max(a)) ** 2.5  # a window's mean is at most the largest sample
-    count = -(-kmax // side)
-    i0 = np.repeat(np.arange(0, owned, side), count)
-    k0 = np.tile(np.arange(count) * side + 1, i0.size // count)
-    level = levels - 1
-    while i0.size and side > _DENSE:
-        i1 = np.minimum(i0 + (side - 1), owned - 1)
-        k1 = k0 + (side - 1)
-        # A tile's windows have integrals <= c[i1 + k1] - c[i0] and <= its starts' reach,
-        # lengths >= t[i0 + k0] - t[i1] and >= k0 shortest steps, and lengths
-        # <= t[i1 + k1] - t[i0] with means <= the largest sample.
-        top = np.minimum(i1 + k1, jmax[i1])
-        area = np.minimum(c[top] - c[i0], most[level][i0 >> level])
-        shortest = np.maximum(np.maximum(t[np.minimum(i0 + k0, n - 1)] - t[i1], 0.0), k0 * step)
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):  # steps of 1e-300 s: inf, a true bound
-            bound = np.fmin(area ** 2.5 / shortest ** 1.5, (t[top] - t[i0]) * peak)
-        keep = (bound >= best.value * (1.0 - _PRUNE_RTOL)) & (i0 + k0 <= jmax[i1])
-        i0, k0 = i0[keep], k0[keep]
-        side >>= 1
-        level -= 1
-        i0 = np.concatenate([i0, i0, i0 + side, i0 + side])
-        k0 = np.concatenate([k0, k0 + side, k0, k0 + side])
-        live = i0 < owned
-        i0, k0 = i0[live], k0[live]
-    # The tiles left, window by window.
-    d = np.arange(side * side)
-    i = (i0[:, None] + d // side).ravel()
-    k = (k0[:, None] + d % side).ravel()
-    ok = i < owned
-    i, k = i[ok], k[ok]
-    ok = i + k <= jmax[i]
-    best.consider(i[ok], i[ok] + k[ok])
+    best = _Best(t, c)
+    _incumbent(s, best, longest)
+    levels = int(np.ceil(np.log2(max(2, s.kmax)))) + 1  # tiles from one as wide as kmax
+    search = _Search(t, a, c, s, longest, best, levels)
+    i0 = np.arange(0, s.owned, 1 << (levels - 1))
+    search.descend(i0, np.ones_like(i0), 1 << (levels - 1), 1 << (levels - 1))
     return best.value, best.i, best.j
