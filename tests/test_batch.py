@@ -43,7 +43,8 @@ def test_each_rollout_equals_score_arrays(hic, n):
 def test_own_times_per_rollout_and_chunks(monkeypatch):
     import injurycli.core.batch as batch
 
-    monkeypatch.setattr(batch, "CHUNK_SAMPLES", 150)  # 150 // 60 = 2 rollouts per chunk
+    monkeypatch.setattr(batch, "CHUNK_SAMPLES", 150)  # 150 // 60 = 2 rollouts per chunk,
+    monkeypatch.setattr(batch, "GROUP_SAMPLES", 250)  # in groups of 4 (and one of 1) reduced together
     rng = np.random.default_rng(3)
     n = 60
     log = random_log(rng, n, (5,))

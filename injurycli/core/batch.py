@@ -1,10 +1,18 @@
 """Score B rollouts of one character at once: the same reports as B calls of score_arrays.
 
 Controller optimisation and reinforcement learning score many rollouts of equal
-length. :func:`score_batch` computes each measure's signal for all of them in
-one vectorised pass and its window maxima row by row in one call
-(:func:`injurycli.core.window.window_max_rows`); only the standard HIC, whose
+length. :func:`score_batch` checks the rollouts and computes each measure's
+signal a few rollouts at a time (:data:`CHUNK_SAMPLES`), with the scorer's own
+checks and signals, and takes the window maxima of a group of them
+(:data:`GROUP_SAMPLES`) in one call per measure
+(:func:`injurycli.core.window.window_max_rows`), so that what depends only on
+the shared times is worked out once per group; only the standard HIC, whose
 exact search prunes per signal, runs per rollout.
+
+What it can save is bounded: all the rest of a rollout's cost is arithmetic on
+its own samples, done once per sample here as in
+:func:`~injurycli.core.scoring.score_arrays` (``bench/bench_loop.py`` prints
+both, and the part of a call that batching can remove).
 """
 
 from __future__ import annotations
@@ -28,8 +36,14 @@ from injurycli.core.scoring import (build_report, character_arrays, check_option
                                     require_all_available, score_arrays, short_log_warning)
 from injurycli.core.window import check_time, window_max_rows
 
-CHUNK_SAMPLES = 1 << 18
-"""Rollouts are scored in chunks of about this many samples, to bound memory."""
+CHUNK_SAMPLES = 1 << 15
+"""Rollouts are checked and their signals computed in chunks of about this many samples:
+arrays that stay in the processor's cache (a bigger chunk costs more per sample)."""
+
+GROUP_SAMPLES = 1 << 18
+"""Rollouts are reduced in groups of about this many samples (their signals kept meanwhile,
+8 bytes a sample per measure): the work on the shared time axis (where the windows' edges
+fall, the uniform-step test) is done once per group and measure, not once per rollout."""
 
 _SERIES = ("acceleration", "orientation", "force_on_parent", "force_on_child", "axis_world")
 
@@ -92,17 +106,22 @@ def score_batch(
         return [_one(b, t[b] if t.ndim == 2 else t, segments, joints or {}, options, require_all)
                 for b in range(batch)]
     t = check_time(t)
-    size = max(1, CHUNK_SAMPLES // max(1, t.size))
+    group = max(1, GROUP_SAMPLES // max(1, t.size))
+    chunk = min(group, max(1, CHUNK_SAMPLES // max(1, t.size)))
     reports: list[Report] = []
-    for lo in range(0, batch, size):
-        rows = range(lo, min(batch, lo + size))
-        try:
-            character = _rows_character(t, rows, segments, joints or {}, acceleration, gravity, quaternion)
-        except InjuryError:  # find the rollout and say what score_arrays would say about it
-            for b in rows:
-                _one(b, t, segments, joints or {}, options, require_all)
-            raise
-        reports += _score_rows(character, len(rows), table, hic, aggregate)
+    for lo in range(0, batch, group):
+        rows = range(lo, min(batch, lo + group))
+        signals: dict[str, np.ndarray] = {}
+        for at in range(rows.start, rows.stop, chunk):
+            part = range(at, min(rows.stop, at + chunk))
+            try:
+                character = _rows_character(t, part, segments, joints or {}, acceleration, gravity, quaternion)
+            except InjuryError:  # find the rollout and say what score_arrays would say about it
+                for b in part:
+                    _one(b, t, segments, joints or {}, options, require_all)
+                raise
+            _signals(character, part, rows, table, signals)
+        reports += _score_rows(character, signals, len(rows), table, hic, aggregate)
     if require_all:
         for b, r in enumerate(reports):
             _prefixed(b, require_all_available, r)
@@ -161,8 +180,24 @@ def _rows_character(t: np.ndarray, rows: range, segments: Mapping[str, Any], joi
     return character
 
 
-def _score_rows(character: Character, rows: int, table: Iterable[Criterion], hic: str,
-                aggregate: str) -> list[Report]:
+def _signals(character: Character, part: range, rows: range, table: Iterable[Criterion],
+             out: dict[str, np.ndarray]) -> None:
+    """Each available measure's signal of the rollouts ``part`` (a chunk of the group ``rows``),
+    written into its (len(rows), N) row of ``out`` (made at the group's first chunk)."""
+    n = character.time.size
+    for c in table:
+        measure = catalogue.get(c.id)
+        if c.enabled and measure.needs.missing(character) is None:
+            if c.id not in out:
+                out[c.id] = np.empty((len(rows), n))
+            out[c.id][part.start - rows.start:part.stop - rows.start] = \
+                measure.signal(character).reshape(len(part), n)
+
+
+def _score_rows(character: Character, signals: Mapping[str, np.ndarray], rows: int,
+                table: Iterable[Criterion], hic: str, aggregate: str) -> list[Report]:
+    """The reports of a group of rollouts from their signals (``character``: one of its chunks,
+    for what the rollouts share: which roles and channels, which joints are one-sided)."""
     t = character.time
     table = tuple(table)
     results: list[dict[str, MeasureResult]] = [{} for _ in range(rows)]
@@ -175,7 +210,7 @@ def _score_rows(character: Character, rows: int, table: Iterable[Criterion], hic
                 results[b][c.id] = empty_result(c, measure.reduction)
                 results[b][c.id].why = why
             continue
-        v = measure.signal(character).reshape(rows, t.size)
+        v = signals[c.id]
         peaks, spans, short = _reduce_rows(measure, c, t, v, Options(hic=hic))  # type: ignore[arg-type]
         notes = one_sided_notes(character, measure)
         for b in range(rows):
