@@ -7,14 +7,16 @@ the same run, and printed as best and median:
 1. ``Monitor.update``, one character, all seventeen measures, one step per call
    (3.3 kHz), against re-scoring the last 0.1 s with ``score_arrays`` every step
    (what a game could do without it); and a batch of B = 1024 characters in one
-   call against 1024 single-character updates (the loop it replaces).
+   call against 1024 single-character updates (the loop it replaces). Each step's
+   mappings of arrays (what an engine hands over) are made before the clock runs.
 2. ``MujocoRecorder.step`` (logging every sample) against a plain ``mj_step`` on
    the bundled CMU humanoid (0.3 ms steps, a fall); and with a monitor attached
    (keeping no samples) against the recorder's cost plus a monitor's update.
 3. ``score_batch`` of rollouts x 4 s at 3.3 kHz against one ``score_arrays``
-   call per rollout (results checked equal); and the floor of that ratio: one
+   call per rollout (results checked equal); and the ceiling of that ratio: one
    rollout's call against one call on twice its samples (the per-call cost
-   beyond the samples is all that batching the same arithmetic can save).
+   beyond the samples is all that batching the same arithmetic can save), and
+   a call on a 200-sample log (the part of a call that does not grow with it).
 """
 
 from __future__ import annotations
@@ -73,11 +75,12 @@ def monitor_feed(batch: int | None, steps: int, seed: int = 0) -> tuple[Monitor,
     segs, joints = constants()
     m = Monitor(segs, joints, batch=batch)
     index = {"i": 0}
+    given = [({r: {k: v[i] for k, v in ch.items()} for r, ch in log["segments"].items()},
+              {r: {k: v[i] for k, v in ch.items()} for r, ch in log["joints"].items()}) for i in range(steps)]
 
     def feed() -> None:
         i = index["i"]
-        m.update(i / RATE, {r: {k: v[i] for k, v in ch.items()} for r, ch in log["segments"].items()},
-                 {r: {k: v[i] for k, v in ch.items()} for r, ch in log["joints"].items()})
+        m.update(i / RATE, *given[i])
         index["i"] = i + 1
 
     return m, feed
@@ -183,7 +186,7 @@ def bench_batch(repeat: int, rollouts: int) -> None:
                 {r: {**joints[r], **{k: v[b].reshape(-1, v.shape[-1]) for k, v in ch.items()}}
                  for r, ch in log["joints"].items()})
 
-    pairs, floors = [], []
+    pairs, floors, tiny = [], [], []
     twice = np.arange(2 * n) / RATE
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -199,12 +202,25 @@ def bench_batch(repeat: int, rollouts: int) -> None:
         one = min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2))
         two = min(per_call(lambda: score_arrays(*rollout(slice(0, 2), twice)), 3) for _ in range(2))
         floors.append((one, two))
+        tiny.append(min(per_call(lambda: score_arrays(*_head(rollout(0, t), 200)), 5) for _ in range(2)))
     report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz", "s", 1.0, pairs,
            f"{rollouts} score_arrays calls", target=">= 10x")
     most = [one / max(two - one, 1e-12) for one, two in floors]
     print(f"score_arrays, one rollout: best {min(f[0] for f in floors) * 1e3:.1f} ms; two rollouts' samples in "
           f"one call: best {min(f[1] for f in floors) * 1e3:.1f} ms; the most any batching of the same "
           f"arithmetic can gain, one / (two - one): best {max(most):.2f}x, median {statistics.median(most):.2f}x")
+    share = [a / f[0] for a, f in zip(tiny, floors)]
+    print(f"score_arrays on its first 200 samples: best {min(tiny) * 1e3:.1f} ms, {min(share):.0%} to "
+          f"{max(share):.0%} of a rollout's call; the rest is arithmetic on each sample that batching does "
+          f"once per sample too: at most 1 / (1 - share) = {1 / (1 - max(share)):.2f}x from the per-call part")
+
+
+def _head(call: tuple[np.ndarray, dict, dict], k: int) -> tuple[np.ndarray, dict, dict]:
+    """A score_arrays call's arguments cut to their first ``k`` samples."""
+    time, segments, joints = call
+    cut = lambda group: {r: {c: (v[:k] if isinstance(v, np.ndarray) and v.ndim == 2 else v)  # noqa: E731
+                             for c, v in ch.items()} for r, ch in group.items()}
+    return time[:k], cut(segments), cut(joints)
 
 
 def main() -> None:

@@ -744,8 +744,15 @@ class Monitor:
         for (k, h), bound in zip(self._hics, hics):
             lo = int(h.first.min())
             top = r.v[lo % cap:lo % cap + j - lo + 1, k].max(axis=0)
+            base = r.c[h.first % cap, k, h.rows]
             with np.errstate(all="ignore"):
-                ceiling[k] = r.c[h.first % cap, k, h.rows] + bound / top ** 1.5
+                # A HIC window is at most largest ** 1.5 * (c - base): the values may grow by
+                # room ** (2/3) and the integral by room, room the square root of how far below
+                # its bound the samples so far are (at least 1: never below what was seen).
+                spent = top ** 1.5 * (r.c_last[k] - base)
+                room = np.where(spent > 0, np.sqrt(np.maximum(bound / spent, 1.0)), 1.0)
+                top = np.where(bound == np.inf, np.inf, top * room ** (2.0 / 3.0))
+                ceiling[k] = np.where(bound == np.inf, np.inf, base + bound / top ** 1.5)
             largest[k] = top
         return ceiling, largest
 
