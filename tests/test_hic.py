@@ -166,7 +166,7 @@ def test_hic_scales_as_k_to_the_2_5_and_ignores_a_time_shift(values, k, shift):
 @pytest.mark.parametrize("steps", ["uniform", "uneven", "offset"])
 @pytest.mark.parametrize("limit", [0.015 * (1 + 1e-9), 0.0149999, 1e-5, 1.0])
 def test_last_sample_within_the_window_is_that_of_a_plain_loop(steps, limit):
-    from injurycli.core.hic import _last_within
+    from injurycli.core.hic import _last_within, _uniform_lag
 
     rng = np.random.default_rng(4)
     n = 400
@@ -174,6 +174,12 @@ def test_last_sample_within_the_window_is_that_of_a_plain_loop(steps, limit):
          "offset": np.arange(n) * 1e-4 + 0.3}[steps]
     expected = [max(j for j in range(i, n) if j == i or t[j] - t[i] <= limit) for i in range(n)]
     assert _last_within(t, limit).tolist() == expected
+    # The uniform lag, when the smallest and largest step settle it, is the loop's too.
+    m = _uniform_lag(t, limit, (float(np.min(np.diff(t))), float(np.max(np.diff(t)))))
+    if steps != "uneven":
+        assert m is not None
+    if m is not None:
+        assert [min(i + m, n - 1) for i in range(n)] == expected
 
 
 def _signal(draw_kind, values, rng):

@@ -39,6 +39,7 @@ HIC36 = 0.036
 """Longest window of HIC36, s (FMVSS 208; IARV 1000)."""
 
 _PRUNE_RTOL = 1e-9  # keep blocks whose bound is within this of the best: rounding slack
+_STEPS_RTOL = 1e-12  # far more than the few roundings between a sum of steps and a difference of times
 _TINY = 1e-200  # below this a bound's powers may underflow: no pruning against a best this small
 
 
@@ -100,7 +101,7 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
     a = np.asarray(accel_g, dtype=float)
     if a.shape != t.shape:
         raise InputArrayError(f"expected shape {t.shape}, found {a.shape}", key="acceleration")
-    if np.any(a < 0) or not np.all(np.isfinite(a)):
+    if not (np.min(a) >= 0 and np.max(a) < np.inf):  # NaN fails both
         raise InputArrayError("resultant acceleration must be finite and >= 0", key="acceleration")
     if not window > 0:
         raise InputArrayError(f"window must be > 0, found {window}", key="window")
@@ -144,9 +145,16 @@ def hic_mean(value: float, duration: float) -> float:
     return float((value / duration) ** (1 / 2.5))
 
 
-def _uniform_lag(t: np.ndarray, limit: float) -> int | None:
-    """m when every start i's last j with t[j] - t[i] <= limit is min(i + m, N - 1), else None."""
+def _uniform_lag(t: np.ndarray, limit: float, steps: tuple[float, float] | None = None) -> int | None:
+    """m when every start i's last j with t[j] - t[i] <= limit is min(i + m, N - 1), else None;
+    ``steps``: the smallest and largest of ``np.diff(t)``, when known."""
     n = t.size
+    if steps is not None:
+        # t[i + k] - t[i] is the sum of k steps: within a few roundings of k times the
+        # smallest and the largest. Where those settle it no slice of t is needed.
+        m = int(min(limit / (steps[1] * (1.0 + _STEPS_RTOL)), n - 1))
+        if m * steps[1] * (1.0 + _STEPS_RTOL) <= limit and (m == n - 1 or (m + 1) * steps[0] * (1.0 - _STEPS_RTOL) > limit):
+            return m
     # On near-uniform steps a guess from the mean step is usually right. Keep it where the
     # criterion itself confirms it: t[j] - t[i] never falls as j grows nor rises as i grows
     # (in floating point too), so the extremes of contiguous slices settle it for every i.
@@ -223,7 +231,9 @@ class _Starts:
     def __init__(self, t: np.ndarray, window: float, owned: int) -> None:
         self.n, self.owned = t.size, owned
         limit = window * (1.0 + WINDOW_RTOL)
-        self.m = _uniform_lag(t, limit)  # on uniform steps no table of ends is needed
+        steps = np.diff(t)
+        self.step = float(np.min(steps))
+        self.m = _uniform_lag(t, limit, (self.step, float(np.max(steps))))  # then no table of ends
         self.jmax = None if self.m is not None else _last_within(t, limit)[:owned]
         self.kmax = self.m if self.jmax is None else int(np.max(self.jmax - np.arange(owned)))
 
@@ -249,10 +259,9 @@ class _Starts:
         return out
 
 
-def _incumbent(s: _Starts, best: _Best, longest: np.ndarray) -> None:
-    """A good window to prune against: from the start with the largest ``longest`` integral,
-    the best end, then the best start for that end, and once more."""
-    i = int(np.argmax(longest))
+def _incumbent(s: _Starts, best: _Best, i: int) -> None:
+    """A good window to prune against: from start ``i`` (that of the longest window with the
+    largest integral) the best end, then the best start for that end, and once more."""
     for _ in range(2):
         j = np.arange(i + 1, int(s.end(np.array([i]))[0]) + 1)
         best.consider(np.full(j.size, i), j)
@@ -263,7 +272,7 @@ def _incumbent(s: _Starts, best: _Best, longest: np.ndarray) -> None:
 
 _DENSE = 4096  # tiles holding this many windows in all are evaluated window by window
 _FEW = 256  # as few tiles as this are split in 16, not 4
-_SWEEP = 32  # a lag range whose tiles this wide cover a quarter of the starts is swept
+_SWEEP = 16  # a lag range whose tiles this wide cover a quarter of the starts is swept
 
 
 class _Search:
@@ -277,7 +286,7 @@ class _Search:
     def __init__(self, t: np.ndarray, a: np.ndarray, c: np.ndarray, s: _Starts,
                  longest: np.ndarray, best: _Best, levels: int) -> None:
         self.t, self.c, self.s, self.best = t, c, s, best
-        self.step = float(np.min(np.diff(t)))
+        self.step = s.step
         self.peak = float(np.max(a))  # a window's mean is at most the largest sample
         self.longest, self.levels = longest, levels
         self.most: list[np.ndarray] | None = None  # the reach of each aligned block of starts
@@ -303,9 +312,11 @@ class _Search:
         """The smallest bound a tile may have and still hold a window as good as the best."""
         return self.best.value * (1.0 - _PRUNE_RTOL) if self.best.value >= _TINY else 0.0
 
-    def reach(self, i0: np.ndarray, ds: int) -> np.ndarray:
+    def reach(self, i0: np.ndarray, ds: int) -> np.ndarray | float:
         """The largest reach (``longest``) of the starts [i0, i0 + ds) of each tile: from a
         table of every aligned block's once the tiles are many, else from the starts."""
+        if ds >= self.s.kmax:  # the first tiles: bounding them by their own integral is enough
+            return np.inf
         if self.most is None and i0.size * ds * 8 < self.s.owned:
             return self.longest[np.minimum(i0[:, None] + np.arange(ds), self.s.owned - 1)].max(axis=1)
         if self.most is None:
@@ -404,11 +415,12 @@ def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
     if s.kmax == 0:
         return None
     longest = s.reach(c, s.kmax)
-    if np.max(longest) == 0.0:  # no window holds any area: all are 0, the first is the answer
+    first = int(np.argmax(longest))
+    if longest[first] == 0.0:  # no window holds any area: all are 0, the first is the answer
         first = int(np.argmax(s.end(np.arange(s.owned)) > np.arange(s.owned)))
         return 0.0, first, first + 1
     best = _Best(t, c)
-    _incumbent(s, best, longest)
+    _incumbent(s, best, first)
     levels = int(np.ceil(np.log2(max(2, s.kmax)))) + 1  # tiles from one as wide as kmax
     search = _Search(t, a, c, s, longest, best, levels)
     i0 = np.arange(0, s.owned, 1 << (levels - 1))
