@@ -67,19 +67,24 @@ def _in_kn(mass: np.ndarray | float, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def axial_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """m |a . u| in kN: mass kg (broadcast against (...)), accelerations and axes (..., 3)."""
-    along = row_dot(a, u)
-    return _in_kn(mass, np.abs(along, out=along))
+def axial_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray,
+             along: np.ndarray | None = None) -> np.ndarray:
+    """m |a . u| in kN: mass kg (broadcast against (...)), accelerations and axes (..., 3)
+    (``along``: ``row_dot(a, u)`` if known, left as it is)."""
+    if along is None:
+        along = row_dot(a, u)
+        return _in_kn(mass, np.abs(along, out=along))
+    return _in_kn(mass, np.abs(along))
 
 
-def planar_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """m |a - (a . u) u| in kN, as :func:`axial_of`."""
-    along = row_dot(a, u)
-    across = np.empty(np.broadcast_shapes(a.shape, u.shape)[:-1] + (3,))
+def planar_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray,
+              along: np.ndarray | None = None) -> np.ndarray:
+    """m |a - (a . u) u| in kN, as :func:`axial_of` (``along``: ``row_dot(a, u)`` if known)."""
+    along = row_dot(a, u) if along is None else along
+    across = np.empty((3,) + along.shape)
     for k in range(3):  # a - (a . u) u, a component at a time
-        np.subtract(a[..., k], np.multiply(along, u[..., k], out=across[..., k]), out=across[..., k])
-    return _in_kn(mass, row_norm(across))
+        np.subtract(a[..., k], np.multiply(along, u[..., k], out=across[k]), out=across[k])
+    return _in_kn(mass, row_norm(np.moveaxis(across, 0, -1)))
 
 
 def neck_of(on_parent: np.ndarray, on_child: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -122,12 +127,19 @@ def resultant_g(role: str) -> Signal:
     return _family(signal, "resultant_g", role)
 
 
-def neck_axis(ch: Character) -> np.ndarray:
-    """The neck joint's Y axis in world coordinates, (N, 3) unit vectors."""
+def neck_axis(ch: Character, out: np.ndarray | None = None) -> np.ndarray:
+    """The neck joint's Y axis in world coordinates, (N, 3) unit vectors (rotated into
+    ``out`` if given, see :func:`~injurycli.core.rotation.rotate`)."""
     joint = ch.joints["neck"]
     if joint.axis_world is not None:
         return joint.axis_world
-    return rotate(ch.segments[axis_frame_segment("neck", joint.axis_frame)].orientation, joint.axis)
+    return rotate(ch.segments[axis_frame_segment("neck", joint.axis_frame)].orientation, joint.axis, out)
+
+
+def _columns(n: int) -> np.ndarray:
+    """An (n, 3) array laid out component first, for :func:`~injurycli.core.rotation.rotate`
+    to write each component contiguous."""
+    return np.empty((3, n)).T
 
 
 def _neck_projections(ch: Character) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +149,8 @@ def _neck_projections(ch: Character) -> tuple[np.ndarray, np.ndarray]:
 
 def _project_neck(ch: Character) -> tuple[np.ndarray, np.ndarray]:
     joint = ch.joints["neck"]
-    return neck_of(joint.force_on_parent, joint.force_on_child, neck_axis(ch))
+    return neck_of(joint.force_on_parent, joint.force_on_child,
+                   neck_axis(ch, _columns(joint.force_on_child.shape[0])))
 
 
 def neck_compression(ch: Character) -> np.ndarray:
@@ -169,12 +182,18 @@ def joint_load(role: str) -> Signal:
     return _family(signal, "joint_load", role)
 
 
-def _bone(ch: Character, role: str) -> tuple[float, np.ndarray, np.ndarray]:
-    """(mass kg, proper acceleration (N, 3), long axis in world (N, 3))."""
+def _bone(ch: Character, role: str) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """(mass kg, proper acceleration (N, 3), long axis in world (N, 3), their dot products (N,)),
+    shared by the bone's two measures."""
     seg = ch.segments[role]
     # a_local . u = a . (R u): project in the world frame, which needs no inverse rotation.
-    u = _once(ch, ("bone_axis", role), lambda: rotate(seg.orientation, seg.long_axis))
-    return seg.mass, seg.acceleration, u  # type: ignore[return-value]
+    u, along = _once(ch, ("bone_axis", role), lambda: _bone_axis(seg))
+    return seg.mass, seg.acceleration, u, along  # type: ignore[return-value]
+
+
+def _bone_axis(seg: Any) -> tuple[np.ndarray, np.ndarray]:
+    u = rotate(seg.orientation, seg.long_axis, _columns(seg.acceleration.shape[0]))
+    return u, row_dot(seg.acceleration, u)
 
 
 def axial_force(role: str) -> Signal:

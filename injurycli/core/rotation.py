@@ -84,7 +84,7 @@ def _columns_norm(columns: list[np.ndarray]) -> np.ndarray:
     return np.sqrt(total, out=total)
 
 
-def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+def rotate(q_wxyz: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Rotate vectors from the body frame to the world frame.
 
     Parameters
@@ -93,11 +93,14 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
         Unit quaternions body -> world, ``wxyz``.
     v : (3,) or (N, 3) float
         Vectors in the body frame.
+    out : (N, 3) float, optional
+        Where to write the result, in any layout (``numpy.empty((3, N)).T`` for each
+        component's values contiguous); default a new C-ordered array.
 
     Returns
     -------
     (N, 3) float
-        The vectors in the world frame.
+        The vectors in the world frame (``out`` if given).
 
     Examples
     --------
@@ -116,7 +119,7 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     w, u = q_wxyz[:, 0], [q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]]
     uv = _cross_terms(u, vk)
     c = _cross_terms(u, uv)
-    out = np.empty((q_wxyz.shape[0], 3))
+    out = np.empty((q_wxyz.shape[0], 3)) if out is None else out
     for k in range(3):
         r = _times(_plus(_times(w, uv[k]), c[k]), 2.0)
         r = _plus(vk[k], r)
