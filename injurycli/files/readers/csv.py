@@ -488,8 +488,9 @@ def _count(fh: BinaryIO, start: int) -> list[_Piece]:
 
 
 def _count_mapped(fh: io.BufferedReader, start: int) -> list[_Piece]:
-    """:func:`_count` for a file on disk, looked at through a read-only mapping (not copied)."""
-    pieces, offset = [], start
+    """:func:`_count` for a file on disk, looked at through a read-only mapping (not copied),
+    each block's pages let go once counted (so that they do not add up in resident memory)."""
+    pieces, offset, done = [], start, 0
     with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as text:
         size = len(text)
         while offset < size:
@@ -499,6 +500,10 @@ def _count_mapped(fh: io.BufferedReader, start: int) -> list[_Piece]:
             newlines = int(np.count_nonzero(np.frombuffer(text, np.uint8, cut - offset, offset) == 10))
             pieces.append(_Piece(offset, cut - offset, newlines + (text[cut - 1] != 10)))
             offset = cut
+            counted = offset // mmap.PAGESIZE * mmap.PAGESIZE
+            if counted > done and hasattr(mmap, "MADV_DONTNEED"):
+                text.madvise(mmap.MADV_DONTNEED, done, counted - done)
+                done = counted
     return pieces
 
 
