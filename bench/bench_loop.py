@@ -13,10 +13,11 @@ the same run, and printed as best and median:
    the bundled CMU humanoid (0.3 ms steps, a fall); and with a monitor attached
    (keeping no samples) against the recorder's cost plus a monitor's update.
 3. ``score_batch`` of rollouts x 4 s at 3.3 kHz against one ``score_arrays``
-   call per rollout (results checked equal); and the ceiling of that ratio: one
-   rollout's call against one call on twice its samples (the per-call cost
-   beyond the samples is all that batching the same arithmetic can save), and
-   a call on a 200-sample log (the part of a call that does not grow with it).
+   call per rollout (results checked equal); and where a batch's time goes, per
+   rollout (checks, signals, window maxima and HIC, guard, reports), against one
+   ``score_arrays`` call and a call on a 200-sample log (the part of a call that
+   does not grow with the log): the checks and signals, the scorer's own
+   arithmetic on each sample, bound what any batching of it can gain.
 """
 
 from __future__ import annotations
@@ -186,8 +187,7 @@ def bench_batch(repeat: int, rollouts: int) -> None:
                 {r: {**joints[r], **{k: v[b].reshape(-1, v.shape[-1]) for k, v in ch.items()}}
                  for r, ch in log["joints"].items()})
 
-    pairs, floors, tiny = [], [], []
-    twice = np.arange(2 * n) / RATE
+    pairs, ones, tiny, phases = [], [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         reports = score_batch(t, segments, jnts)
@@ -197,22 +197,50 @@ def bench_batch(repeat: int, rollouts: int) -> None:
         loop = time.perf_counter() - t0
         assert all(a.to_dict() == b.to_dict() for a, b in zip(reports, singles))
         pairs.append((batched, loop))
-        # The floor: a call's cost beyond its samples' (twice the samples, one call), the most
-        # that scoring the rollouts in fewer calls, with the same arithmetic, can save.
-        one = min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2))
-        two = min(per_call(lambda: score_arrays(*rollout(slice(0, 2), twice)), 3) for _ in range(2))
-        floors.append((one, two))
+        ones.append(min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2)))
         tiny.append(min(per_call(lambda: score_arrays(*_head(rollout(0, t), 200)), 5) for _ in range(2)))
+        phases.append(batch_phases(t, segments, jnts, rollouts))
     report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz", "s", 1.0, pairs,
            f"{rollouts} score_arrays calls", target=">= 10x")
-    most = [one / max(two - one, 1e-12) for one, two in floors]
-    print(f"score_arrays, one rollout: best {min(f[0] for f in floors) * 1e3:.1f} ms; two rollouts' samples in "
-          f"one call: best {min(f[1] for f in floors) * 1e3:.1f} ms; the most any batching of the same "
-          f"arithmetic can gain, one / (two - one): best {max(most):.2f}x, median {statistics.median(most):.2f}x")
-    share = [a / f[0] for a, f in zip(tiny, floors)]
-    print(f"score_arrays on its first 200 samples: best {min(tiny) * 1e3:.1f} ms, {min(share):.0%} to "
-          f"{max(share):.0%} of a rollout's call; the rest is arithmetic on each sample that batching does "
-          f"once per sample too: at most 1 / (1 - share) = {1 / (1 - max(share)):.2f}x from the per-call part")
+    best = min(phases, key=lambda p: sum(p.values()))
+    one = min(ones)
+    parts = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in best.items())
+    floor = best["checks"] + best["signals"]
+    print(f"score_batch per rollout (best run): {sum(best.values()) * 1e3:.1f} ms: {parts} ms; one score_arrays "
+          f"call: best {one * 1e3:.1f} ms, of which {min(tiny) * 1e3:.1f} ms does not grow with the log (a call on "
+          f"200 samples). The checks and signals are the scorer's own, once per sample in both: with them alone "
+          f"a batch is at most {one / floor:.2f}x faster; >= 10x needs <= {one * 1e2:.1f} ms per rollout in all")
+
+
+def batch_phases(t: np.ndarray, segments: dict, joints: dict, rollouts: int) -> dict[str, float]:
+    """Seconds per rollout that score_batch spends in each of its phases (one run)."""
+    import injurycli.core.batch as batch
+
+    spent = {"checks": 0.0, "signals": 0.0, "window maxima and HIC": 0.0, "guard": 0.0}
+    names = {"_rows_character": "checks", "_signals": "signals", "_reduce_rows": "window maxima and HIC",
+             "guard_result": "guard"}
+    saved = {name: getattr(batch, name) for name in names}
+
+    def timed(fn: Callable[..., object], phase: str) -> Callable[..., object]:
+        def run(*args: object, **kw: object) -> object:
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kw)
+            finally:
+                spent[phase] += time.perf_counter() - t0
+        return run
+
+    for name, phase in names.items():
+        setattr(batch, name, timed(saved[name], phase))
+    try:
+        t0 = time.perf_counter()
+        batch.score_batch(t, segments, joints)
+        total = time.perf_counter() - t0
+    finally:
+        for name, fn in saved.items():
+            setattr(batch, name, fn)
+    spent["reports and the rest"] = total - sum(spent.values())
+    return {k: v / rollouts for k, v in spent.items()}
 
 
 def _head(call: tuple[np.ndarray, dict, dict], k: int) -> tuple[np.ndarray, dict, dict]:
