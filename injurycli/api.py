@@ -283,6 +283,8 @@ def _load_and_score(path: Source, *, schema: Schema | Source | None, aggregate: 
                                          keep_signals=keep_signals)
             except InjuryError as exc:
                 raise exc.with_file(name)
+            if keep_signals:  # a trace keeps the root attributes, read (lazily) only while the file is open
+                log = replace(log, attrs={"": dict(log.attrs.get("", {}))}, closer=None)
         else:
             log = head
             warnings += _fit_warnings(path, head, chosen, schema)

@@ -290,3 +290,31 @@ def test_an_hdf5_dataset_reads_as_stored_in_every_numeric_dtype(tmp_path, dtype)
             ours, theirs = log.arrays[name], fh[name][()]
             assert ours.dtype == np.asarray(theirs).dtype and ours.shape == np.shape(theirs)
             assert np.array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("dtype", ["<f8", ">f4", "<i2", ">u8", "<u1"])
+def test_hdf5_attributes_read_as_h5py_reads_them(tmp_path, dtype):
+    """Each attribute, read when looked up (numbers straight from the file), is the value h5py's
+    own ``attrs[key]`` gives, as a Python value: scalars, vectors, matrices, text; on the root, a
+    dataset, a group behind hard links and one behind a soft link alike."""
+    rng = np.random.default_rng(5)
+    values = {"scalar": np.asarray(rng.normal(0, 50)).astype(dtype)[()],
+              "vector": rng.normal(0, 50, 3).astype(dtype), "matrix": rng.normal(0, 50, (2, 3)).astype(dtype),
+              "text": "mujoco", "texts": np.array([b"a", b"bc"]), "flag": np.bool_(True)}
+    path = tmp_path / "attrs.h5"
+    with h5py.File(path, "w") as fh:
+        for where in (fh, fh.create_group("bodies/head"), fh.create_dataset("time", data=np.arange(4.0))):
+            for key, value in values.items():
+                where.attrs[key] = value
+        fh["soft"] = h5py.SoftLink("/bodies/head")
+    with read_log(path) as log, h5py.File(path, "r") as fh:
+        for where in ("", "bodies/head", "soft", "time"):
+            stored = fh[where or "/"].attrs
+            assert sorted(log.attrs[where]) == sorted(stored)
+            for key in values:
+                ours, theirs = log.attr(where, key), stored[key]
+                expected = theirs.tolist() if hasattr(theirs, "tolist") else theirs
+                expected = [v.decode() if isinstance(v, bytes) else v for v in expected] \
+                    if isinstance(expected, list) and key == "texts" else expected
+                assert ours == expected and type(ours) is type(expected), (where, key, ours, expected)
+        assert log.attr("bodies/head", "missing") is None and log.attr("nowhere", "scalar") is None

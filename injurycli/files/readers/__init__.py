@@ -58,9 +58,11 @@ class LogData:
         axis 0 is time. An HDF5 log reads a dataset only when it is looked up
         (so only the channels a schema maps are ever read), while the file is open:
         use the log as a context manager, or :meth:`close` it.
-    attrs : mapping of str -> dict
+    attrs : mapping of str -> mapping
         Attributes by group or dataset path; ``""`` is the root (``schema``,
-        ``engine``, ...). In CSV they come from leading ``# path: value`` lines.
+        ``engine``, ...). In CSV they come from leading ``# path: value`` lines. An
+        HDF5 log reads each attribute when it is looked up, as its datasets, while the
+        file is open.
     vectors : mapping of str -> (tuple of str, ndarray)
         CSV: a vector channel whose columns ``<path>.x``, ``<path>.y``, ... the reader
         stores side by side as one (N, k) array: path -> (the suffixes in column order,

@@ -83,6 +83,8 @@ class Datasets(Mapping[str, np.ndarray]):
         self._names: list[str] | None = None
         self._nodes: dict[tuple[str, ...], Any] = {}
         self._datasets: dict[str, Any] = {}
+        self._hard: dict[bytes, bool] = {}
+        self._opened: dict[str, Any] = {}
 
     def dataset(self, path: str) -> Any:
         """The h5py dataset at ``path`` (for reading a slice of it, ``ds[i:j]``), or None if there is none.
@@ -97,7 +99,9 @@ class Datasets(Mapping[str, np.ndarray]):
         if known is not self:
             return known
         h5py = _h5py()
-        node = self._node(tuple(path.strip("/").split("/")), path)
+        node = self._by_hard_links(h5py, path)
+        if node is self:  # not a path of hard links only: followed link by link
+            node = self._node(tuple(path.strip("/").split("/")), path)
         if not isinstance(node, h5py.Dataset):
             node = None
         elif node.is_virtual:
@@ -107,6 +111,36 @@ class Datasets(Mapping[str, np.ndarray]):
                            file=self._name, key=path)
         self._datasets[path] = node
         return node
+
+    def _by_hard_links(self, h5py: Any, path: str) -> Any:
+        """The group or dataset at ``path`` opened in one low-level call when every link on the
+        way is a hard link (the common case, and several times cheaper than link by link); None
+        for anything else there. ``self`` when the path is not such a path (a soft or external
+        link on the way, a name missing, an odd name): :meth:`_node` then judges it."""
+        known = self._opened.get(path, self)
+        if known is not self:
+            return known
+        self._opened[path] = node = self._open_hard(h5py, path)
+        return node
+
+    def _open_hard(self, h5py: Any, path: str) -> Any:
+        parts = path.strip("/").split("/")
+        if not all(parts):
+            return self
+        try:
+            names = [part.encode("utf-8") for part in parts]
+            links = self._fh.id.links
+            for end in range(1, len(names) + 1):
+                prefix = b"/".join(names[:end])
+                hard = self._hard.get(prefix)
+                if hard is None:
+                    hard = self._hard[prefix] = links.get_info(prefix).type == h5py.h5l.TYPE_HARD
+                if not hard:
+                    return self
+            oid = h5py.h5o.open(self._fh.id, prefix)
+        except (OSError, RuntimeError, ValueError, KeyError, UnicodeError):
+            return self
+        return _wrap(h5py, oid)
 
     def _node(self, parts: tuple[str, ...], path: str) -> Any:
         """The object at ``parts``, followed link by link, or None; each prefix is looked up once
@@ -208,6 +242,11 @@ def _hard_link(h5py: Any, parent: Any, part: str) -> Any:
         oid = h5py.h5o.open(parent.id, name)
     except (OSError, RuntimeError, ValueError, KeyError, UnicodeError):
         return None
+    return _wrap(h5py, oid)
+
+
+def _wrap(h5py: Any, oid: Any) -> Any:
+    """An opened object as h5py's group or dataset; None for anything else (a named datatype)."""
     if isinstance(oid, h5py.h5g.GroupID):
         return h5py.Group(oid)
     return h5py.Dataset(oid) if isinstance(oid, h5py.h5d.DatasetID) else None
@@ -229,9 +268,9 @@ class Attributes(Mapping[str, dict[str, Any]]):
 
     def __init__(self, datasets: Datasets) -> None:
         self._datasets = datasets
-        self._cache: dict[str, dict[str, Any]] = {}
+        self._cache: dict[str, Mapping[str, Any]] = {}
 
-    def __getitem__(self, path: str) -> dict[str, Any]:
+    def __getitem__(self, path: str) -> Mapping[str, Any]:
         if path not in self._cache:
             try:
                 self._cache[path] = self._read(path)
@@ -239,17 +278,20 @@ class Attributes(Mapping[str, dict[str, Any]]):
                 raise hdf5_error(exc, self._datasets._name, path or "/") from None
         return self._cache[path]
 
-    def _read(self, path: str) -> dict[str, Any]:
-        fh = self._datasets._fh
+    def _read(self, path: str) -> Mapping[str, Any]:
+        datasets = self._datasets
+        fh = datasets._fh
         if path == "":
-            return _attrs(fh.attrs)
-        node = self._datasets.dataset(path)  # a dataset, or None: then maybe a group
+            return AttributeValues(fh.attrs, datasets._name, path)
+        node = datasets.dataset(path)  # a dataset, or None: then maybe a group
         if node is None:
+            node = datasets._by_hard_links(_h5py(), path)
+        if node is None or node is datasets:
             try:
                 node = fh.get(path)
             except (OSError, RuntimeError, ValueError, KeyError):
                 node = None
-        return {} if node is None else _attrs(node.attrs)
+        return {} if node is None else AttributeValues(node.attrs, datasets._name, path)
 
     def __iter__(self) -> Iterator[str]:
         return iter(["", *self._datasets._listing()])
@@ -281,25 +323,58 @@ def _read_whole(node: Any) -> np.ndarray:
     (h5py's low-level read, which ``node[()]`` ends in after its checks); anything else
     (strings, compounds, empty or scalar) through ``node[()]``."""
     h5py = _h5py()
-    if node.dtype.kind in "fiu" and node.ndim >= 1 and node.size > 0:
-        out = np.empty(node.shape, dtype=node.dtype)
-        node.id.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
+    oid = node.id
+    dtype, shape = oid.dtype, oid.shape
+    if dtype.kind in "fiu" and len(shape) >= 1 and 0 not in shape:
+        out = np.empty(shape, dtype=dtype)
+        oid.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
         return out
     return np.asarray(node[()])
 
 
-def _attrs(attrs: Any) -> dict[str, Any]:
-    if not len(attrs):  # most datasets have none: no iterator
-        return {}
-    out: dict[str, Any] = {}
-    for key in attrs:
-        size = attrs.get_id(key).get_storage_size()
-        if size > MAX_ATTRIBUTE:
-            out[key] = TooLarge(size)
-            continue
-        value = _attr_value(attrs[key])
-        out[key] = TooLarge(len(value)) if isinstance(value, str) and len(value) > MAX_ATTRIBUTE else value
-    return out
+class AttributeValues(Mapping[str, Any]):
+    """The attributes of one group or dataset: their names listed when it is first looked at,
+    each value read when looked up (a log's root holds a recorder's settings beside the
+    schema, which alone scoring needs). An error reading one names the file and the path."""
+
+    def __init__(self, attrs: Any, file: str, path: str) -> None:
+        self._attrs, self._file, self._path = attrs, file, path
+        self._names = list(attrs) if len(attrs) else []  # most datasets have none: no iterator
+        self._values: dict[str, Any] = {}
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self._values:
+            if key not in self._names:
+                raise KeyError(key)
+            try:
+                self._values[key] = _attribute(self._attrs, key)
+            except (OSError, RuntimeError, ValueError, KeyError, TypeError) as exc:
+                raise hdf5_error(exc, self._file, self._path or "/") from None
+        return self._values[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
+def _attribute(attrs: Any, key: str) -> Any:
+    """One attribute's value as a Python value (numbers, str, lists), or :class:`TooLarge`."""
+    aid = attrs.get_id(key)
+    size = aid.get_storage_size()
+    if size > MAX_ATTRIBUTE:
+        return TooLarge(size)
+    dtype, shape = aid.dtype, aid.shape
+    if dtype.kind in "fiu" and dtype.subdtype is None and shape is not None:
+        stored = np.zeros(shape, dtype=dtype)  # as h5py's attrs[key] reads a number, without its checks
+        aid.read(stored)
+        return _attr_value(stored[()] if stored.ndim == 0 else stored)
+    value = _attr_value(attrs[key])
+    return TooLarge(len(value)) if isinstance(value, str) and len(value) > MAX_ATTRIBUTE else value
 
 
 def _attr_value(value: Any) -> Any:
