@@ -176,7 +176,8 @@ def _many(n: int) -> list[str]:
 def test_ctrl_c_exits_130_after_printing_what_was_done(tmp_path):
     first = write_h5(tmp_path / "first.h5", small_log())  # no schema: their warnings say they are scored
     second = write_h5(tmp_path / "second.h5", small_log())
-    proc = subprocess.Popen([*PROG, "-f", "json", str(first), str(second), *_many(399)],
+    total = 4001  # far more than can be scored before the signal comes, however loaded the machine
+    proc = subprocess.Popen([*PROG, "-f", "json", str(first), str(second), *_many(total - 2)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = "-"
     while line and str(second) not in line:  # the first log's record is in once the second warns
@@ -191,7 +192,7 @@ def test_ctrl_c_exits_130_after_printing_what_was_done(tmp_path):
     records = json.loads(out)  # the records so far, as a whole JSON array
     done = len(records)
     assert done >= 1 and records[0]["file"] == str(first)
-    assert lines[-1] == f"injury-score: 401 logs: {done} scored, 0 failed, {401 - done} not attempted (interrupted)"
+    assert lines[-1] == f"injury-score: {total} logs: {done} scored, 0 failed, {total - done} not attempted (interrupted)"
 
 
 def test_json_for_several_logs_is_an_array_even_when_empty():
