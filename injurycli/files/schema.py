@@ -29,14 +29,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-import yaml
-
 from injurycli.core import catalogue
 from injurycli.core.criteria import apply_overrides, every_criterion
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.core.units import UNITS, parse_quantity
-from injurycli.files.yamlio import MAX_TEXT, load_yaml
+from injurycli.files.yamlio import MAX_TEXT, is_yaml_error, load_yaml
 
 Channel = str | tuple[str, ...]
 """A log channel: one path (an (N, k) dataset, or CSV columns ``<path>.x`` ...),
@@ -441,7 +439,9 @@ def _parsed(text: str, default_name: str | None, *, shipped: bool, measures: int
     """
     try:
         data = load_yaml(text)
-    except yaml.YAMLError as exc:
+    except Exception as exc:  # noqa: BLE001 - only yaml's errors are the schema's; the rest re-raised
+        if not is_yaml_error(exc):
+            raise
         mark = getattr(exc, "problem_mark", None)
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise _Invalid([f"invalid YAML: {problem}"], *((mark.line, mark.column) if mark else ())) from None

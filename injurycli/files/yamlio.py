@@ -6,15 +6,20 @@ nests (:data:`MAX_DEPTH`) and how many nodes its aliases expand to
 (:data:`MAX_NODES`; an "alias bomb" of nested anchors otherwise takes minutes and
 gigabytes once validated). Going past a bound is a :class:`yaml.YAMLError`, like any
 other invalid YAML.
+
+Text in the plain subset that schemas are written in (:mod:`injurycli.files.plainyaml`)
+is read without PyYAML, which is then not even imported (a tenth of a one-log run's
+start-up), with the same result; anything else goes to PyYAML.
 """
 
 from __future__ import annotations
 
 import re
+import sys
+from functools import lru_cache
 from typing import Any
 
-import yaml
-from yaml.composer import ComposerError
+from injurycli.files.plainyaml import NOT_PLAIN, load_plain
 
 MAX_TEXT = 1 << 20
 """Characters of YAML text read at most (1 MiB): a schema file, a log's schema attribute."""
@@ -24,48 +29,72 @@ MAX_NODES = 100_000
 """Nodes of a document once its aliases are expanded; the bundled schemas have under 700."""
 
 
-class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader, reading floats as YAML 1.2 does.
+@lru_cache(maxsize=1)
+def _loaders() -> dict[str, type]:
+    """PyYAML's safe loader reading floats as YAML 1.2 does (``_Loader``: YAML 1.1, PyYAML's
+    default, takes ``1e-3`` and ``7e0`` for strings, as its floats need a dot; schema and log
+    authors write them as numbers), and that loader refusing documents nested deeper than
+    :data:`MAX_DEPTH` (``_BoundedLoader``: PyYAML composes recursively and would hit Python's
+    recursion limit). Made, and yaml imported, when first needed."""
+    import yaml
+    from yaml.composer import ComposerError
 
-    YAML 1.1 (PyYAML's default) takes ``1e-3`` and ``7e0`` for strings, as its
-    floats need a dot; schema and log authors write them as numbers.
-    """
+    class _Loader(yaml.SafeLoader):
+        pass
+
+    _Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)$
+                       |^[-+]?(?:[0-9][0-9_]*)?\.[0-9_]+$|^[-+]?[0-9][0-9_]*\.$
+                       |^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$""", re.X),
+        list("-+0123456789."))
+
+    class _BoundedLoader(_Loader):
+        def __init__(self, stream: str) -> None:
+            super().__init__(stream)
+            self._depth = 0
+
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            self._depth += 1
+            try:
+                if self._depth > MAX_DEPTH:
+                    raise ComposerError(None, None, f"nested deeper than {MAX_DEPTH} levels",
+                                        self.peek_event().start_mark)
+                return super().compose_node(parent, index)
+            finally:
+                self._depth -= 1
+
+    return {"_Loader": _Loader, "_BoundedLoader": _BoundedLoader}
 
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)$
-                   |^[-+]?(?:[0-9][0-9_]*)?\.[0-9_]+$|^[-+]?[0-9][0-9_]*\.$
-                   |^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$""", re.X),
-    list("-+0123456789."))
+def __getattr__(name: str) -> Any:
+    if name in ("_Loader", "_BoundedLoader"):
+        return _loaders()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-class _BoundedLoader(_Loader):
-    """:class:`_Loader` refusing documents nested deeper than :data:`MAX_DEPTH`
-    (PyYAML composes recursively and would hit Python's recursion limit)."""
+def _composer_error(problem: str, mark: Any = None) -> Exception:
+    from yaml.composer import ComposerError
 
-    def __init__(self, stream: str) -> None:
-        super().__init__(stream)
-        self._depth = 0
-
-    def compose_node(self, parent: Any, index: Any) -> Any:
-        self._depth += 1
-        try:
-            if self._depth > MAX_DEPTH:
-                raise ComposerError(None, None, f"nested deeper than {MAX_DEPTH} levels",
-                                    self.peek_event().start_mark)
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
+    return ComposerError(None, None, problem, mark)
 
 
-def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
+def is_yaml_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is a :class:`yaml.YAMLError` (without importing yaml: if it is not
+    imported, nothing raised one)."""
+    yaml = sys.modules.get("yaml")
+    return yaml is not None and isinstance(exc, yaml.YAMLError)
+
+
+def _expanded_size(node: Any, sizes: dict[int, int]) -> int:
     """How many nodes ``node`` stands for once every alias is expanded (memoised per node)."""
     known = sizes.get(id(node))
     if known is not None:
         if known < 0:
-            raise ComposerError(None, None, "an alias refers to a node that contains it", node.start_mark)
+            raise _composer_error("an alias refers to a node that contains it", node.start_mark)
         return known
+    import yaml
+
     sizes[id(node)] = -1  # being counted: met again below it, it contains itself
     total = 1
     if isinstance(node, yaml.SequenceNode):
@@ -74,7 +103,7 @@ def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
         total += sum(_expanded_size(k, sizes) + _expanded_size(v, sizes) for k, v in node.value)
     sizes[id(node)] = total
     if total > MAX_NODES:
-        raise ComposerError(None, None, f"aliases expand to more than {MAX_NODES} nodes", node.start_mark)
+        raise _composer_error(f"aliases expand to more than {MAX_NODES} nodes", node.start_mark)
     return total
 
 
@@ -90,7 +119,7 @@ def _flow_depth_within(text: str) -> None:
     for bracket in _BRACKETS.findall(text):
         depth = depth + 1 if bracket in "[{" else max(depth - 1, 0)
         if depth > MAX_DEPTH:
-            raise ComposerError(None, None, f"nested deeper than {MAX_DEPTH} levels")
+            raise _composer_error(f"nested deeper than {MAX_DEPTH} levels")
 
 
 def load_yaml(text: str) -> Any:
@@ -102,7 +131,7 @@ def load_yaml(text: str) -> Any:
     {'window': 0.001, 'mass': 7.0, 'name': '1e'}
     >>> try:
     ...     load_yaml("[" * 100 + "]" * 100)
-    ... except yaml.YAMLError as exc:
+    ... except Exception as exc:
     ...     print(exc.problem)
     nested deeper than 64 levels
 
@@ -112,9 +141,12 @@ def load_yaml(text: str) -> Any:
         Invalid YAML, or YAML past one of the bounds (length, depth, alias expansion).
     """
     if len(text) > MAX_TEXT:
-        raise ComposerError(None, None, f"{len(text)} characters, more than the {MAX_TEXT} allowed")
+        raise _composer_error(f"{len(text)} characters, more than the {MAX_TEXT} allowed")
     _flow_depth_within(text)
-    loader = _BoundedLoader(text)
+    plain = load_plain(text)
+    if plain is not NOT_PLAIN:
+        return plain
+    loader = _loaders()["_BoundedLoader"](text)
     try:
         node = loader.get_single_node()
         if node is None:
