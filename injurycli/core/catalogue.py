@@ -33,10 +33,8 @@ may override any of them).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from functools import lru_cache
-from importlib import resources
 from typing import TYPE_CHECKING, Callable, Iterable
 
 from injurycli.core.errors import CriteriaError
@@ -360,10 +358,11 @@ def bundled_criteria() -> dict[str, Defaults]:
 
     Read on first use, once.
     """
-    text = resources.files("injurycli").joinpath("data/criteria.toml").read_text("utf-8")
+    from injurycli.core.packaged import data_toml
+
     known = {f.name for f in fields(Defaults)}
     out: dict[str, Defaults] = {}
-    for row in tomllib.loads(text)["measure"]:
+    for row in data_toml("criteria.toml")["measure"]:
         row = dict(row)
         mid = row.pop("id")
         unknown = set(row) - known

@@ -7,9 +7,7 @@ bound are rejected before anything is computed, naming the first bad sample. Pur
 
 from __future__ import annotations
 
-import tomllib
 from functools import lru_cache
-from importlib import resources
 
 import numpy as np
 
@@ -29,8 +27,9 @@ def bounds() -> dict[str, float]:
     >>> bounds()["acceleration"], bounds()["force"]
     (10000000.0, 1000000000.0)
     """
-    text = resources.files("injurycli").joinpath("data/criteria.toml").read_text("utf-8")
-    return {k: float(v) for k, v in tomllib.loads(text)["plausibility"].items()}
+    from injurycli.core.packaged import data_toml
+
+    return {k: float(v) for k, v in data_toml("criteria.toml")["plausibility"].items()}
 
 
 def check_plausible(values: np.ndarray, quantity: str, *, time: np.ndarray | None = None,

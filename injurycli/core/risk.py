@@ -9,9 +9,7 @@ and bands or sliding-scale ends. Nothing here changes a measure or an aggregate.
 from __future__ import annotations
 
 import math
-import tomllib
 from functools import lru_cache
-from importlib import resources
 from typing import Any
 
 from injurycli.core import catalogue
@@ -24,8 +22,9 @@ BANDS = ("good", "acceptable", "marginal", "poor")
 @lru_cache(maxsize=1)
 def risk_data() -> dict[str, list[dict[str, Any]]]:
     """The curves and rating items of ``injurycli/data/risk.toml``."""
-    text = resources.files("injurycli").joinpath("data/risk.toml").read_text("utf-8")
-    data = tomllib.loads(text)
+    from injurycli.core.packaged import data_toml
+
+    data = data_toml("risk.toml")
     return {"curve": data["curve"], "rating": data["rating"]}
 
 

@@ -22,7 +22,6 @@ and ``long_axis`` of the body's group (``channels.body``, by default
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -108,6 +107,8 @@ def _closest_name(channel: str, names: list[str]) -> str:
     >>> _closest_name("bodies/torso/acceleration", ["bodies/chest/acceleration"])
     ''
     """
+    import difflib  # for messages only
+
     parts = channel.split("/")
     best, score = "", 0.0
     for name in names:

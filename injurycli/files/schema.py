@@ -17,15 +17,12 @@ unless it carries one of the same quantity (``"4000 N"``).
 
 from __future__ import annotations
 
-import difflib
-import json
 import math
 import os
 import stat
 import string
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -33,6 +30,7 @@ from injurycli.core import catalogue
 from injurycli.core.criteria import apply_overrides, every_criterion
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
+from injurycli.core.packaged import PACKAGE
 from injurycli.core.units import UNITS, parse_quantity
 from injurycli.files.yamlio import MAX_TEXT, is_yaml_error, load_yaml
 
@@ -207,11 +205,13 @@ def json_schema() -> dict[str, Any]:
 
 @lru_cache(maxsize=1)
 def _json_schema_data() -> str:
-    return resources.files("injurycli").joinpath("data/character.schema.json").read_text("utf-8")
+    return (PACKAGE / "data" / "character.schema.json").read_text("utf-8")
 
 
 @lru_cache(maxsize=4)
 def _json_schema(version: int) -> dict[str, Any]:
+    import json
+
     data = json.loads(_json_schema_data())
     criteria = data["properties"]["criteria"]
     criteria["properties"].update({mid: criteria["additionalProperties"] for mid in catalogue.every_id()})
@@ -220,9 +220,9 @@ def _json_schema(version: int) -> dict[str, Any]:
 
 
 def _schemas_dir() -> Path:
-    packaged = resources.files("injurycli") / "schemas"
+    packaged = PACKAGE / "schemas"
     if packaged.is_dir():
-        return Path(str(packaged))
+        return packaged
     return Path(__file__).resolve().parents[2] / "schemas"  # editable install / source tree
 
 
@@ -256,6 +256,8 @@ def did_you_mean(word: str, candidates: Iterable[str]) -> str:
     lowered = {c.lower(): c for c in candidates}
     if str(word).lower() in lowered:
         return f" (did you mean '{lowered[str(word).lower()]}'?)"
+    import difflib  # for messages only
+
     match = difflib.get_close_matches(str(word).lower(), list(lowered), n=1, cutoff=0.6)
     return f" (did you mean '{lowered[match[0]]}'?)" if match else ""
 

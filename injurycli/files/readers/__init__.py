@@ -16,7 +16,6 @@ name. The schema decides which arrays are which and converts them to SI.
 
 from __future__ import annotations
 
-import gzip
 import io
 import os
 import sys
@@ -231,6 +230,8 @@ def read_bytes(data: bytes, name: str, *, suffix: str = "") -> LogData:
         raise LogError("empty file", file=name)
     if data[:2] == GZIP_SIGNATURE:
         try:
+            import gzip
+
             data = gzip.decompress(data)
         except (EOFError, OSError, zlib.error) as exc:
             raise LogError(f"truncated or corrupt gzip file ({exc})", file=name) from None
