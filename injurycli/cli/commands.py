@@ -465,8 +465,9 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
         extra = [m.id for m in catalogue.of_sets(options.extra)]
     out = render.RENDERERS[fmt](check=options.check, color=color, several=several, extra=extra)
     _echo(out.header(), out)
+    attempts = _attempts(logs, options, client)
     try:
-        for source, (record, code) in zip(logs, _attempts(logs, options, client)):
+        for source, (record, code) in zip(logs, attempts):
             if code == EXIT_OK and not options.check:
                 code, over = _judge(record, thresholds, display_name(source))
                 above_count += over
@@ -480,6 +481,8 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     except KeyboardInterrupt:
         interrupted = True
         status = EXIT_INTERRUPTED
+    finally:
+        attempts.close()  # worker processes stopped now, not when the generator is collected
     _echo(out.footer(), out)
     if interrupted:
         say("interrupted")
