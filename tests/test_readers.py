@@ -147,6 +147,19 @@ def test_reading_csv_does_not_import_h5py_and_the_library_does_not_import_click(
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+def test_scoring_an_hdf5_log_imports_only_its_reader_and_no_yaml(logs):
+    code = (
+        "import sys\n"
+        "from injurycli.api import score_file\n"
+        f"r = score_file({str(logs['small'])!r}, schema='canonical')\n"
+        "assert r.measures['D_C'].available\n"
+        "found = [m for m in ('injurycli.files.readers.csv', 'injurycli.files.readers.isomme', 'yaml',\n"
+        "                     'jsonschema', 'importlib.resources') if m in sys.modules]\n"
+        "assert not found, found\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 

@@ -140,13 +140,16 @@ class Reader:
 @cache
 def readers() -> tuple[Reader, ...]:
     """The :class:`Reader` of every entry of :data:`READERS`, in order (imported once)."""
+    return tuple(_reader(target) for target in READERS)
+
+
+@cache
+def _reader(target: str) -> Reader:
+    """The :class:`Reader` an entry of :data:`READERS` names (its module imported once)."""
     from importlib import import_module
 
-    out = []
-    for target in READERS:
-        module, _, attr = target.partition(":")
-        out.append(getattr(import_module(module), attr))
-    return tuple(out)
+    module, _, attr = target.partition(":")
+    return getattr(import_module(module), attr)  # type: ignore[no-any-return]
 
 
 def display_name(source: str | os.PathLike[str]) -> str:
@@ -245,8 +248,10 @@ def read_bytes(data: bytes, name: str, *, suffix: str = "") -> LogData:
 
 
 def _sniff(fh: BinaryIO, size: int) -> Reader | None:
-    """The first reader with a ``sniff`` that recognises the content, else None."""
-    for reader in readers():
+    """The first reader with a ``sniff`` that recognises the content, else None; the modules of
+    the readers after it are not imported (an HDF5 log needs neither the CSV nor the ISO-MME reader)."""
+    for target in READERS:
+        reader = _reader(target)
         if reader.sniff is not None:
             fh.seek(0)
             if reader.sniff(fh, size):
