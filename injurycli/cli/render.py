@@ -10,9 +10,8 @@ Each ``--format`` is a :class:`Renderer` (header, record, footer, listing) in
 
 from __future__ import annotations
 
-import csv
 import io
-import json
+from functools import cache
 from typing import Any, Iterable, Mapping, Sequence
 
 from injurycli.core.aggregate import AGGREGATES
@@ -69,6 +68,8 @@ def to_json(records: Sequence[Record], *, several: bool) -> str:
       "error": "empty file"
     }
     """
+    import json
+
     payload: Any = list(records) if several else records[0]
     return json.dumps(payload, indent=2, allow_nan=False)  # strict JSON: NaN never gets this far
 
@@ -81,7 +82,15 @@ def to_ndjson_line(record: Record) -> str:
     >>> to_ndjson_line({"file": "a.h5", "error": "empty file"})
     '{"file": "a.h5", "error": "empty file"}'
     """
-    return json.dumps(record, separators=(", ", ": "), allow_nan=False)
+    return _line_encoder().encode(record)
+
+
+@cache
+def _line_encoder() -> Any:
+    """The encoder of :func:`to_ndjson_line`, made once (strict: NaN never gets this far)."""
+    import json
+
+    return json.JSONEncoder(separators=(", ", ": "), allow_nan=False)
 
 
 def csv_header(check: bool = False, extra: Sequence[str] = ()) -> list[str]:
@@ -141,6 +150,8 @@ def to_csv_lines(rows: Iterable[Sequence[str]]) -> str:
     >>> to_csv_lines([["file", "value"], ["a, b.h5", "0.5"]])
     'file,value\\n"a, b.h5",0.5'
     """
+    import csv
+
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerows(rows)
