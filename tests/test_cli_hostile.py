@@ -173,12 +173,19 @@ def _many(n: int) -> list[str]:
     return [str(SAMPLE)] * n
 
 
+def _ctrl_c_default() -> None:
+    """In the child: Ctrl-C as at a terminal, also when the suite runs as a background job
+    (whose children a shell starts with SIGINT ignored, which Python then keeps)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_exits_130_after_printing_what_was_done(tmp_path):
     first = write_h5(tmp_path / "first.h5", small_log())  # no schema: their warnings say they are scored
     second = write_h5(tmp_path / "second.h5", small_log())
     total = 4001  # far more than can be scored before the signal comes, however loaded the machine
     proc = subprocess.Popen([*PROG, "-f", "json", str(first), str(second), *_many(total - 2)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_ctrl_c_default)
     line = "-"
     while line and str(second) not in line:  # the first log's record is in once the second warns
         line = proc.stderr.readline()
