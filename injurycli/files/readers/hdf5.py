@@ -291,7 +291,9 @@ class Attributes(Mapping[str, dict[str, Any]]):
                 node = fh.get(path)
             except (OSError, RuntimeError, ValueError, KeyError):
                 node = None
-        return {} if node is None else AttributeValues(node.attrs, datasets._name, path)
+        if node is None or not _h5py().h5o.get_info(node.id).num_attrs:
+            return {}  # most datasets have no attributes: no attribute manager for them
+        return AttributeValues(node.attrs, datasets._name, path)
 
     def __iter__(self) -> Iterator[str]:
         return iter(["", *self._datasets._listing()])
