@@ -105,7 +105,7 @@ def test_blocks_read_straight_from_the_file_or_through_hdf5(tmp_path: Path, layo
 def test_read_ahead_hands_on_items_in_order_and_errors_where_they_fall() -> None:
     import threading
 
-    from injurycli.files.chunks import read_ahead
+    from injurycli.core.stream import read_ahead
 
     def made(n: int, fail_at: int | None = None):  # noqa: ANN202
         for k in range(n):

@@ -16,13 +16,16 @@ keeps only the samples a window still needs:
 What needs the whole log first comes from the time channel, read before the rest:
 its length, first and last samples, steps (:class:`TimeScan`) and whether each window is a
 whole number of uniform steps (:class:`LagScan`, :func:`~injurycli.core.window.uniform_lag`).
-Ties are settled as the whole-log kernels settle them (the first window). Pure numpy.
+Ties are settled as the whole-log kernels settle them (the first window). Pure numpy, and
+one thread: the next chunk is checked and its signals computed (:func:`read_ahead`) while
+this one is scanned.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 from dataclasses import dataclass, field
-from itertools import chain
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
@@ -486,6 +489,50 @@ def streamed_table(criteria: Mapping[str, Mapping[str, Any]] | None, *, hic: str
     return table
 
 
+def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
+    """The items of an iterator, made by a thread up to ``depth`` items ahead of their consumer
+    (so that reading and converting the next blocks overlaps the scoring of this one); an
+    exception raised making an item is raised where that item would have been consumed."""
+    ready: queue.Queue[tuple[bool, Any]] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def hand(item: tuple[bool, Any]) -> bool:
+        while not stop.is_set():
+            try:
+                ready.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def make() -> None:
+        try:
+            for item in items:
+                if not hand((True, item)):
+                    return
+            hand((False, None))
+        except BaseException as exc:  # raised in the consumer
+            hand((False, exc))
+        finally:
+            close = getattr(items, "close", None)
+            if close is not None:  # a generator stopped early: its own clean-up, here
+                close()
+
+    worker = threading.Thread(target=make, name="injurycli-read-ahead", daemon=True)
+    worker.start()
+    try:
+        while True:
+            more, item = ready.get()
+            if not more:
+                if item is not None:
+                    raise item
+                return
+            yield item
+    finally:
+        stop.set()
+        worker.join()
+
+
 def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summary: TimeSummary, *,
                  hic: HicMode = "standard", aggregate: str = "mean", require_all: bool = False,
                  file: str | None = None, schema: str | None = None, warnings: Iterable[str] = (),
@@ -518,8 +565,12 @@ def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summ
     results = {c.id: unscored_result(first, measures[c.id], c) for c in table}
     scans = Scans([(c.id, measures[c.id].reduction, c.window) for c in table if results[c.id].why is None],
                   options, summary)
-    for character in chain([first], chunks):
-        scans.push(character.time, {mid: measures[mid].signal(character) for mid in scans.ids})
+    def signals(character: Character) -> dict[str, np.ndarray]:
+        return {mid: measures[mid].signal(character) for mid in scans.ids}
+
+    scans.push(first.time, signals(first))
+    for t, values in read_ahead(((c.time, signals(c)) for c in chunks), depth=1):  # the next chunk's
+        scans.push(t, values)  # signals computed, in a thread, while this one's are scanned
     peaks = scans.peaks()
     around = {} if support is None or guard is False else support({mid: (p.t0, p.t1) for mid, p in peaks.items()})
     notes = list(warnings)

@@ -36,7 +36,7 @@ A class with the attributes and methods of :class:`ChunkSource`:
   found by reading blocks from the start).
 - optionally ``float_blocks(names, rows)``: :meth:`blocks` with every numeric channel already
   converted to float64 as the checks would (``astype``), for the scoring pass; a source may
-  read and convert them in a thread ahead of the scoring (:func:`read_ahead`). Without it the
+  read and convert them in a thread ahead of the scoring (:func:`~injurycli.core.stream.read_ahead`). Without it the
   checks convert each block.
 - ``close()``.
 
@@ -144,7 +144,9 @@ class LogSource:
 
     def float_blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
         """:meth:`blocks` with every numeric channel as float64 (the checks' conversion, done
-        here), read ahead in a thread (:func:`read_ahead`)."""
+        here), read ahead in a thread (:func:`~injurycli.core.stream.read_ahead`)."""
+        from injurycli.core.stream import read_ahead
+
         return read_ahead(self._float_blocks(names, rows))
 
     def _float_blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
@@ -252,49 +254,6 @@ class FileRows:
             self._fd = -1
 
 
-def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
-    """The items of an iterator, made by a thread up to ``depth`` items ahead of their consumer
-    (so that reading and converting the next blocks overlaps the scoring of this one); an
-    exception raised making an item is raised where that item would have been consumed."""
-    import queue
-    import threading
-
-    ready: queue.Queue[tuple[bool, Any]] = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-
-    def hand(item: tuple[bool, Any]) -> bool:
-        while not stop.is_set():
-            try:
-                ready.put(item, timeout=0.05)
-                return True
-            except queue.Full:
-                continue
-        return False
-
-    def make() -> None:
-        try:
-            for item in items:
-                if not hand((True, item)):
-                    return
-            hand((False, None))
-        except BaseException as exc:  # raised in the consumer
-            hand((False, exc))
-
-    worker = threading.Thread(target=make, name="injurycli-read-ahead", daemon=True)
-    worker.start()
-    try:
-        while True:
-            more, item = ready.get()
-            if not more:
-                if item is not None:
-                    raise item
-                return
-            yield item
-    finally:
-        stop.set()
-        worker.join()
-
-
 def open_source(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -> ChunkSource:
     """Open a log as a :class:`ChunkSource`: through its reader's ``chunks`` if it has one,
     else read whole (:func:`~injurycli.files.readers.read_log`) and wrapped in :class:`LogSource`.
@@ -317,4 +276,4 @@ def open_source(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None
     return LogSource(read_log(source, stdin=stdin))
 
 
-__all__ = ["ChunkSource", "FileRows", "Layout", "LogSource", "open_source", "read_ahead"]
+__all__ = ["ChunkSource", "FileRows", "Layout", "LogSource", "open_source"]
