@@ -169,6 +169,11 @@ def _last_within(t: np.ndarray, limit: float) -> np.ndarray:
     m = _uniform_lag(t, limit)
     if m is not None:
         return np.minimum(np.arange(m, t.size + m), t.size - 1)
+    return _searched_ends(t, limit)
+
+
+def _searched_ends(t: np.ndarray, limit: float) -> np.ndarray:
+    """:func:`_last_within` on any steps."""
     n = t.size
     j = np.searchsorted(t, t + limit, side="right") - 1
     # searchsorted compares t[j] with t[i] + limit; the criterion is t[j] - t[i] <= limit.
@@ -185,7 +190,8 @@ def _window_hic(t: np.ndarray, c: np.ndarray, i: np.ndarray, j: np.ndarray) -> n
 
 
 def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
-    found = hic_search(t, a, cumulative_integral(t, a), window)
+    steps = np.diff(t)
+    found = hic_search(t, a, cumulative_integral(t, a, steps), window, steps=steps)
     if found is None:
         return HicResult(0.0, float(t[0]), float(t[1]))
     best, i, j = found
@@ -226,15 +232,15 @@ def _block_maxima(v: np.ndarray, levels: int) -> list[np.ndarray]:
 
 
 class _Starts:
-    """The windows a search covers: starts i < ``owned``, each with its last end within W."""
+    """The windows a search covers: starts i < ``owned``, each with its last end within W
+    (``steps``: ``numpy.diff(t)``)."""
 
-    def __init__(self, t: np.ndarray, window: float, owned: int) -> None:
+    def __init__(self, t: np.ndarray, window: float, owned: int, steps: np.ndarray) -> None:
         self.n, self.owned = t.size, owned
         limit = window * (1.0 + WINDOW_RTOL)
-        steps = np.diff(t)
         self.step = float(np.min(steps))
         self.m = _uniform_lag(t, limit, (self.step, float(np.max(steps))))  # then no table of ends
-        self.jmax = None if self.m is not None else _last_within(t, limit)[:owned]
+        self.jmax = None if self.m is not None else _searched_ends(t, limit)[:owned]
         self.kmax = self.m if self.jmax is None else int(np.max(self.jmax - np.arange(owned)))
 
     def end(self, i: np.ndarray) -> np.ndarray:
@@ -271,7 +277,7 @@ def _incumbent(s: _Starts, best: _Best, i: int) -> None:
 
 
 _DENSE = 4096  # tiles holding this many windows in all are evaluated window by window
-_FEW = 256  # as few tiles as this are split in 16, not 4
+_FEW = 1024  # split tiles into at most this many, unless in two each way makes more
 _SWEEP = 16  # a lag range whose tiles this wide cover a quarter of the starts is swept
 
 
@@ -346,7 +352,9 @@ class _Search:
             i0, k0 = self.prune(i0, k0, ds, dk)
             if ds * dk == 1 or i0.size * ds * dk <= _DENSE:
                 break
-            split = 4 if i0.size <= _FEW and dk >= 4 else 2  # few tiles: fewer levels
+            split = 2  # in two each way, or more while the children stay few: fewer levels
+            while split < dk and i0.size * (2 * split) ** (2 if ds > 1 else 1) <= _FEW:
+                split *= 2
             dk //= split
             if ds > 1:
                 ds //= split
@@ -384,7 +392,7 @@ class _Search:
 
 
 def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
-               owned: int | None = None) -> tuple[float, int, int] | None:
+               owned: int | None = None, *, steps: np.ndarray | None = None) -> tuple[float, int, int] | None:
     """The standard-form HIC over the windows (i, j) of some samples, exactly.
 
     Parameters
@@ -404,6 +412,8 @@ def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
     owned : int, optional
         Only windows starting at the first ``owned`` samples (default all). Each of those
         must have a sample more than W after it in ``t``, or ``t`` must end the log.
+    steps : (N - 1,) float, s, optional
+        ``numpy.diff(t)``, when already known.
 
     Returns
     -------
@@ -411,7 +421,7 @@ def hic_search(t: np.ndarray, a: np.ndarray, c: np.ndarray, window: float,
         The largest HIC (g**2.5 s) and its window's sample indices into ``t``; of equal
         values the first window (smallest i, then j); None when no two samples are within W.
     """
-    s = _Starts(t, window, t.size if owned is None else owned)
+    s = _Starts(t, window, t.size if owned is None else owned, np.diff(t) if steps is None else steps)
     if s.kmax == 0:
         return None
     longest = s.reach(c, s.kmax)
