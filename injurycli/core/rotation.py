@@ -72,6 +72,12 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     """
     if a.size <= 4096 and a.shape[-1] < 8:  # few rows: one reduction (in order below 8), fewer calls
         return np.sqrt(np.add.reduce(a * a, axis=-1))
+    if a.strides[-1] == a.itemsize and a.shape[-1] > 1:  # rows contiguous: squared in one pass, then added
+        square = a * a
+        total = np.add(square[..., 0], square[..., 1])
+        for k in range(2, a.shape[-1]):
+            total += square[..., k]
+        return np.sqrt(total, out=total)
     return _columns_norm([a[..., k] for k in range(a.shape[-1])])
 
 
@@ -113,44 +119,59 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> 
     # v + 2 (w (u x v) + u x (u x v)), u the vector part, in :func:`cross`'s arithmetic, a
     # component at a time (long runs instead of rows of three). Terms with a zero component of
     # a constant v (a bone's axis (0, 0, 1)) are left out: x * 0 is a zero, which adds nothing
-    # to a sum but its sign, and x * 1 is x; every non-zero result is the same double.
+    # to a sum but its sign, and x * 1 is x; signs are carried beside the values (-a + b is
+    # -(a - b) exactly). Every non-zero result is the same double.
     v = np.asarray(v, dtype=float)
-    vk = [float(c) or None for c in v] if v.ndim == 1 else [v[:, 0], v[:, 1], v[:, 2]]
-    w, u = q_wxyz[:, 0], [q_wxyz[:, 1], q_wxyz[:, 2], q_wxyz[:, 3]]
+    vk = [_constant(float(c)) for c in v] if v.ndim == 1 else [(v[:, k], False) for k in range(3)]
+    w, u = (q_wxyz[:, 0], False), [(q_wxyz[:, k], False) for k in (1, 2, 3)]
     uv = _cross_terms(u, vk)
     c = _cross_terms(u, uv)
     out = np.empty((q_wxyz.shape[0], 3)) if out is None else out
     for k in range(3):
-        r = _times(_plus(_times(w, uv[k]), c[k]), 2.0)
-        r = _plus(vk[k], r)
-        out[:, k] = 0.0 if r is None else r
+        (inner, negative), (vee, vee_negative) = _plus(_times(w, uv[k]), c[k]), vk[k]
+        vee = -vee if vee_negative and vee is not None else vee  # a constant's sign (arrays carry none)
+        if inner is None:
+            out[:, k] = 0.0 if vee is None else vee
+        elif vee is None:
+            np.multiply(inner, -2.0 if negative else 2.0, out=out[:, k])
+        else:
+            (np.subtract if negative else np.add)(vee, inner * 2.0, out=out[:, k])
     return out
 
 
-Term = Union[np.ndarray, float, None]
-"""A component in :func:`rotate`: (N,) values, a constant, or None for an exact zero."""
+Term = tuple[Union[np.ndarray, float, None], bool]
+"""A component in :func:`rotate`: ((N,) values, a constant >= 0, or None for an exact zero;
+whether it is their negative)."""
+
+_ZERO: Term = (None, False)
+
+
+def _constant(x: float) -> Term:
+    return _ZERO if x == 0.0 else (abs(x), x < 0.0)
 
 
 def _times(a: Term, b: Term) -> Term:
-    if a is None or b is None:
-        return None
-    if b.__class__ is float and b in (1.0, -1.0):
-        return a if b == 1.0 else -a
-    return a * b
+    if a[0] is None or b[0] is None:
+        return _ZERO
+    negative = a[1] != b[1]
+    if b[0].__class__ is float and b[0] == 1.0:
+        return a[0], negative
+    return a[0] * b[0], negative
 
 
 def _plus(a: Term, b: Term) -> Term:
-    return a if b is None else b if a is None else a + b
+    if a[0] is None or b[0] is None:
+        return b if a[0] is None else a
+    return (a[0] + b[0] if a[1] == b[1] else a[0] - b[0]), a[1]
 
 
-def _minus(a: Term, b: Term) -> Term:
-    return a if b is None else -b if a is None else a - b
-
-
-def _cross_terms(a: list, b: list) -> list:
-    """The components of a x b in :func:`cross`'s arithmetic (``a1 b2 - a2 b1``, ...), each a
-    :data:`Term`."""
-    return [_minus(_times(a[i], b[j]), _times(a[j], b[i])) for i, j in ((1, 2), (2, 0), (0, 1))]
+def _cross_terms(a: list[Term], b: list[Term]) -> list[Term]:
+    """The components of a x b in :func:`cross`'s arithmetic (``a1 b2 - a2 b1``, ...)."""
+    out = []
+    for i, j in ((1, 2), (2, 0), (0, 1)):
+        second, negative = _times(a[j], b[i])
+        out.append(_plus(_times(a[i], b[j]), (second, not negative)))
+    return out
 
 
 def rotation_form(v: np.ndarray) -> np.ndarray:
