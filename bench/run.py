@@ -171,14 +171,16 @@ def csv_rows(megabytes: float, repeat: int) -> list[Row]:
         path = _csv(Path(tmp) / "big.csv", megabytes)
         size = path.stat().st_size
         label = f"CSV log, {size / 1e6:.0f} MB"
-        ours = best_of(lambda: dict(read_log(path).arrays), repeat)
-        base = best_of(lambda: pandas.read_csv(path, skiprows=1), repeat)
-        if arrow:  # the same file by numpy's parser alone, as without the csv extra
-            default, reader.ARROW_BYTES = reader.ARROW_BYTES, 1 << 62
-            try:
-                plain = best_of(lambda: dict(read_log(path).arrays), repeat)
-            finally:
-                reader.ARROW_BYTES = default
+        ours = base = plain = np.inf
+        for _ in range(repeat):  # taken in turn, so that a change of load falls on all three alike
+            ours = min(ours, best_of(lambda: dict(read_log(path).arrays), 1))
+            base = min(base, best_of(lambda: pandas.read_csv(path, skiprows=1), 1))
+            if arrow:  # the same file by numpy's parser alone, as without the csv extra
+                default, reader.ARROW_BYTES = reader.ARROW_BYTES, 1 << 62
+                try:
+                    plain = min(plain, best_of(lambda: dict(read_log(path).arrays), 1))
+                finally:
+                    reader.ARROW_BYTES = default
         runs = [_run([str(path)]) for _ in range(repeat)]
     peak, status = min(r[1] for r in runs), max(r[2] for r in runs)  # MiB; exit status
     mib = size / 2 ** 20

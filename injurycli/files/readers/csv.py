@@ -247,6 +247,8 @@ class CsvSource:
         lines = sum(p.lines for p in self._pieces)
         arrays = [_empty((lines, g.stop - g.start), workers > 1 and self._arrow is None) for g in groups]
         counts, bad = self._parse_all(list(zip(groups, arrays)), workers)
+        if self._arrow is not None:
+            self._arrow.release()
         if bad is not None:
             self._raise(bad, before=sum(counts[:bad]))
         n = _compact(self._pieces, counts, arrays)
@@ -623,6 +625,12 @@ class _ArrowParser:
                 return None
             columns.append(values)
         return columns
+
+
+    def release(self) -> None:
+        """Give pyarrow's memory that its parsing left free back to the system (so that it
+        does not add to the memory of the scoring that follows)."""
+        self._pa.default_memory_pool().release_unused()
 
 
 def _arrow_parser(delimiter: str, width: int) -> _ArrowParser | None:
