@@ -198,6 +198,8 @@ class _Reader:
         self.source, self.schema, self.rows = source, schema, rows
         self.layouts: dict[str, Layout | None] = {}
         self.head = block_log(source, self.layouts)
+        # the time channel alone is read in blocks as large as a chunk of every channel
+        self.time_rows = rows * max(1, row_bytes(self.head, schema) // 8)
         self.time_channel = time_prelude(self.head, schema)
         self.check: CharacterCheck = character_check(schema, self.time_channel)
 
@@ -212,18 +214,19 @@ class _Reader:
     def times(self) -> Iterator[np.ndarray]:
         """The checked time (s), chunk by chunk."""
         before, self.check.offset = -np.inf, 0
-        for block in self.source.blocks([self.time_channel], self.rows):
+        for block in self.source.blocks([self.time_channel], self.time_rows):
             yield self._time(block, before)
             before = float(np.asarray(block[self.time_channel][-1], dtype=float))
             self.check.offset += len(block[self.time_channel])
 
-    def counts(self, times: list[float], side: str) -> list[int]:
-        """For each time (s), the number of samples before it (``side="right"``: at or before)."""
-        found = np.zeros(len(times), dtype=np.int64)
-        x = np.asarray(times, dtype=float)
+    def counts(self, before: list[float], upto: list[float]) -> tuple[list[int], list[int]]:
+        """For each time (s), the number of samples before it, and at or before it, in one pass."""
+        left, right = np.zeros(len(before), dtype=np.int64), np.zeros(len(upto), dtype=np.int64)
+        x, y = np.asarray(before, dtype=float), np.asarray(upto, dtype=float)
         for t in self.times():
-            found += np.searchsorted(t, x, side=side)  # type: ignore[call-overload]
-        return found.tolist()
+            left += np.searchsorted(t, x, side="left")
+            right += np.searchsorted(t, y, side="right")
+        return left.tolist(), right.tolist()
 
     def stretches(self, spans: list[tuple[int, int]]) -> list[dict[str, np.ndarray]]:
         """Samples ``[start, stop)`` of every channel read, for each span: through the
@@ -251,8 +254,8 @@ class _Reader:
             if not windows:
                 return {}
             margin = {mid: 1e-6 * max(t1 - t0, 1e-9) for mid, (t0, t1) in windows.items()}
-            lo = self.counts([t0 - margin[mid] for mid, (t0, _) in windows.items()], "left")
-            hi = self.counts([t1 + margin[mid] for mid, (_, t1) in windows.items()], "right")
+            lo, hi = self.counts([t0 - margin[mid] for mid, (t0, _) in windows.items()],
+                                 [t1 + margin[mid] for mid, (_, t1) in windows.items()])
             spans = [(max(0, a - 1), min(summary.n, b + 1)) for a, b in zip(lo, hi)]
             out = {}
             for mid, (start, _), block in zip(windows, spans, self.stretches(spans)):
