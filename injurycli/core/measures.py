@@ -21,6 +21,7 @@ from injurycli.core.character import Character
 from injurycli.core.reduction import HIC
 from injurycli.core.rotation import rotate, row_norm
 from injurycli.core.units import STANDARD_GRAVITY
+from injurycli.core.workspace import work
 
 
 def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -35,9 +36,10 @@ def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     array([32.])
     """
     out = a[..., 0] * b[..., 0]
-    term = a[..., 2] * b[..., 2]
-    out += term
-    out += np.multiply(a[..., 1], b[..., 1], out=term)
+    with work(1, out.size) as w:
+        term = np.multiply(a[..., 2], b[..., 2], out=w.reshape(out.shape))
+        out += term
+        out += np.multiply(a[..., 1], b[..., 1], out=term)
     out += 0.0  # -0 + 0 = +0, as einsum's sum, which starts from zero
     return out
 
@@ -81,10 +83,12 @@ def planar_of(mass: np.ndarray | float, a: np.ndarray, u: np.ndarray,
               along: np.ndarray | None = None) -> np.ndarray:
     """m |a - (a . u) u| in kN, as :func:`axial_of` (``along``: ``row_dot(a, u)`` if known)."""
     along = row_dot(a, u) if along is None else along
-    across = np.empty((3,) + along.shape)
-    for k in range(3):  # a - (a . u) u, a component at a time
-        np.subtract(a[..., k], np.multiply(along, u[..., k], out=across[k]), out=across[k])
-    return _in_kn(mass, row_norm(np.moveaxis(across, 0, -1)))
+    with work(3, along.size) as w:
+        across = w.reshape((3,) + along.shape)
+        for k in range(3):  # a - (a . u) u, a component at a time
+            np.subtract(a[..., k], np.multiply(along, u[..., k], out=across[k]), out=across[k])
+        size = row_norm(np.moveaxis(across, 0, -1))
+    return _in_kn(mass, size)
 
 
 def neck_of(on_parent: np.ndarray, on_child: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,12 +101,19 @@ def neck_of(on_parent: np.ndarray, on_child: np.ndarray, y: np.ndarray) -> tuple
 
 def compression_of(on_head: np.ndarray, on_chest: np.ndarray) -> np.ndarray:
     """max(F_head . y_N, 0) - min(F_chest . y_N, 0) in kN (eq. 4)."""
-    return np.maximum(on_head, 0.0) - np.minimum(on_chest, 0.0)
+    return _less(np.maximum(on_head, 0.0), np.minimum, on_chest)
+
+
+def _less(out: np.ndarray, extreme: Callable, x: np.ndarray) -> np.ndarray:
+    """``out - extreme(x, 0)``, the temporary in a work array."""
+    with work(1, out.size) as w:
+        out -= extreme(x, 0.0, out=w.reshape(out.shape))
+    return out
 
 
 def tension_of(on_head: np.ndarray, on_chest: np.ndarray) -> np.ndarray:
     """max(F_chest . y_N, 0) - min(F_head . y_N, 0) in kN (eq. 5)."""
-    return np.maximum(on_chest, 0.0) - np.minimum(on_head, 0.0)
+    return _less(np.maximum(on_chest, 0.0), np.minimum, on_head)
 
 
 def _family(signal: Signal, kind: str, role: str) -> Signal:

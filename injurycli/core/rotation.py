@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Union
+from typing import Callable, Union
 
 import numpy as np
 
 from injurycli.core.errors import InputArrayError
+from injurycli.core.workspace import work
 
 
 def to_wxyz(q: np.ndarray, order: str, *, overwrite: bool = False,
@@ -73,10 +74,11 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     if a.size <= 4096 and a.shape[-1] < 8:  # few rows: one reduction (in order below 8), fewer calls
         return np.sqrt(np.add.reduce(a * a, axis=-1))
     if a.strides[-1] == a.itemsize and a.shape[-1] > 1:  # rows contiguous: squared in one pass, then added
-        square = a * a
-        total = np.add(square[..., 0], square[..., 1])
-        for k in range(2, a.shape[-1]):
-            total += square[..., k]
+        with work(1, a.size) as w:
+            square = np.multiply(a, a, out=w.reshape(a.shape))
+            total = np.add(square[..., 0], square[..., 1])
+            for k in range(2, a.shape[-1]):
+                total += square[..., k]
         return np.sqrt(total, out=total)
     return _columns_norm([a[..., k] for k in range(a.shape[-1])])
 
@@ -84,9 +86,10 @@ def row_norm(a: np.ndarray) -> np.ndarray:
 def _columns_norm(columns: list[np.ndarray]) -> np.ndarray:
     """:func:`row_norm` of the rows whose components are ``columns`` (each (...,)), in order."""
     total = columns[0] * columns[0]
-    square = np.empty_like(total)
-    for c in columns[1:]:
-        total += np.multiply(c, c, out=square)
+    with work(1, total.size) as w:
+        square = w.reshape(total.shape)
+        for c in columns[1:]:
+            total += np.multiply(c, c, out=square)
     return np.sqrt(total, out=total)
 
 
@@ -124,19 +127,26 @@ def rotate(q_wxyz: np.ndarray, v: np.ndarray, out: np.ndarray | None = None) -> 
     v = np.asarray(v, dtype=float)
     vk = [_constant(float(c)) for c in v] if v.ndim == 1 else [(v[:, k], False) for k in range(3)]
     w, u = (q_wxyz[:, 0], False), [(q_wxyz[:, k], False) for k in (1, 2, 3)]
-    uv = _cross_terms(u, vk)
-    c = _cross_terms(u, uv)
     out = np.empty((q_wxyz.shape[0], 3)) if out is None else out
-    for k in range(3):
-        (inner, negative), (vee, vee_negative) = _plus(_times(w, uv[k]), c[k]), vk[k]
-        vee = -vee if vee_negative and vee is not None else vee  # a constant's sign (arrays carry none)
-        if inner is None:
-            out[:, k] = 0.0 if vee is None else vee
-        elif vee is None:
-            np.multiply(inner, -2.0 if negative else 2.0, out=out[:, k])
-        else:
-            (np.subtract if negative else np.add)(vee, inner * 2.0, out=out[:, k])
+    with work(_ROTATE_TEMPORARIES, q_wxyz.shape[0]) as temporaries:
+        new = iter(temporaries).__next__  # a row for each intermediate result
+        uv = _cross_terms(u, vk, new)
+        c = _cross_terms(u, uv, new)
+        for k in range(3):
+            (inner, negative), (vee, vee_negative) = _plus(_times(w, uv[k], new), c[k], new), vk[k]
+            vee = -vee if vee_negative and vee is not None else vee  # a constant's sign (arrays carry none)
+            if inner is None:
+                out[:, k] = 0.0 if vee is None else vee
+            elif vee is None:
+                np.multiply(inner, -2.0 if negative else 2.0, out=out[:, k])
+            else:
+                (np.subtract if negative else np.add)(vee, np.multiply(inner, 2.0, out=new()), out=out[:, k])
     return out
+
+
+_ROTATE_TEMPORARIES = 27
+"""The most intermediate results :func:`rotate` makes: 3 for each component of u x v and of
+u x (u x v), 3 for each of the result's."""
 
 
 Term = tuple[Union[np.ndarray, float, None], bool]
@@ -150,27 +160,28 @@ def _constant(x: float) -> Term:
     return _ZERO if x == 0.0 else (abs(x), x < 0.0)
 
 
-def _times(a: Term, b: Term) -> Term:
+def _times(a: Term, b: Term, new: Callable[[], np.ndarray]) -> Term:
     if a[0] is None or b[0] is None:
         return _ZERO
     negative = a[1] != b[1]
     if b[0].__class__ is float and b[0] == 1.0:
         return a[0], negative
-    return a[0] * b[0], negative
+    return np.multiply(a[0], b[0], out=new()), negative
 
 
-def _plus(a: Term, b: Term) -> Term:
+def _plus(a: Term, b: Term, new: Callable[[], np.ndarray]) -> Term:
     if a[0] is None or b[0] is None:
         return b if a[0] is None else a
-    return (a[0] + b[0] if a[1] == b[1] else a[0] - b[0]), a[1]
+    return (np.add if a[1] == b[1] else np.subtract)(a[0], b[0], out=new()), a[1]
 
 
-def _cross_terms(a: list[Term], b: list[Term]) -> list[Term]:
-    """The components of a x b in :func:`cross`'s arithmetic (``a1 b2 - a2 b1``, ...)."""
+def _cross_terms(a: list[Term], b: list[Term], new: Callable[[], np.ndarray]) -> list[Term]:
+    """The components of a x b in :func:`cross`'s arithmetic (``a1 b2 - a2 b1``, ...), each
+    intermediate result in an array from ``new()``."""
     out = []
     for i, j in ((1, 2), (2, 0), (0, 1)):
-        second, negative = _times(a[j], b[i])
-        out.append(_plus(_times(a[i], b[j]), (second, not negative)))
+        second, negative = _times(a[j], b[i], new)
+        out.append(_plus(_times(a[i], b[j], new), (second, not negative), new))
     return out
 
 

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 
 from injurycli.core.checks import check_time  # noqa: F401  (the public kernels check their inputs)
 from injurycli.core.errors import InputArrayError
+from injurycli.core.workspace import work
 
 WINDOW_RTOL = 1e-9
 """Relative tolerance on a window's length when comparing it with the log."""
@@ -100,12 +101,17 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None =
     >>> cumulative_integral(np.array([0.0, 1.0, 3.0]), np.array([0.0, 2.0, 2.0]))
     array([0., 1., 5.])
     """
-    out = np.empty_like(v, dtype=float)
+    return _cumulative_into(t, v, steps, np.empty_like(v, dtype=float))
+
+
+def _cumulative_into(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None, out: np.ndarray) -> np.ndarray:
+    """:func:`cumulative_integral` written into ``out`` (..., N)."""
     out[..., 0] = 0.0
-    area = np.add(v[..., 1:], v[..., :-1], dtype=float)
-    area *= 0.5
-    area *= np.diff(t) if steps is None else steps  # the trapezoids 0.5 * (v[i+1] + v[i]) * (t[i+1] - t[i]), in place
-    np.cumsum(area, axis=-1, out=out[..., 1:])
+    with work(1, out[..., 1:].size) as w:
+        area = np.add(v[..., 1:], v[..., :-1], dtype=float, out=w.reshape(out[..., 1:].shape))
+        area *= 0.5
+        area *= np.diff(t) if steps is None else steps  # the trapezoids 0.5 * (v[i+1] + v[i]) * (t[i+1] - t[i]), in place
+        np.cumsum(area, axis=-1, out=out[..., 1:])
     return out
 
 
@@ -224,16 +230,23 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float,
     sliding difference of the cumulative integral; otherwise the candidate windows
     start or end at a sample with the other edge interpolated.
     """
-    c = cumulative_integral(t, v, None if grid is None else grid.steps)
+    with work(*v.shape) as c:  # the cumulative integral, kept for no longer than this call
+        return _window_max(t, v, window, grid, _cumulative_into(t, v, None if grid is None else grid.steps, c))
+
+
+def _window_max(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | None,
+                c: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """:func:`window_max_rows` given the cumulative integral ``c`` of ``v``."""
     tol = WINDOW_RTOL * window
     if t[-1] - t[0] < window - tol:
         return c[:, -1] / window, np.full(v.shape[0], t[0]), True
     rows = np.arange(v.shape[0])
     m = uniform_lag(t, window) if grid is None else grid.lag(window)
     if m is not None:
-        sums = c[:, m:] - c[:, :-m]
-        a = np.argmax(sums, axis=1)
-        return sums[rows, a] / window, t[a], False
+        with work(*c[:, m:].shape) as w:
+            sums = np.subtract(c[:, m:], c[:, :-m], out=w)
+            a = np.argmax(sums, axis=1)
+            return sums[rows, a] / window, t[a], False
 
     # Windows that start at a sample.
     starts = t[t + window <= t[-1] + tol]
