@@ -107,11 +107,18 @@ def measure(path: Path, budget: str | None = None) -> dict[str, float]:
             "size": path.stat().st_size}
 
 
+def runs(path: Path, budget: str | None, repeat: int) -> list[dict[str, float]]:
+    """:func:`measure` ``repeat`` times, sorted by the ratio (each run's scoring over its own
+    baseline, measured just before it)."""
+    return sorted((measure(path, budget) for _ in range(max(1, repeat))), key=lambda m: m["wall"] / m["base_wall"])
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10_000_000)
     parser.add_argument("--dir", default=tempfile.gettempdir())
     parser.add_argument("--keep", action="store_true", help="keep the log written")
+    parser.add_argument("--repeat", type=int, default=1, help="runs; the best and the median are printed")
     args = parser.parse_args(argv)
     path = Path(args.dir) / f"huge-{args.samples}.h5"
     start = time.perf_counter()
@@ -119,12 +126,14 @@ def main(argv: list[str] | None = None) -> None:
         write_log(path, args.samples)
     print(f"log: {path} ({path.stat().st_size / 1e9:.2f} GB, written in {time.perf_counter() - start:.0f} s)")
     try:
-        m = measure(path)
+        found = runs(path, None, args.repeat)
     finally:
         if not args.keep:
             os.unlink(path)
-    print(f"injury-score: {m['wall']:.1f} s, peak RSS {m['rss'] / 2**20:.0f} MiB; h5py reading the mapped "
-          f"datasets: {m['base_wall']:.1f} s ({m['base_rss'] / 2**20:.0f} MiB); ratio {m['wall'] / m['base_wall']:.2f}x")
+    for label, m in (("best", found[0]), ("median", found[len(found) // 2])):
+        print(f"{label} of {len(found)}: injury-score {m['wall']:.1f} s, peak RSS {m['rss'] / 2**20:.0f} MiB; h5py "
+              f"reading the mapped datasets {m['base_wall']:.1f} s ({m['base_rss'] / 2**20:.0f} MiB); ratio "
+              f"{m['wall'] / m['base_wall']:.2f}x")
 
 
 if __name__ == "__main__":

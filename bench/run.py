@@ -195,9 +195,10 @@ def csv_rows(megabytes: float, repeat: int) -> list[Row]:
                     f"{peak / mib:.2f}x its size")]
 
 
-def huge_rows(samples: int, budget: str | None) -> list[Row]:
+def huge_rows(samples: int, budget: str | None, repeat: int = 1) -> list[Row]:
     """A log of ``samples`` samples scored in chunks (bench/bench_huge.py): peak RSS, and time
-    against h5py reading the mapped datasets; the log written to the temporary directory."""
+    against h5py reading the mapped datasets (the best ratio of ``repeat`` runs, and the median);
+    the log written to the temporary directory."""
     import shutil
 
     import bench_huge
@@ -209,16 +210,18 @@ def huge_rows(samples: int, budget: str | None) -> list[Row]:
                  f"needs {need / 1e9:.1f} GB free in {folder}")]
     path = bench_huge.write_log(folder / f"injurycli-bench-huge-{os.getpid()}.h5", samples)
     try:
-        m = bench_huge.measure(path, budget)
+        found = bench_huge.runs(path, budget, repeat)
     finally:
         path.unlink()
+    m, median = found[0], found[len(found) // 2]
     label = f"{samples:,}-sample log ({m['size'] / 1e9:.2g} GB) in chunks"
     if budget is not None:
         label += f", --memory-budget {budget}"
     return [(f"{label}: time (vs h5py reading the mapped datasets)", f"{m['wall']:.2f} s",
-             f"{m['base_wall']:.2f} s", f"{m['wall'] / m['base_wall']:.2f}x"),
-            (f"{label}: peak RSS (vs the 300 MB target)", f"{m['rss'] / 1e6:.0f} MB", "300 MB",
-             f"{m['rss'] / 300e6:.2f}x target")]
+             f"{m['base_wall']:.2f} s", f"{m['wall'] / m['base_wall']:.2f}x"
+             + (f" (median of {len(found)}: {median['wall'] / median['base_wall']:.2f}x)" if len(found) > 1 else "")),
+            (f"{label}: peak RSS (vs the 300 MB target)", f"{max(r['rss'] for r in found) / 1e6:.0f} MB", "300 MB",
+             f"{max(r['rss'] for r in found) / 300e6:.2f}x target")]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -233,7 +236,7 @@ def main(argv: list[str] | None = None) -> None:
     rows.append(score_file_row(repeat))
     rows += startup_rows(repeat)
     rows += batch_rows(4 if small else 200)
-    rows += huge_rows(20_000, "4M") if small else huge_rows(10_000_000, None)
+    rows += huge_rows(20_000, "4M") if small else huge_rows(10_000_000, None, repeat)
     rows += csv_rows(0.2 if small else 200, repeat)
     widths = [max(len(r[i]) for r in rows + [("what", "injurycli", "baseline", "ratio")]) for i in range(4)]
     for row in [("what", "injurycli", "baseline", "ratio"), tuple("-" * w for w in widths), *rows]:
