@@ -130,7 +130,7 @@ def test_read_ahead_hands_on_items_in_order_and_errors_where_they_fall() -> None
 from hypothesis import given, settings, strategies as st  # noqa: E402
 
 from injurycli.core.hic import hic_checked  # noqa: E402
-from injurycli.core.stream import HicScan, LagScan, TimeScan, WindowScan  # noqa: E402
+from injurycli.core.stream import HicScan, LagScan, TimeScan, TimeSummary, WindowScan  # noqa: E402
 from injurycli.core.window import window_max_checked  # noqa: E402
 
 
@@ -162,17 +162,22 @@ def signals(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, float, list[slice]
     return t, v, window, split(n, sizes)
 
 
-@settings(max_examples=300, deadline=None, derandomize=True)
-@given(signals())
-def test_scans_equal_the_whole_log_kernels_bit_for_bit(case: tuple) -> None:
-    t, v, window, chunks = case
+def summarised(t: np.ndarray, window: float, chunks: list[slice]) -> "TimeSummary":
+    """The two passes over a time channel's chunks: its summary, with the window's lag."""
     scan = TimeScan()
     for s in chunks:
         scan.push(t[s])
     lags = LagScan(scan.summary, [window], [])
     for s in chunks:
         lags.push(t[s])
-    summary = lags.finish()
+    return lags.finish()
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(signals())
+def test_scans_equal_the_whole_log_kernels_bit_for_bit(case: tuple) -> None:
+    t, v, window, chunks = case
+    summary = summarised(t, window, chunks)
     assert summary.n == t.size and summary.t0 == t[0] and summary.t1 == t[1] and summary.end == t[-1]
     steps = np.diff(t)
     assert summary.max_step == steps.max() and summary.at == int(np.argmax(steps))
@@ -212,13 +217,7 @@ def impacts(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, float, list[slice]
 @given(impacts())
 def test_window_scans_skip_blocks_and_still_equal_the_whole_log(case: tuple) -> None:
     t, v, window, chunks = case
-    scan = TimeScan()
-    for s in chunks:
-        scan.push(t[s])
-    lags = LagScan(scan.summary, [window], [])
-    for s in chunks:
-        lags.push(t[s])
-    summary = lags.finish()
+    summary = summarised(t, window, chunks)
     rows = np.stack([v, v[::-1], np.roll(v, 7)])
     windows = WindowScan(window, summary, rows=3)
     for s in chunks:
@@ -236,11 +235,7 @@ def test_window_scans_skip_the_blocks_below_the_peak() -> None:
     v[300:340] += 80.0
     v[4000:4040] += 79.0  # a second burst, a little lower
     for window, every in ((0.01, 2 * n), (0.015, n)):  # a window of no whole steps (two sets), and of 50
-        scan = TimeScan()
-        scan.push(t)
-        lags = LagScan(scan.summary, [window], [])
-        lags.push(t)
-        summary = lags.finish()
+        summary = summarised(t, window, [slice(0, n)])
         windows = WindowScan(window, summary, rows=1)
         for start in range(0, n, 500):
             windows.push(t[start:start + 500], v[None, start:start + 500])
