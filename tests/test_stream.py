@@ -476,3 +476,31 @@ def test_a_csv_log_beyond_the_budget_streams_from_its_chunk_source(tmp_path: Pat
     source.close()
     for rows in (1, 64):
         assert exact(score_file(path, memory_budget=rows * per_row * CHUNK_FACTOR, guard=True)) == exact(whole)
+
+
+def test_a_csv_is_never_read_in_blocks_larger_than_its_chunks(tmp_path: Path, monkeypatch) -> None:
+    """A CSV block is every column of its rows, so the passes over its time channel read
+    blocks of the scoring pass's rows; an HDF5 log's time channel alone is read in larger
+    blocks (the same bytes as a chunk of every channel). Both score as in memory."""
+    from injurycli.files.readers.csv import CsvSource
+
+    log = hand_checked_log(n=400)
+    asked: dict[str, list[tuple[int, int]]] = {"csv": [], "hdf5": []}
+
+    def spy(kind: str, blocks):
+        def recorded(self, names, rows):
+            asked[kind].append((len(names), rows))
+            return blocks(self, names, rows)
+        return recorded
+
+    monkeypatch.setattr(CsvSource, "blocks", spy("csv", CsvSource.blocks))
+    monkeypatch.setattr(LogSource, "blocks", spy("hdf5", LogSource.blocks))
+    for kind, path in (("csv", write_csv(tmp_path / "big.csv", log)), ("hdf5", write_h5(tmp_path / "big.h5", log))):
+        whole = score_file(path, memory_budget=None)
+        assert exact(score_file(path, memory_budget=budget_for(path, 37))) == exact(whole)
+        time_only = [rows for width, rows in asked[kind] if width == 1]
+        assert time_only and max(rows for _, rows in asked[kind]) >= 37
+        if kind == "csv":
+            assert max(rows for _, rows in asked[kind]) == 37
+        else:
+            assert min(time_only) > 37

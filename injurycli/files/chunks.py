@@ -70,6 +70,10 @@ class ChunkSource(Protocol):
     file: str
     format: str
     attrs: Mapping[str, dict[str, Any]]
+    columns_apart: bool
+    """True where a block of some channels reads only those channels (HDF5 datasets, arrays
+    in memory); False where every block is parsed whole (CSV rows), so that a block of the
+    time channel alone costs as much memory as a block of every channel."""
 
     def names(self) -> list[str]:
         """Every channel name, for messages."""
@@ -104,6 +108,8 @@ class LogSource:
         self._log = log
         self.file, self.format, self.attrs = log.file, log.format, log.attrs
         self._raws: dict[str, FileRows | None] = {}
+
+    columns_apart = True
 
     def names(self) -> list[str]:
         return list(self._log.arrays)

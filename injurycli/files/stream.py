@@ -198,8 +198,9 @@ class _Reader:
         self.source, self.schema, self.rows = source, schema, rows
         self.layouts: dict[str, Layout | None] = {}
         self.head = block_log(source, self.layouts)
-        # the time channel alone is read in blocks as large as a chunk of every channel
-        self.time_rows = rows * max(1, row_bytes(self.head, schema) // 8)
+        # the time channel alone is read in blocks as large as a chunk of every channel, where
+        # a source reads channels apart (a CSV block is every column of its rows: no larger)
+        self.time_rows = rows * max(1, row_bytes(self.head, schema) // 8) if source.columns_apart else rows
         self.time_channel = time_prelude(self.head, schema)
         self.check: CharacterCheck = character_check(schema, self.time_channel)
 

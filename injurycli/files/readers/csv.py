@@ -185,6 +185,8 @@ class CsvSource:
 
     format = "csv"
 
+    columns_apart = False  # a block is parsed whole, every column of its rows (files/chunks.py)
+
     def __init__(self, fh: BinaryIO, name: str, *, close: Callable[[], None] | None = None) -> None:
         self.file, self._fh, self._closer = name, fh, close
         self.attrs: dict[str, dict[str, Any]] = {"": {}}
