@@ -19,7 +19,7 @@ from injurycli.files.readers import csv as reader
 from injurycli.files.readers import read_log
 from injurycli.files.schema import load_schema
 from logmaker import G
-from test_stream import budget_for, check_source, exact, random_log
+from test_stream import budget_for, check_source, exact, random_log, streamed_error
 
 pytestmark = pytest.mark.usefixtures("csv_engine")  # numpy's reader, and pyarrow's (tests/conftest.py)
 
@@ -237,10 +237,4 @@ def test_a_bad_cell_gets_the_whole_logs_message_when_streamed(tmp_path, cell, ro
     lines[start + 1 + row] = b",".join(cells)
     path = tmp_path / "bad.csv"
     path.write_bytes(b"\n".join(lines))
-    with pytest.raises(LogError) as whole:
-        score_file(path, memory_budget=None)
-    assert f"sample {row}" in str(whole.value)
-    for rows in (7, 64, 299):
-        with pytest.raises(LogError) as streamed:
-            score_file(path, memory_budget=budget_for(path, rows))
-        assert str(streamed.value) == str(whole.value)
+    assert f"sample {row}" in streamed_error(path, (7, 64, 299))

@@ -368,13 +368,19 @@ def bad(log: dict, name: str, row: int, value: float, column: int = 0) -> dict:
 ])
 def test_a_bad_value_gets_the_whole_logs_message(tmp_path: Path, name: str, row: int, value: float) -> None:
     path = write_log(tmp_path / "bad.h5", bad(random_log(np.random.default_rng(3), 400, True), name, row, value))
+    assert f"sample {row} (t = " in streamed_error(path, (7, 50, 128))
+
+
+def streamed_error(path: Path, chunk_rows: tuple[int, ...]) -> str:
+    """The LogError scoring ``path`` whole raises, checked to be word for word the one it
+    raises streamed in chunks of each of ``chunk_rows`` samples."""
     with pytest.raises(LogError) as whole:
         score_file(path, memory_budget=None)
-    assert f"sample {row} (t = " in str(whole.value)
-    for rows in (7, 50, 128):
+    for rows in chunk_rows:
         with pytest.raises(LogError) as streamed:
             score_file(path, memory_budget=budget_for(path, rows))
         assert str(streamed.value) == str(whole.value)
+    return str(whole.value)
 
 
 def test_time_errors_across_a_chunk_boundary(tmp_path: Path) -> None:
