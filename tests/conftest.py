@@ -60,7 +60,7 @@ def errors(result) -> list[str]:
 # The engine and plotting tests skip where an extra is not installed, but CI
 # installs every extra (`.[all]`): there a missing one must fail, not skip.
 OPTIONAL = ("mujoco", "pybullet", "matplotlib", "selenium", "gymnasium", "pandas", "dask", "distributed",
-            "pyarrow")
+            "pyarrow", "numba")
 BROWSER = ("chromium", "chromedriver")
 """The programs of the browser test (Debian's chromium and chromium-driver; tools/setup-tests.sh
 installs them), required under CI like the extras."""
@@ -79,6 +79,17 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         if absent:
             raise pytest.UsageError(f"CI needs the browser test's programs; missing: {', '.join(absent)} "
                                     "(tools/setup-tests.sh installs them)")
+
+
+@pytest.fixture(params=["numpy", "numba"])
+def jit_mode(request, monkeypatch) -> str:
+    """A kernel test run twice: with the numpy references alone (``INJURYCLI_JIT=0``, as
+    without the ``fast`` extra) and with every kernel compiled by numba whatever the size
+    (``INJURYCLI_JIT=1``; numba is installed wherever the extra is: always under CI)."""
+    if request.param == "numba":
+        pytest.importorskip("numba", reason="the fast extra (numba) is not installed")
+    monkeypatch.setenv("INJURYCLI_JIT", "1" if request.param == "numba" else "0")
+    return request.param
 
 
 @pytest.fixture(params=["numpy", "pyarrow"])

@@ -1,0 +1,122 @@
+"""Compiled loops for the numerical kernels, where numba (the ``fast`` extra) is installed.
+
+A kernel that numpy can only do in several passes over its inputs (convert, then check,
+then scale; integrate, then difference, then take the maximum) can be one loop when it is
+compiled. Such a kernel is kept in two forms: its numpy expression, the reference, which
+every install has; and a plain Python loop, decorated with :func:`kernel`, which numba
+compiles the first time it is wanted. The loop does the same IEEE operations in the same
+order as the reference (numba is run without ``fastmath``, so nothing is reassociated or
+contracted into fused multiply-adds): results are identical bit for bit, and the tests
+compare the two forms on every kernel.
+
+Importing numba costs about 0.4 s and loading a cached kernel a few ms, so a kernel is
+compiled and used only where the work is large enough to repay it (:func:`worth`); a
+command scoring one small log never imports numba. The environment variable
+``INJURYCLI_JIT`` overrides the choice: ``0`` never compiles, ``1`` compiles whatever the
+size (how the tests run each kernel both ways), unset or ``auto`` decides by size.
+Compiled kernels release the GIL, so the streamed scorer's threads run them at once.
+
+Examples
+--------
+>>> import numpy as np
+>>> @kernel
+... def _total(a):
+...     s = 0.0
+...     for i in range(a.size):
+...         s += a[i]
+...     return s
+>>> def total(a):
+...     loop = _total.compiled(a.size)
+...     return float(np.cumsum(a)[-1]) if loop is None else float(loop(a))
+>>> total(np.array([1.0, 2.0, 3.5]))
+6.5
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from typing import Any, Callable
+
+MIN_VALUES = 1 << 18
+"""Below this many values a kernel's work is too small to repay loading numba (auto mode)."""
+
+OPTIONS = {"nogil": True, "cache": True, "fastmath": False, "error_model": "numpy"}
+"""How every kernel is compiled: without the GIL, cached on disk, strict IEEE arithmetic,
+and numpy's rules for division by zero (inf or nan, never an exception)."""
+
+_lock = threading.Lock()
+_numba: Any = None
+_missing = False
+
+
+def mode() -> str:
+    """``"never"``, ``"always"`` or ``"auto"``, from ``INJURYCLI_JIT`` (read at each call)."""
+    value = os.environ.get("INJURYCLI_JIT", "auto").strip().lower()
+    return {"0": "never", "1": "always"}.get(value, "auto")
+
+
+def available() -> bool:
+    """Whether numba can be imported (it is then imported, once, here)."""
+    global _numba, _missing
+    if _numba is not None:
+        return True
+    if _missing:
+        return False
+    with _lock:
+        if _numba is None and not _missing:
+            try:
+                import numba
+            except ImportError:
+                _missing = True
+            else:
+                _numba = numba
+    return _numba is not None
+
+
+def worth(values: int) -> bool:
+    """Whether a kernel over ``values`` values should run compiled.
+
+    False whatever the size when ``INJURYCLI_JIT=0`` or numba is not installed; true
+    whatever the size with ``INJURYCLI_JIT=1``; otherwise true from :data:`MIN_VALUES`.
+    """
+    m = mode()
+    if m == "never" or (m == "auto" and values < MIN_VALUES):
+        return False
+    return available()
+
+
+class Kernel:
+    """A loop compiled by numba on first use; see :func:`kernel`."""
+
+    def __init__(self, fn: Callable[..., Any], options: dict[str, Any]) -> None:
+        self.fn = fn
+        self.options = options
+        self._compiled: Any = None
+        self.__doc__ = fn.__doc__
+        self.__name__ = fn.__name__
+
+    def compiled(self, values: int) -> Callable[..., Any] | None:
+        """The compiled loop if a kernel over ``values`` values is :func:`worth` it, else None
+        (the caller then runs its numpy reference)."""
+        if not worth(values):
+            return None
+        if self._compiled is None:
+            with _lock:
+                if self._compiled is None:
+                    self._compiled = _numba.njit(**self.options)(self.fn)
+        return self._compiled
+
+
+def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
+    """Mark a plain-Python loop as a kernel numba compiles when it is wanted.
+
+    Use as ``@kernel`` or ``@kernel(parallel=True)``; ``options`` add to or override
+    :data:`OPTIONS`. The loop itself is never run by the interpreter in production
+    (it would be far slower than the numpy reference); ``Kernel.fn`` is still callable
+    for tests.
+    """
+    def wrap(f: Callable[..., Any]) -> Kernel:
+        return Kernel(f, {**OPTIONS, **options})
+
+    return wrap if fn is None else wrap(fn)

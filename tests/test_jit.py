@@ -1,0 +1,79 @@
+"""The compiled-kernel switch (core/jit.py): when numba is used, and that a compiled loop gives
+numpy's result bit for bit when it does the same operations in the same order."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis.extra.numpy import arrays
+
+from injurycli.core import jit
+
+
+@jit.kernel
+def _running_sum(a, out):
+    s = 0.0
+    for i in range(a.size):
+        s += a[i]
+        out[i] = s
+
+
+def running_sum(a: np.ndarray) -> np.ndarray:
+    loop = _running_sum.compiled(a.size)
+    if loop is None:
+        return np.cumsum(a)
+    out = np.empty_like(a)
+    loop(a, out)
+    return out
+
+
+@pytest.mark.parametrize("value, expected", [("0", "never"), ("1", "always"), ("auto", "auto"),
+                                             (" AUTO ", "auto"), ("", "auto"), ("yes", "auto")])
+def test_the_environment_variable_sets_the_mode(monkeypatch, value, expected):
+    monkeypatch.setenv("INJURYCLI_JIT", value)
+    assert jit.mode() == expected
+
+
+def test_unset_means_auto(monkeypatch):
+    monkeypatch.delenv("INJURYCLI_JIT", raising=False)
+    assert jit.mode() == "auto"
+
+
+def test_auto_compiles_only_from_the_threshold(monkeypatch):
+    pytest.importorskip("numba")
+    monkeypatch.delenv("INJURYCLI_JIT", raising=False)
+    assert not jit.worth(jit.MIN_VALUES - 1)
+    assert jit.worth(jit.MIN_VALUES)
+    monkeypatch.setenv("INJURYCLI_JIT", "0")
+    assert not jit.worth(1 << 40)
+    monkeypatch.setenv("INJURYCLI_JIT", "1")
+    assert jit.worth(1)
+
+
+def test_without_numba_every_kernel_falls_back_to_numpy(monkeypatch):
+    monkeypatch.setattr(jit, "_numba", None)
+    monkeypatch.setattr(jit, "_missing", False)
+    monkeypatch.setitem(sys.modules, "numba", None)  # as if not installed: importing it fails
+    monkeypatch.setenv("INJURYCLI_JIT", "1")
+    assert not jit.available() and not jit.worth(1 << 30)
+    kernel = jit.kernel(_running_sum.fn)
+    assert kernel.compiled(1 << 30) is None
+
+
+# jit_mode sets an environment variable once for all of a test's examples, as intended
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(arrays(np.float64, st.integers(0, 300),
+              elements=st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)))
+def test_a_compiled_loop_equals_its_numpy_reference_bit_for_bit(jit_mode, a):
+    assert (_running_sum.compiled(a.size) is None) == (jit_mode == "numpy")
+    expected = np.cumsum(a)  # sequential, like the loop
+    assert running_sum(a).tobytes() == expected.tobytes()
+
+
+def test_compiled_kernels_are_compiled_once_and_shared(monkeypatch):
+    pytest.importorskip("numba")
+    monkeypatch.setenv("INJURYCLI_JIT", "1")
+    assert _running_sum.compiled(1) is _running_sum.compiled(10)
