@@ -95,7 +95,7 @@ def test_ctrl_c_with_dask_prints_what_was_done_exits_130_and_leaves_no_tasks(run
     def judge_then_interrupt(record, thresholds, name):
         judged.append(name)
         if len(judged) == 2:
-            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C as the second record comes in
+            signal.raise_signal(signal.SIGINT)  # Ctrl-C, to this thread, as the second record comes in
         return real(record, thresholds, name)
 
     monkeypatch.setattr(commands, "_judge", judge_then_interrupt)
