@@ -237,8 +237,8 @@ class Trace:
 
 
 def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate: str = "mean",
-               hic: str | None = None, filter: str | None = None, allow_coarse: bool = False,
-               stdin: BinaryIO | None = None) -> Trace:
+               hic: str | None = None, filter: str | None = None, extra: tuple[str, ...] = (),
+               allow_coarse: bool = False, stdin: BinaryIO | None = None) -> Trace:
     """Score one log as :func:`score_file` does, keeping each measure's signal v(t).
 
     Parameters are those of :func:`score_file`.
@@ -253,7 +253,7 @@ def trace_file(path: Source, *, schema: Schema | Source | None = None, aggregate
         As :func:`score_file`.
     """
     log, _, _, report = _load_and_score(path, schema=schema, aggregate=aggregate, hic=hic, filter=filter,
-                                        allow_coarse=allow_coarse, stdin=stdin, keep_signals=True)
+                                        extra=extra, allow_coarse=allow_coarse, stdin=stdin, keep_signals=True)
     attributes = {k: v for k, v in log.attrs.get("", {}).items() if k != "schema"}
     return Trace(report, attributes)
 

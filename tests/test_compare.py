@@ -52,6 +52,16 @@ def test_samples_differences_are_new_minus_base(run, scores):
     assert out["worse"] == []
 
 
+def test_crash_criteria_are_compared_when_asked_for(run):
+    result = run("compare", "-f", "json", "--crash", HEAD, BACK)
+    assert result.exit_code == 0, result.stderr
+    doc = json.loads(result.stdout)
+    head, back = (score_file(p, extra=("crash",)).measures["HIC15"].value for p in (HEAD, BACK))
+    text = json.dumps(doc)
+    assert "HIC15" in text and "HIC15" not in run("compare", "-f", "json", HEAD, BACK).stdout
+    assert repr(back - head) in text or f"{back - head}" in text
+
+
 def test_samples_table_names_every_measure_region_and_aggregate(run, scores):
     result = run("compare", HEAD, BACK)
     assert result.exit_code == 0

@@ -308,6 +308,30 @@ def test_scoring_options_reach_the_scores(run, tmp_path, fall):
     assert "max (chosen)" in {el["text"] for el in page.find("th")}
 
 
+def test_crash_criteria_get_rows_and_timelines_but_leave_regions_and_aggregates(run, tmp_path, fall):
+    from injurycli.api import score_file
+    from injurycli.core.catalogue import of_sets
+
+    crash_ids = [m.id for m in of_sets(["crash"])]
+    plain, crash = (_report(run, tmp_path, fall, args=args)[1] for args in ((), ("--crash",)))
+    rows = {el["data-measure"]: el for el in crash.find("tr") if el.get("data-measure")}
+    scored = score_file(fall, extra=("crash",)).to_dict()["measures"]
+    assert set(rows) == set(EXPECTED) | set(crash_ids)
+    assert not {el["data-measure"] for el in plain.find("tr") if el.get("data-measure")} & set(crash_ids)
+    for mid in crash_ids:  # the value the library gives, or why it has none
+        m = scored[mid]
+        assert (f"{m['value']:.3f}" if m["available"] else m["reason"]) in rows[mid]["text"]
+    timelines = {el["data-measure"] for el in crash.find("svg") if has_class(el, "timeline")}
+    available = {mid for mid in crash_ids if scored[mid]["available"]}
+    assert available and available <= timelines
+    for cls in ("region", "regions", "aggregates"):  # body map, regions' and aggregates' tables
+        shown = [[(el.get("data-score"), el["text"]) for el in page.elements
+                  if has_class(el, cls) or (el["parent"] and el["parent"]["parent"]
+                                            and has_class(el["parent"]["parent"]["parent"] or {}, cls))]
+                 for page in (plain, crash)]
+        assert shown[0] and shown[0] == shown[1]
+
+
 def test_names_from_the_user_are_escaped(run, tmp_path):
     hostile = tmp_path / '<img src=x onerror="alert(1)">.h5'
     write_h5(hostile, small_log())

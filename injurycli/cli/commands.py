@@ -24,7 +24,7 @@ import click
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.errors import InjuryError
-from injurycli.cli.options import ByteSize
+from injurycli.cli.options import CRASH_HELP, ByteSize
 from injurycli.cli.exits import EXIT_ABOVE, EXIT_BUG, EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK, PROG, bug, run, say, say_error
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -289,10 +289,7 @@ class ScoreCommand(click.Command):
 @click.option("--hic", type=click.Choice(["standard", "fixed"]), default=None,
               help="HIC over every window up to 15 ms (FMVSS 208, default) or over windows of exactly "
                    "15 ms (paper eq. 2). Default: the schema's criteria.hic, else standard.")
-@click.option("--crash", is_flag=True,
-              help="Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves, "
-                   "Nij, BrIC, tibia index); "
-                   "they stay out of the regions and aggregates. With --criteria, list them.")
+@click.option("--crash", is_flag=True, help=CRASH_HELP + " With --criteria, list them.")
 @click.option("--guard/--no-guard", default=None,
               help="A peak held up by one or two samples (a rigid contact, a coarse step) always gets a note "
                    "and a warning; --guard also notes on each measure how many samples its peak window holds "

@@ -11,9 +11,14 @@ import click
 from injurycli.core.aggregate import AGGREGATES
 
 
+CRASH_HELP = ("Also report the crash-test criteria (HIC15, HIC36, 3 ms clips, neck duration curves, "
+              "Nij, BrIC, tibia index); they stay out of the regions and aggregates.")
+"""What ``--crash`` does, for every command that has it."""
+
+
 def scoring_options(fn: Callable[..., Any]) -> Callable[..., Any]:
-    """Add ``--schema``, ``--aggregate``, ``--hic``, ``--filter`` and ``--allow-coarse``, passed to
-    the command as one ``scoring`` dict of :func:`injurycli.api.score_file` keywords."""
+    """Add ``--schema``, ``--aggregate``, ``--hic``, ``--filter``, ``--crash`` and ``--allow-coarse``,
+    passed to the command as one ``scoring`` dict of :func:`injurycli.api.score_file` keywords."""
     options = [
         click.option("--schema", "-s", metavar="NAME|PATH",
                      help="Schema for the logs: a bundled name or a YAML file (default: the one a log names)."),
@@ -23,12 +28,14 @@ def scoring_options(fn: Callable[..., Any]) -> Callable[..., Any]:
                      help="HIC form, as for scoring."),
         click.option("--filter", "filter_", type=click.Choice(["j211", "none"]), default=None,
                      help="CFC filtering of the inputs, as for scoring."),
+        click.option("--crash", is_flag=True, help=CRASH_HELP),
         click.option("--allow-coarse", is_flag=True, help="Score coarsely sampled logs, as for scoring."),
     ]
 
     def command(schema: str | None, aggregate: str, hic: str | None, filter_: str | None,
-                allow_coarse: bool, **kwargs: Any) -> Any:
-        scoring = dict(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, allow_coarse=allow_coarse)
+                crash: bool, allow_coarse: bool, **kwargs: Any) -> Any:
+        scoring = dict(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
+                       allow_coarse=allow_coarse)
         return fn(scoring=scoring, **kwargs)
 
     command.__name__, command.__doc__ = fn.__name__, fn.__doc__

@@ -26,6 +26,7 @@ Examples:
   injury-score report docs/study/trials.csv -o study.html the fall study's 30 falls
   injury-score report scores.json -o scores.html         results saved with -f json
   injury-score report new.h5 --base old.h5 -o r.html      two runs overlaid
+  injury-score report samples/head_first.h5 --crash -o r.html with the crash-test criteria
   injury-score report samples/head_first.h5 -o r.html --png figures/
 """
 
