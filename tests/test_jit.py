@@ -77,3 +77,27 @@ def test_compiled_kernels_are_compiled_once_and_shared(monkeypatch):
     pytest.importorskip("numba")
     monkeypatch.setenv("INJURYCLI_JIT", "1")
     assert _running_sum.compiled(1) is _running_sum.compiled(10)
+
+
+def test_within_parts_a_kernel_decides_by_the_whole(monkeypatch):
+    """A chunk of a log scored in chunks is compiled as the whole log's kernel would be: by
+    the values of all the parts, also in a thread started in a copy of the context."""
+    import contextvars
+    import threading
+
+    pytest.importorskip("numba")
+    monkeypatch.delenv("INJURYCLI_JIT", raising=False)
+    part = jit.MIN_VALUES // 8
+    assert _running_sum.compiled(part) is None
+    with jit.parts(8):
+        assert _running_sum.compiled(part) is not None
+        assert _running_sum.compiled(part - 1) is None  # 8 parts of one value fewer: below
+        seen = []
+        context = contextvars.copy_context()
+        worker = threading.Thread(target=context.run, args=(lambda: seen.append(_running_sum.compiled(part)),))
+        worker.start()
+        worker.join()
+        assert seen[0] is not None
+    assert _running_sum.compiled(part) is None  # the context ends with the block
+    with jit.parts(0.5):  # never fewer values than the part's own
+        assert _running_sum.compiled(part) is None

@@ -125,6 +125,16 @@ def test_read_ahead_hands_on_items_in_order_and_errors_where_they_fall() -> None
     ahead.close()  # the consumer stops early: the thread ends too
     assert threading.active_count() == before
 
+
+def test_read_ahead_makes_items_in_the_consumers_context() -> None:
+    import contextvars
+
+    from injurycli.core.stream import read_ahead
+
+    var: contextvars.ContextVar[str] = contextvars.ContextVar("var", default="unset")
+    var.set("consumer's")
+    assert list(read_ahead(var.get() for _ in range(3))) == ["consumer's"] * 3
+
 # --- the scans: the whole-log kernels over chunks ---------------------------------------
 
 from hypothesis import given, settings, strategies as st  # noqa: E402

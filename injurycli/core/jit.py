@@ -36,7 +36,9 @@ from __future__ import annotations
 
 import os
 import threading
-from typing import Any, Callable
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Any, Callable, Iterator
 
 MIN_VALUES = 1 << 18
 """Below this many values a kernel's work is too small to repay loading numba (auto mode)."""
@@ -46,6 +48,7 @@ OPTIONS = {"nogil": True, "cache": True, "fastmath": False, "error_model": "nump
 and numpy's rules for division by zero (inf or nan, never an exception)."""
 
 _lock = threading.Lock()
+_parts: ContextVar[float] = ContextVar("injurycli_jit_parts", default=1.0)
 _numba: Any = None
 _missing = False
 
@@ -86,6 +89,19 @@ def worth(values: int) -> bool:
     return available()
 
 
+@contextmanager
+def parts(count: float) -> Iterator[None]:
+    """Kernels called within (in this context: a thread started in a copy of it too) each run
+    over one of ``count`` like parts of a larger whole, a chunk of a log scored in chunks: each
+    decides whether it is :func:`worth` compiling by the values it would have over the whole
+    (``values * count``), as if the log were scored in memory."""
+    token = _parts.set(max(1.0, float(count)))
+    try:
+        yield
+    finally:
+        _parts.reset(token)
+
+
 class Kernel:
     """A loop compiled by numba on first use; see :func:`kernel`."""
 
@@ -98,8 +114,9 @@ class Kernel:
 
     def compiled(self, values: int) -> Callable[..., Any] | None:
         """The compiled loop if a kernel over ``values`` values is :func:`worth` it, else None
-        (the caller then runs its numpy reference)."""
-        if not worth(values):
+        (the caller then runs its numpy reference); within :func:`parts`, ``values`` are
+        those of one part."""
+        if not worth(int(values * _parts.get())):
             return None
         if self._compiled is None:
             with _lock:

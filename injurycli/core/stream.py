@@ -23,6 +23,7 @@ this one is scanned.
 
 from __future__ import annotations
 
+import contextvars
 import queue
 import threading
 from dataclasses import dataclass, field
@@ -491,7 +492,8 @@ def streamed_table(criteria: Mapping[str, Mapping[str, Any]] | None, *, hic: str
 
 def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
     """The items of an iterator, made by a thread up to ``depth`` items ahead of their consumer
-    (so that reading and converting the next blocks overlaps the scoring of this one); an
+    (so that reading and converting the next blocks overlaps the scoring of this one), in a
+    copy of the consumer's context (:func:`~injurycli.core.jit.parts` holds there too); an
     exception raised making an item is raised where that item would have been consumed."""
     ready: queue.Queue[tuple[bool, Any]] = queue.Queue(maxsize=depth)
     stop = threading.Event()
@@ -518,7 +520,8 @@ def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
             if close is not None:  # a generator stopped early: its own clean-up, here
                 close()
 
-    worker = threading.Thread(target=make, name="injurycli-read-ahead", daemon=True)
+    worker = threading.Thread(target=contextvars.copy_context().run, args=(make,), name="injurycli-read-ahead",
+                              daemon=True)
     worker.start()
     try:
         while True:

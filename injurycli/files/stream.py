@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, Iterator, Mapping
 
 import numpy as np
 
+from injurycli.core import jit
 from injurycli.core.character import Character, CharacterCheck
 from injurycli.core.checks import at, check_layout, check_time_layout
 from injurycli.core.errors import InjuryError, InputArrayError, LogError
@@ -321,9 +322,10 @@ def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "
     check_window_lengths(schema.criteria, summary.duration, lambda: median_step(reader, summary))
     first: list[Any] = []
     notes = list(warnings or [])
-    report = score_chunks(reader.characters(first, notes), table, summary, hic=hic, aggregate=aggregate,  # type: ignore[arg-type]
-                          require_all=require_all, file=source.file, schema=schema.name, warnings=notes,
-                          guard=guard, support=reader.support(summary, catalogue.get))
+    with jit.parts(summary.n / rows):  # each chunk's kernels compiled as the whole log's would be
+        report = score_chunks(reader.characters(first, notes), table, summary, hic=hic,  # type: ignore[arg-type]
+                              aggregate=aggregate, require_all=require_all, file=source.file, schema=schema.name,
+                              warnings=notes, guard=guard, support=reader.support(summary, catalogue.get))
     return Streamed(report, summary_steps(summary), summary, reader.time_channel, first[0].absent)
 
 
