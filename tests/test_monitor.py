@@ -72,10 +72,10 @@ steps = st.lists(st.sampled_from([1e-4, 3e-4, 1e-3, 2.5e-3, 5e-3, 1.7e-4]), min_
 
 
 @settings(max_examples=25, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 90), hic=st.sampled_from(["standard", "fixed"]),
        dts=steps, blocks=st.lists(st.integers(1, 17), min_size=1, max_size=12))
-def test_equals_the_offline_scorer_on_every_prefix(seed, n, hic, dts, blocks):
+def test_equals_the_offline_scorer_on_every_prefix(jit_mode, seed, n, hic, dts, blocks):
     # Uneven steps drawn from a few sizes (window edges then fall on and between
     # samples) with a random jitter; fed one step at a time and in blocks.
     rng = np.random.default_rng(seed)
@@ -104,9 +104,10 @@ def sliced_log(log: dict, index) -> dict:
     return {"segments": s, "joints": j}
 
 
-@settings(max_examples=10, deadline=None, derandomize=True)
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]))
-def test_a_batch_equals_its_characters_scored_alone_with_their_own_times_and_restarts(seed, hic):
+def test_a_batch_equals_its_characters_scored_alone_with_their_own_times_and_restarts(jit_mode, seed, hic):
     rng = np.random.default_rng(seed)
     b, n = 3, 80
     t = np.cumsum(rng.uniform(0.5e-4, 6e-4, size=(b, n)), axis=1)
@@ -130,7 +131,7 @@ def test_a_batch_equals_its_characters_scored_alone_with_their_own_times_and_res
     assert state.value.shape == (b, 17) and state.samples.tolist() == [n, n - restart_at, n]
 
 
-def test_events_fire_once_at_the_iarv_and_at_the_callers_levels():
+def test_events_fire_once_at_the_iarv_and_at_the_callers_levels(jit_mode):
     # The chest at 90 g for 10 ms: D_C reaches 0.5 when 30 g has been held over
     # a 3 ms window (at 33 ms... any later) and 1.0 once 60 g is averaged (never
     # below 90 g's 1.5). Left ankle load 12 kN (|F| of 6 kN on each side).
@@ -169,7 +170,7 @@ def test_memory_is_bounded_by_the_longest_window_not_the_episode():
     assert m.ring.capacity == 256
 
 
-def test_bad_input_is_one_clear_error():
+def test_bad_input_is_one_clear_error(jit_mode):
     m = Monitor({"chest": {}})
     m.update(0.0, {"chest": {"acceleration": [0, 0, 1.0]}})
     with pytest.raises(InputArrayError, match="not strictly increasing"):
@@ -192,12 +193,12 @@ def test_filtered_criteria_are_refused_online():
 
 
 @settings(max_examples=20, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]),
        rate=st.sampled_from([1e4, 3300.0, 2000.0, 1234.5]), n=st.integers(2, 160),
        uneven_from=st.one_of(st.none(), st.integers(1, 150)), levels=st.sampled_from([1.0, 50.0]),
        every=st.sampled_from([11, 40]), block=st.sampled_from([1, 1, 5, 30]))
-def test_uniform_steps_take_the_fast_path_and_still_equal_the_offline_scorer(seed, hic, rate, n, uneven_from,
+def test_uniform_steps_take_the_fast_path_and_still_equal_the_offline_scorer(jit_mode, seed, hic, rate, n, uneven_from,
                                                                             levels, every, block):
     # Uniform steps: windows of whole steps (10 kHz; 10 ms at 3.3 kHz) and of steps and a
     # fraction (3 ms at 3.3 kHz); then, from ``uneven_from`` on, jittered steps. With levels
@@ -226,9 +227,10 @@ def test_uniform_steps_take_the_fast_path_and_still_equal_the_offline_scorer(see
         assert isinstance(m._windows, UniformWindows)  # the fast path held throughout
 
 
-@settings(max_examples=6, deadline=None, derandomize=True)
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**32 - 1), other_rate=st.sampled_from([3300.0, 2000.0]))
-def test_a_uniform_batch_with_restarts_equals_its_characters_scored_alone(seed, other_rate):
+def test_a_uniform_batch_with_restarts_equals_its_characters_scored_alone(jit_mode, seed, other_rate):
     # Character 1 starts over mid-way, stepping at its own (uniform) rate.
     rng = np.random.default_rng(seed)
     b, n, restart_at = 3, 150, 60
@@ -252,7 +254,7 @@ def pelvis_over_chest(ch):
     return (np.sqrt((p ** 2).sum(axis=1)) + 0.5 * np.abs(c[:, 2])) / G
 
 
-def test_options_and_an_outside_measure_equal_the_offline_scorer():
+def test_options_and_an_outside_measure_equal_the_offline_scorer(jit_mode):
     # Kinematic accelerations, xyzw quaternions, the neck's axis given in the world, one
     # registered measure (computed by its own signal on the monitor's buffers).
     from injurycli.core import catalogue
@@ -298,7 +300,7 @@ def write_step(inputs, log: dict, i: int) -> None:
 
 
 @pytest.mark.parametrize("options", [{}, dict(acceleration="kinematic", quaternion="xyzw", hic="fixed")])
-def test_steps_written_into_the_monitors_arrays_equal_updates(options):
+def test_steps_written_into_the_monitors_arrays_equal_updates(jit_mode, options):
     # One monitor fed through update, a twin through step_inputs / update_inputs (the first
     # step through update, which fixes the channels): the same state at every step, bit for
     # bit, events and a restart included; and the offline scorer's values at the end.
@@ -330,7 +332,7 @@ def test_steps_written_into_the_monitors_arrays_equal_updates(options):
                                        **rest))
 
 
-def test_a_bad_value_written_into_the_monitors_arrays_names_its_channel():
+def test_a_bad_value_written_into_the_monitors_arrays_names_its_channel(jit_mode):
     m = Monitor({"chest": {}, "head": {}})
     m.update(0.0, {"chest": {"acceleration": [0, 0, 1.0]}, "head": {"acceleration": [0, 0, 1.0]}})
     inputs = m.step_inputs()
@@ -346,10 +348,10 @@ def test_a_bad_value_written_into_the_monitors_arrays_names_its_channel():
 
 
 @settings(max_examples=6, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**32 - 1), hic=st.sampled_from(["standard", "fixed"]),
        block=st.sampled_from([1, 1, 7]), scale=st.sampled_from([0.3, 1.0]))
-def test_events_come_in_the_update_whose_log_first_reaches_the_level(seed, hic, block, scale):
+def test_events_come_in_the_update_whose_log_first_reaches_the_level(jit_mode, seed, hic, block, scale):
     # Uniform steps (the steps wait in blocks and are bounded, not scored, until a level may
     # be near): every (measure or region, level) event is returned by exactly the update
     # after which the offline score of the log so far first reaches the level.
@@ -379,3 +381,31 @@ def test_events_come_in_the_update_whose_log_first_reaches_the_level(seed, hic, 
         assert sorted((e.id, e.level) for e in got) == sorted(now - reached), hi
         reached |= now
     assert len(reached) > 10
+
+
+def test_each_steps_signals_are_the_offline_scorers(jit_mode):
+    # The signals of every step (computed for one row at a time, in the buffers) against each
+    # measure's own signal on the whole log: the compiled loop does the offline arithmetic
+    # (rotations included) bit for bit; numpy rotates all bones in one product, to rounding.
+    from injurycli.core import catalogue
+    from injurycli.core.character import character_arrays
+
+    rng = np.random.default_rng(5)
+    n = 300
+    t = np.arange(n) / 3300.0
+    log = random_log(rng, n)
+    segs, joints = constants()
+    m = Monitor(segs, joints)
+    steps = []
+    for i in range(n):
+        m.update(float(t[i]), *sliced(log, i))
+        steps.append(m._frames[1].values[:, 0].copy())
+    s, j = sliced(log, slice(None))
+    ch = character_arrays(t, {r: {**segs[r], **s[r]} for r in s}, {r: {**joints[r], **j[r]} for r in j})
+    for k, c in enumerate(m._live):
+        want = catalogue.get(c.id).signal(ch)
+        got = np.array(steps)[:, k]
+        if jit_mode == "numba":
+            assert got.tobytes() == want.tobytes(), c.id
+        else:
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9, err_msg=c.id)

@@ -14,7 +14,10 @@ their needs and reasons, so every measure means here exactly what it means offli
 Of the reductions, the two built in (the windowed average and the HIC) run online.
 
 Each update copies the inputs into preallocated buffers and computes every
-signal with a few stacked calls (:mod:`injurycli.core.stacked`); the running
+signal with a few stacked calls (:mod:`injurycli.core.stacked`), or in one
+compiled loop where numba (the ``fast`` extra) is installed: a monitor then
+loads numba when it is made (about 1-2 s once per process, the kernels cached
+on disk; ``INJURYCLI_JIT=0`` keeps to numpy); the running
 maxima of all measures and characters are updated together
 (:mod:`injurycli.core.online`), on the uniform-step fast path while the steps
 allow it.
@@ -29,7 +32,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from injurycli.core import catalogue
+from injurycli.core import catalogue, jit
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.catalogue import Measure, axis_frame_segment
 from injurycli.core.character import Character, JointArrays, SegmentArrays
@@ -238,6 +241,9 @@ class Monitor:
         self._levels = _levels(levels, self.ids, self.regions)
         self._started = False
         self._checking = False
+        # A monitor takes a game's many steps, each a short loop: compiled (where numba is
+        # installed and INJURYCLI_JIT is not 0), that repays loading numba whatever its size.
+        self._compiled = jit.worth(jit.MIN_VALUES)
         self._cache: tuple[np.ndarray, ...] | None = None
 
     # -- the first update fixes which channels are fed and which measures exist --
@@ -349,7 +355,7 @@ class Monitor:
             values = frame.signals(self.gravity if self.kinematic else None, self.quaternion == "xyzw")
             # Inputs are checked here, through the signals they feed (a NaN or an infinity
             # in a channel reaches its signal): once per update instead of once per channel.
-            if values is None or not np.isfinite(values).all():
+            if values is None:
                 self._blame(segments, joints, n)
         else:
             values = np.zeros((1, self.batch * n))
@@ -395,7 +401,7 @@ class Monitor:
         for src, dst in frame.negate:
             np.negative(src, out=dst)
         values = frame.signals(self.gravity if self.kinematic else None, self.quaternion == "xyzw")
-        if values is None or not np.isfinite(values).all():
+        if values is None:
             self._blame(*frame.inputs(), 1)
         return self._take(self._times(t), values)
 
@@ -470,7 +476,8 @@ class Monitor:
         """The buffers for updates of ``n`` steps (kept for the few block sizes used)."""
         if len(self._frames) >= 4:  # the one-step frame stays (:meth:`step_inputs` hands it out)
             self._frames = {k: f for k, f in self._frames.items() if k == 1}
-        self._frames[n] = Frame(self._measures, self._first, self._reads, (self.batch, n), self.single)
+        self._frames[n] = Frame(self._measures, self._first, self._reads, (self.batch, n), self.single,
+                                self._compiled)
         return self._frames[n]
 
     def _same_channels(self, segments: Mapping[str, Mapping[str, Any]],

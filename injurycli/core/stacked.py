@@ -1,4 +1,4 @@
-"""Every measure's signal for a few rows at a time, the roles of one kind stacked (numpy only).
+"""Every measure's signal for a few rows at a time, the roles of one kind stacked.
 
 The online monitor (:mod:`injurycli.core.monitor`) computes all its measures'
 signals every step for a few rows (one per character). One call per measure
@@ -11,6 +11,12 @@ their roles in one call of the measure's own arithmetic
 rows as offline, so the values are the offline signal's. A measure of any
 other kind is computed by its own signal on a :class:`Character` whose arrays
 are views of the buffers.
+
+Where numba is installed (the ``fast`` extra; :mod:`injurycli.core.jit`) the families'
+signals are one compiled loop over the rows instead (:func:`_signals_loop`), in the
+offline scorer's arithmetic: the same doubles as each measure's own signal on the
+whole log, rotations included (the numpy form rotates every bone in one product,
+equal to rounding).
 """
 
 from __future__ import annotations
@@ -19,12 +25,14 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from injurycli.core import jit
 from injurycli.core.catalogue import Measure, axis_frame_segment
 from injurycli.core.character import Character, JointArrays, SegmentArrays, unit_rows
 from injurycli.core.errors import InputArrayError
 from injurycli.core.measures import (axial_of, compression_of, joint_load_of, neck_of, planar_of,
                                      resultant_of, tension_of)
 from injurycli.core.rotation import rotate_by_form, rotation_form, row_norm
+from injurycli.core.units import STANDARD_GRAVITY
 
 _ORDER = ("resultant_g", "joint_load", "axial_force", "planar_force", "neck_compression", "neck_tension")
 """The families computed together, in the order of the signals' rows."""
@@ -66,10 +74,13 @@ class Frame:
         Characters and steps per update; the rows are character-major.
     single : bool
         One character: inputs have no leading B.
+    compiled : bool
+        Compute the families' signals in one compiled loop (:func:`_signals_loop`) when
+        numba is installed; the numpy calls otherwise, and for a neck axis given in the world.
     """
 
     def __init__(self, measures: Sequence[Measure], character: Character, reads: set[tuple[str, str]],
-                 shape: tuple[int, int], single: bool) -> None:
+                 shape: tuple[int, int], single: bool, compiled: bool = False) -> None:
         b, n = shape
         rows = b * n
         self.measures = list(measures)
@@ -97,6 +108,9 @@ class Frame:
         self._plan_inputs(character, axis_world, shape, single)
         self._plan_families(kinds, character, bones, frame_role, rows)
         self.view = self._view(character, axis_world)
+        self.loop = _signals_loop.compiled(jit.MIN_VALUES) if compiled and not axis_world else None
+        if self.loop is not None:
+            self._plan_loop(character, bones, frame_role)
 
     @staticmethod
     def _roles(kinds: list[tuple[str, str] | None], wanted: tuple[str, ...], rest: list[str]) -> list[str]:
@@ -152,7 +166,8 @@ class Frame:
             if frame_role:
                 axes.append(ch.joints["neck"].axis)
             self.rotated = len(rotated)
-            self.form = rotation_form(np.asarray(axes, dtype=float))
+            self.axes = np.asarray(axes, dtype=float).reshape(-1, 3)
+            self.form = rotation_form(self.axes)
         for kind in ("axial_force", "planar_force"):
             out, roles = outputs(kind)
             if roles:
@@ -166,6 +181,28 @@ class Frame:
             neck = self.joint_roles.index("neck")
             self.families.append(("neck", (compression, tension), neck))
         self.others = [(i, m) for i, (m, k) in enumerate(zip(self.measures, kinds)) if k is None]
+
+    def _plan_loop(self, ch: Character, bones: list[str], frame_role: str | None) -> None:
+        """The families as the index tables :func:`_signals_loop` reads (rows of ints)."""
+        def rows(index: slice | np.ndarray) -> np.ndarray:
+            return np.arange(index.start, index.stop) if isinstance(index, slice) else np.asarray(index)
+
+        res, loads, bone, mass = [], [], [], []
+        neck = [-1, -1, -1]
+        for kind, out, src in self.families:
+            if kind in ("resultant_g", "joint_load"):
+                (res if kind == "resultant_g" else loads).extend(zip(rows(out), rows(src)))
+            elif kind == "neck":
+                compression, tension = (rows(x) for x in out)
+                neck = [int(compression[0]) if compression.size else -1,
+                        int(tension[0]) if tension.size else -1, int(src)]
+            else:
+                m, acc, axis = src
+                bone.extend((o, a, x, kind == "planar_force") for o, a, x in zip(rows(out), rows(acc), rows(axis)))
+                mass.extend(m[:, 0])
+        table = lambda x, width: np.array(x, dtype=np.int64).reshape(-1, width)  # noqa: E731
+        self.tables = (getattr(self, "axes", np.zeros((0, 3))), table(res, 2), table(loads, 2), table(bone, 4),
+                       np.array(mass, dtype=float), np.array(neck, dtype=np.int64))
 
     def _view(self, ch: Character, axis_world: list[str]) -> Character:
         """A character whose arrays are the buffers' rows (for measures of no family)."""
@@ -209,10 +246,26 @@ class Frame:
         raise InputArrayError(f"expected shape {want}, found {arr.shape}", key=key)
 
     def signals(self, kinematic: np.ndarray | None, xyzw: bool) -> np.ndarray | None:
-        """Every measure's signal, (M, R); None when a quaternion is zero or not finite.
+        """Every measure's signal, (M, R); None when a quaternion is zero or not finite, or
+        a signal is not finite.
 
         ``kinematic``: the gravity vector (3,) m/s² to take from kinematic accelerations.
         """
+        if self.loop is not None:
+            gravity = _NO_GRAVITY if kinematic is None else kinematic
+            if self.loop(self.acc, self.quat, self.force, self.values, gravity, kinematic is not None, xyzw,
+                         *self.tables):
+                return None
+            if not self.others:
+                return self.values
+            self.view.shared.clear()
+            for i, m in self.others:
+                self.values[i] = m.signal(self.view)
+            return self.values if np.isfinite(self.values).all() else None
+        return self._numpy_signals(kinematic, xyzw)
+
+    def _numpy_signals(self, kinematic: np.ndarray | None, xyzw: bool) -> np.ndarray | None:
+        """:meth:`signals` with numpy: the families' own functions, on every row at once."""
         if kinematic is not None:
             self.acc -= kinematic
         q = self.quat
@@ -244,4 +297,71 @@ class Frame:
                 v[out] = (axial_of if kind == "axial_force" else planar_of)(mass, self.acc[acc], u[axis])
         for i, m in self.others:
             v[i] = m.signal(self.view)
-        return v
+        return v if np.isfinite(v).all() else None
+
+
+_NO_GRAVITY = np.zeros(3)
+
+
+# -- the same signals as one compiled loop (core/jit.py), where numba is installed --
+
+@jit.kernel
+def _signals_loop(acc, quat, force, values, gravity, kinematic, xyzw, axes, res, loads, bones, mass,
+                  neck):  # pragma: no cover - compiled by numba (tests run it through Frame both ways)
+    """Frame.signals' arithmetic one row at a time: 0, or 1 for a bad quaternion, 2 for a
+    signal that is not finite. The bones' axes are rotated in :func:`rotate`'s arithmetic."""
+    rows = values.shape[1]
+    u = np.empty((axes.shape[0], 3))
+    q = np.empty(4)
+    for r in range(rows):
+        if kinematic:
+            for k in range(acc.shape[0]):
+                for i in range(3):
+                    acc[k, r, i] = acc[k, r, i] - gravity[i]
+        for k in range(quat.shape[1]):
+            for i in range(4):
+                q[i] = quat[(i + 3) % 4 if xyzw else i, k, r]
+            norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+            if not (norm > 0.0 and norm < np.inf):
+                return 1
+            for i in range(4):
+                quat[i, k, r] = q[i] / norm
+        for k in range(axes.shape[0]):  # v + 2 (w (u x v) + u x (u x v)), as rotate
+            w, x, y, z = quat[0, k, r], quat[1, k, r], quat[2, k, r], quat[3, k, r]
+            v0, v1, v2 = axes[k, 0], axes[k, 1], axes[k, 2]
+            c0, c1, c2 = y * v2 - z * v1, z * v0 - x * v2, x * v1 - y * v0
+            d0, d1, d2 = y * c2 - z * c1, z * c0 - x * c2, x * c1 - y * c0
+            u[k, 0] = v0 + (w * c0 + d0) * 2.0
+            u[k, 1] = v1 + (w * c1 + d1) * 2.0
+            u[k, 2] = v2 + (w * c2 + d2) * 2.0
+        for p in range(res.shape[0]):
+            a = acc[res[p, 1], r]
+            values[res[p, 0], r] = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) / STANDARD_GRAVITY
+        for p in range(loads.shape[0]):
+            fp, fc = force[0, loads[p, 1], r], force[1, loads[p, 1], r]
+            values[loads[p, 0], r] = (np.sqrt(fp[0] * fp[0] + fp[1] * fp[1] + fp[2] * fp[2])
+                                      + np.sqrt(fc[0] * fc[0] + fc[1] * fc[1] + fc[2] * fc[2])) / 1e3
+        for p in range(bones.shape[0]):
+            a, e = acc[bones[p, 1], r], u[bones[p, 2]]
+            along = a[0] * e[0] + a[2] * e[2] + a[1] * e[1] + 0.0
+            if bones[p, 3] == 0:
+                size = np.abs(along)
+            else:
+                s0, s1, s2 = a[0] - along * e[0], a[1] - along * e[1], a[2] - along * e[2]
+                size = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+            values[bones[p, 0], r] = mass[p] * size / 1e3
+        if neck[2] >= 0:
+            fp, fc, e = force[0, neck[2], r], force[1, neck[2], r], u[axes.shape[0] - 1]
+            head = (fc[0] * e[0] + fc[2] * e[2] + fc[1] * e[1] + 0.0) / 1e3
+            chest = (fp[0] * e[0] + fp[2] * e[2] + fp[1] * e[1] + 0.0) / 1e3
+            # numpy's maximum(x, 0) and minimum(x, 0), NaN and -0 kept
+            head_up, head_down = (0.0 if head < 0.0 else head), (0.0 if head > 0.0 else head)
+            chest_up, chest_down = (0.0 if chest < 0.0 else chest), (0.0 if chest > 0.0 else chest)
+            if neck[0] >= 0:
+                values[neck[0], r] = head_up - chest_down
+            if neck[1] >= 0:
+                values[neck[1], r] = chest_up - head_down
+        for p in range(values.shape[0]):
+            if not np.isfinite(values[p, r]):
+                return 2
+    return 0
