@@ -1,4 +1,5 @@
-"""The windowed measure D(v, w, c) against hand calculations and properties."""
+"""The windowed measure D(v, w, c) against hand calculations and properties (the hand-checked cases
+with the numpy kernels and with the compiled ones: jit_mode)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ def exact_window_integral(knots_t, knots_v, t0, w, points=20001):
     return np.sum(np.interp(mid, knots_t, knots_v)) * (w / points)
 
 
-def test_rectangular_pulse_longer_than_the_window_averages_its_level():
+def test_rectangular_pulse_longer_than_the_window_averages_its_level(jit_mode):
     t = np.arange(0, 501) * 1e-4  # 0 .. 50 ms
     v = np.where((t >= 0.0100 - 1e-12) & (t <= 0.0200 + 1e-12), 7.0, 0.0)
     r = window_max(t, v, 0.003)
@@ -26,7 +27,7 @@ def test_rectangular_pulse_longer_than_the_window_averages_its_level():
     assert r.measure(3.5) == pytest.approx(2.0)
 
 
-def test_rectangular_pulse_shorter_than_the_window():
+def test_rectangular_pulse_shorter_than_the_window(jit_mode):
     # Plateau 10 ms at 7 units, linear ramps of one step (0.1 ms) each side:
     # the pulse's whole integral is 7 * (10 ms + 0.1 ms), seen through 20 ms.
     t = np.arange(0, 501) * 1e-4
@@ -36,7 +37,7 @@ def test_rectangular_pulse_shorter_than_the_window():
     assert r.t0 <= 0.0099 + 1e-12 and r.t1 >= 0.0201 - 1e-12
 
 
-def test_window_edge_between_samples_uses_the_interpolated_value():
+def test_window_edge_between_samples_uses_the_interpolated_value(jit_mode):
     # v = t on [0, 1] sampled at 0, 0.5, 1; best 0.3 window is [0.7, 1.0]:
     # integral (1 - 0.49) / 2 = 0.255, average 0.85.
     r = window_max([0.0, 0.5, 1.0], [0.0, 0.5, 1.0], 0.3)
@@ -44,7 +45,7 @@ def test_window_edge_between_samples_uses_the_interpolated_value():
     assert (r.t0, r.t1) == (pytest.approx(0.7), pytest.approx(1.0))
 
 
-def test_candidates_are_windows_that_start_or_end_at_a_sample():
+def test_candidates_are_windows_that_start_or_end_at_a_sample(jit_mode):
     # A triangle 0 -> 10 -> 0 over [0, 2] with samples at 0, 1, 2 and w = 0.5.
     # docs/model.md §2 takes windows starting or ending at a sample: [0.5, 1] and [1, 1.5]
     # average (5 + 10) / 2 = 7.5. (A window centred on the apex, which neither
@@ -54,7 +55,7 @@ def test_candidates_are_windows_that_start_or_end_at_a_sample():
     assert r.t0 in (pytest.approx(0.5), pytest.approx(1.0))
 
 
-def test_log_shorter_than_the_window_counts_the_missing_time_as_zero():
+def test_log_shorter_than_the_window_counts_the_missing_time_as_zero(jit_mode):
     t = np.linspace(0, 0.002, 21)
     r = window_max(t, np.full(21, 5.0), 0.010)
     assert r.short
@@ -62,7 +63,7 @@ def test_log_shorter_than_the_window_counts_the_missing_time_as_zero():
     assert (r.t0, r.t1) == (0.0, pytest.approx(0.010))
 
 
-def test_uneven_sampling_of_a_piecewise_linear_signal_equals_uniform_sampling():
+def test_uneven_sampling_of_a_piecewise_linear_signal_equals_uniform_sampling(jit_mode):
     # Bumps of random shape, each narrower than the window and 20 ms apart: the
     # best window holds the bump of largest area whole, so the answer is that
     # area / w, however the same piecewise-linear signal is sampled.
@@ -85,7 +86,7 @@ def test_uneven_sampling_of_a_piecewise_linear_signal_equals_uniform_sampling():
     assert b.average == pytest.approx(a.average, rel=1e-12)
 
 
-def test_agrees_with_a_dense_search_on_an_uneven_log():
+def test_agrees_with_a_dense_search_on_an_uneven_log(jit_mode):
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.uniform(1e-4, 1e-3, 60))
     v = rng.uniform(0, 10, 60)
@@ -144,7 +145,7 @@ def test_uniform_steps_take_the_sliding_path_and_match_a_plain_sum(values, m, dt
     assert sums[int(round(r.t0 / dt))] == pytest.approx(sums[best], rel=1e-9, abs=1e-9)
 
 
-def test_uneven_steps_or_a_window_of_part_steps_take_the_exact_interpolating_path():
+def test_uneven_steps_or_a_window_of_part_steps_take_the_exact_interpolating_path(jit_mode):
     from injurycli.core.window import uniform_lag
 
     t = np.arange(50) * 1e-3

@@ -111,13 +111,15 @@ def hic(time: ArrayLike, accel_g: ArrayLike, window: float = HIC15,
 
 
 def hic_checked(t: np.ndarray, a: np.ndarray, window: float,
-                mode: Literal["standard", "fixed"] = "standard") -> HicResult:
+                mode: Literal["standard", "fixed"] = "standard", size: int = 0) -> HicResult:
     """:func:`hic` of inputs already checked: ``t`` (N,) float s, finite and strictly
-    increasing; ``a`` (N,) float g, finite and >= 0; ``window`` > 0 s; ``mode`` known."""
+    increasing; ``a`` (N,) float g, finite and >= 0; ``window`` > 0 s; ``mode`` known;
+    ``size``, the values of the caller's whole computation, as for
+    :func:`~injurycli.core.window.window_max_rows`."""
     if mode == "fixed":
-        r = window_max_checked(t, a, window)
+        r = window_max_checked(t, a, window, size=size)
         return HicResult(window * r.average ** 2.5, r.t0, r.t1, r.short)
-    return _hic_standard(t, a, window)
+    return _hic_standard(t, a, window, size)
 
 
 def hic_mean(value: float, duration: float) -> float:
@@ -189,9 +191,9 @@ def _window_hic(t: np.ndarray, c: np.ndarray, i: np.ndarray, j: np.ndarray) -> n
     return length * ((c[j] - c[i]) / length) ** 2.5
 
 
-def _hic_standard(t: np.ndarray, a: np.ndarray, window: float) -> HicResult:
+def _hic_standard(t: np.ndarray, a: np.ndarray, window: float, size: int = 0) -> HicResult:
     steps = np.diff(t)
-    found = hic_search(t, a, cumulative_integral(t, a, steps), window, steps=steps)
+    found = hic_search(t, a, cumulative_integral(t, a, steps, size), window, steps=steps)
     if found is None:
         return HicResult(0.0, float(t[0]), float(t[1]))
     best, i, j = found

@@ -38,11 +38,16 @@ class Options:
     grid : TimeGrid or None
         The :class:`~injurycli.core.window.TimeGrid` of the time the reductions are given,
         when one character's measures share it (its steps and uniform lags found once).
+    size : int
+        The values all of a character's reductions read together (samples x measures):
+        what :func:`~injurycli.core.jit.worth` weighs, since loading the compiled kernels
+        is repaid, or not, over the whole scoring rather than one measure.
     """
 
     hic: HicMode = "standard"
     guard: bool | None = None
     grid: TimeGrid | None = None
+    size: int = 0
 
 
 @dataclass(frozen=True)
@@ -139,14 +144,14 @@ def _window_average(t: np.ndarray, v: np.ndarray, window: float, options: Option
     from injurycli.core.window import window_max_checked
 
     grid = options.grid if options.grid is not None and options.grid.t is t else None
-    w = window_max_checked(t, v, window, grid)
+    w = window_max_checked(t, v, window, grid, options.size)
     return Peak(w.average, w.t0, w.t1, w.short)
 
 
 def _hic(t: np.ndarray, v: np.ndarray, window: float, options: Options) -> Peak:
     from injurycli.core.hic import hic_checked
 
-    h = hic_checked(t, v, window, options.hic)
+    h = hic_checked(t, v, window, options.hic, options.size)
     return Peak(h.value, h.t1, h.t2, h.short)
 
 

@@ -150,7 +150,7 @@ def score_character(
     check_windows({k: v for k, v in (criteria or {}).items() if k in scored}, character.time)
     notes = list(warnings)
     filtered = FilteredViews(character)
-    options = Options(hic=hic, guard=guard, grid=TimeGrid(character.time))
+    options = Options(hic=hic, guard=guard, grid=TimeGrid(character.time), size=character.time.size * len(table))
     declared = {m.id: m for m in extras}
     results = {c.id: score_measure(filtered.view(c, notes), catalogue.get(c.id), c,
                                    options, notes, keep_signal=keep_signals) for c in table}

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core import jit
 from injurycli.core.checks import check_time  # noqa: F401  (the public kernels check their inputs)
 from injurycli.core.errors import InputArrayError
 from injurycli.core.workspace import work
@@ -80,7 +81,7 @@ class TimeGrid:
         return self._lags[window]
 
 
-def cumulative_integral(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
+def cumulative_integral(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None = None, size: int = 0) -> np.ndarray:
     """Trapezoid cumulative integral of the piecewise-linear signal.
 
     Parameters
@@ -90,6 +91,8 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None =
         One signal, or rows of signals sharing ``t``.
     steps : (N - 1,) float, s, optional
         ``numpy.diff(t)``, when already known (:attr:`TimeGrid.steps`).
+    size : int, optional
+        The values of the caller's whole computation, as for :func:`window_max_rows`.
 
     Returns
     -------
@@ -101,11 +104,17 @@ def cumulative_integral(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None =
     >>> cumulative_integral(np.array([0.0, 1.0, 3.0]), np.array([0.0, 2.0, 2.0]))
     array([0., 1., 5.])
     """
-    return _cumulative_into(t, v, steps, np.empty_like(v, dtype=float))
+    return _cumulative_into(t, v, steps, np.empty_like(v, dtype=float), size)
 
 
-def _cumulative_into(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None, out: np.ndarray) -> np.ndarray:
-    """:func:`cumulative_integral` written into ``out`` (..., N)."""
+def _cumulative_into(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None, out: np.ndarray,
+                     size: int = 0) -> np.ndarray:
+    """:func:`cumulative_integral` written into ``out`` (..., N); compiled (:func:`_integrate`)
+    where :func:`~injurycli.core.jit.worth` it for ``size`` values (default ``v.size``)."""
+    loop = _integrate.compiled(max(size, v.size)) if _plain(t, v) and v.ndim <= 2 and out.flags.c_contiguous else None
+    if loop is not None:
+        loop(t, v.reshape(-1, t.size), out.reshape(-1, t.size), 1)
+        return out
     out[..., 0] = 0.0
     with work(1, out[..., 1:].size) as w:
         area = np.add(v[..., 1:], v[..., :-1], dtype=float, out=w.reshape(out[..., 1:].shape))
@@ -172,11 +181,13 @@ def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
     return window_max_checked(t, v, window)
 
 
-def window_max_checked(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | None = None) -> WindowMax:
+def window_max_checked(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | None = None,
+                       size: int = 0) -> WindowMax:
     """:func:`window_max` of inputs already checked: ``t`` (N,) float s, finite and
     strictly increasing, ``v`` (N,) float, ``window`` > 0 s (the scoring core's case);
-    ``grid``, :class:`TimeGrid` of ``t``, shared by a character's measures."""
-    average, t0, short = window_max_rows(t, v[None, :], window, grid)
+    ``grid``, :class:`TimeGrid` of ``t``, shared by a character's measures; ``size`` as
+    for :func:`window_max_rows`."""
+    average, t0, short = window_max_rows(t, v[None, :], window, grid, size)
     return WindowMax(float(average[0]), float(t0[0]), float(t0[0] + window), short=bool(short))
 
 
@@ -203,8 +214,8 @@ def uniform_lag(t: np.ndarray, window: float) -> int | None:
     return m
 
 
-def window_max_rows(t: np.ndarray, v: np.ndarray, window: float,
-                    grid: TimeGrid | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+def window_max_rows(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | None = None,
+                    size: int = 0) -> tuple[np.ndarray, np.ndarray, bool]:
     """:func:`window_max` of B signals sharing checked sample times, in one pass.
 
     Parameters
@@ -215,6 +226,9 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float,
     window : float, s
     grid : TimeGrid, optional
         Of ``t``, when several calls share it (its steps and lags computed once).
+    size : int, optional
+        The values the caller's whole computation runs kernels over, when more than
+        ``v.size`` (one character's measures): what :func:`~injurycli.core.jit.worth` weighs.
 
     Returns
     -------
@@ -228,25 +242,41 @@ def window_max_rows(t: np.ndarray, v: np.ndarray, window: float,
 
     On uniform steps with a window of whole steps (:func:`uniform_lag`) this is one
     sliding difference of the cumulative integral; otherwise the candidate windows
-    start or end at a sample with the other edge interpolated.
+    start or end at a sample with the other edge interpolated. Where numba is worth
+    loading (:mod:`~injurycli.core.jit`) each is one compiled loop, with the same result.
     """
     with work(*v.shape) as c:  # the cumulative integral, kept for no longer than this call
-        return _window_max(t, v, window, grid, _cumulative_into(t, v, None if grid is None else grid.steps, c))
+        return _window_max(t, v, window, grid, c, max(size, v.size))
+
+
+def _plain(t: np.ndarray, v: np.ndarray) -> bool:
+    """Whether the compiled loops take these arrays (float64, as numpy computes)."""
+    return t.dtype == np.float64 and v.dtype == np.float64
 
 
 def _window_max(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | None,
-                c: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-    """:func:`window_max_rows` given the cumulative integral ``c`` of ``v``."""
+                c: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """:func:`window_max_rows` with the cumulative integral written into ``c`` (B, N)."""
     tol = WINDOW_RTOL * window
-    if t[-1] - t[0] < window - tol:
-        return c[:, -1] / window, np.full(v.shape[0], t[0]), True
+    short = t[-1] - t[0] < window - tol
+    m = None if short else uniform_lag(t, window) if grid is None else grid.lag(window)
     rows = np.arange(v.shape[0])
-    m = uniform_lag(t, window) if grid is None else grid.lag(window)
     if m is not None:
-        with work(*c[:, m:].shape) as w:
-            sums = np.subtract(c[:, m:], c[:, :-m], out=w)
+        with work(v.shape[0], t.size - m) as sums:
+            loop = _integrate_lags.compiled(size) if _plain(t, v) else None
+            if loop is not None:  # the integral and its sliding difference in one loop
+                loop(t, v, c, m, sums)
+            else:
+                _cumulative_into(t, v, None if grid is None else grid.steps, c)
+                np.subtract(c[:, m:], c[:, :-m], out=sums)
             a = np.argmax(sums, axis=1)
             return sums[rows, a] / window, t[a], False
+    _cumulative_into(t, v, None if grid is None else grid.steps, c, size)
+    if short:
+        return c[:, -1] / window, np.full(v.shape[0], t[0]), True
+    loops = _start_sums.compiled(size), _end_sums.compiled(size)
+    if loops[0] is not None and loops[1] is not None and _plain(t, v):
+        return _interpolated_max(t, v, c, window, loops)
 
     # Windows that start at a sample.
     starts = t[t + window <= t[-1] + tol]
@@ -263,3 +293,98 @@ def _window_max(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | No
     best = np.where(use_start, ia[rows, a], ib[rows, b])
     t0 = np.where(use_start, starts[a], starts_at[b])
     return best / window, t0, False
+
+
+def _interpolated_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, window: float,
+                      loops: tuple) -> tuple[np.ndarray, np.ndarray, bool]:
+    """The interpolated candidates of :func:`_window_max` by the compiled loops
+    (:func:`_start_sums`, :func:`_end_sums`): the same windows and values."""
+    tol = WINDOW_RTOL * window
+    count = int(np.count_nonzero(t + window <= t[-1] + tol))  # the starts: a prefix, t increases
+    first_end = int(np.searchsorted(t, t[0] + window - tol, side="left"))
+    rows = np.arange(v.shape[0])
+    with work(v.shape[0], count) as ia, work(v.shape[0], t.size - first_end) as ib:
+        loops[0](t, v, c, 0, window, t[-1], ia)
+        loops[1](t, v, c, first_end, window, t[0], ib)
+        a, b = np.argmax(ia, axis=1), np.argmax(ib, axis=1)
+        use_start = ia[rows, a] >= ib[rows, b]
+        best = np.where(use_start, ia[rows, a], ib[rows, b])
+    t0 = np.where(use_start, t[a], np.maximum(t[first_end + b] - window, t[0]))
+    return best / window, t0, False
+
+
+# The compiled loops. Each does numpy's operations of the reference above in the same order
+# (a + b is b + a in IEEE arithmetic; numpy's cumsum is sequential); the largest is the first
+# of equal ones, and a NaN, if any, counts as the largest, as for numpy.argmax.
+
+@jit.kernel
+def _integrate(t, v, c, start):  # pragma: no cover - compiled
+    """c[r, i] for i >= start from c[r, start - 1] (start 1: c[r, 0] = 0 and c[r, 1] the
+    first trapezoid, as numpy.cumsum gives it), rows of ``v`` (B, N) over ``t`` (N,)."""
+    n = t.size
+    for r in range(v.shape[0]):
+        i = start
+        if start == 1:
+            c[r, 0] = 0.0
+            if n < 2:
+                continue
+            c[r, 1] = ((v[r, 1] + v[r, 0]) * 0.5) * (t[1] - t[0])
+            i = 2
+        s = c[r, i - 1]
+        for i in range(i, n):
+            s = s + ((v[r, i] + v[r, i - 1]) * 0.5) * (t[i] - t[i - 1])
+            c[r, i] = s
+
+
+@jit.kernel
+def _integrate_lags(t, v, c, m, sums):  # pragma: no cover - compiled
+    """:func:`_integrate` from the first sample, then ``sums[r, i] = c[r, i + m] - c[r, i]``
+    (0 < m < N; ``sums`` (B, N - m))."""
+    n = t.size
+    for r in range(v.shape[0]):
+        c[r, 0] = 0.0
+        s = ((v[r, 1] + v[r, 0]) * 0.5) * (t[1] - t[0])
+        c[r, 1] = s
+        for i in range(2, n):
+            s = s + ((v[r, i] + v[r, i - 1]) * 0.5) * (t[i] - t[i - 1])
+            c[r, i] = s
+        for i in range(n - m):
+            sums[r, i] = c[r, i + m] - c[r, i]
+
+
+@jit.kernel
+def _start_sums(t, v, c, lo, w, end, out):  # pragma: no cover - compiled
+    """``out[r, q] = integral_to(x) - c[r, i]`` for the windows starting at ``t[i]``,
+    ``i = lo + q``, and ending at ``x = min(t[i] + w, end)`` (``out`` (B, Q))."""
+    n = t.size
+    for r in range(v.shape[0]):
+        p = 0
+        for q in range(out.shape[1]):
+            i = lo + q
+            x = min(t[i] + w, end)
+            while p < n and t[p] <= x:  # numpy.searchsorted(t, x, side="right"): x never falls
+                p += 1
+            j = min(max(p - 1, 0), n - 2)
+            dx = x - t[j]
+            vj = v[r, j]
+            vx = vj + (v[r, j + 1] - vj) * (dx / (t[j + 1] - t[j]))
+            out[r, q] = (c[r, j] + 0.5 * dx * (vj + vx)) - c[r, i]
+
+
+@jit.kernel
+def _end_sums(t, v, c, lo, w, first, out):  # pragma: no cover - compiled
+    """``out[r, q] = c[r, j] - integral_to(x)`` for the windows ending at ``t[j]``,
+    ``j = lo + q``, and starting at ``x = max(t[j] - w, first)`` (``out`` (B, Q))."""
+    n = t.size
+    for r in range(v.shape[0]):
+        p = 0
+        for q in range(out.shape[1]):
+            j = lo + q
+            x = max(t[j] - w, first)
+            while p < n and t[p] <= x:
+                p += 1
+            i = min(max(p - 1, 0), n - 2)
+            dx = x - t[i]
+            vi = v[r, i]
+            vx = vi + (v[r, i + 1] - vi) * (dx / (t[i + 1] - t[i]))
+            out[r, q] = c[r, j] - (c[r, i] + 0.5 * dx * (vi + vx))
