@@ -1,4 +1,5 @@
-"""The seventeen measures: hand-computed signals, frames, signs and missing inputs."""
+"""The seventeen measures: hand-computed signals, frames, signs and missing inputs (the signals'
+compiled loops and their numpy forms both: the jit_mode fixture)."""
 
 from __future__ import annotations
 
@@ -56,7 +57,7 @@ def time():
     return np.arange(N) * DT
 
 
-def test_accelerations_in_g_for_head_chest_pelvis_and_feet(time):
+def test_accelerations_in_g_for_head_chest_pelvis_and_feet(time, jit_mode):
     segs = {role: {"acceleration": np.outer(pulse(level * G), [0.6, 0.0, 0.8])}
             for role, level in (("head", 80.0), ("chest", 30.0), ("pelvis", 65.0),
                                 ("foot_l", 75.0), ("foot_r", 15.0))}
@@ -89,7 +90,7 @@ def femur_inputs(q, u_local, a_world, mass=7.0):
             "mass": mass, "long_axis": u_local}
 
 
-def test_femur_and_tibia_by_hand(time):
+def test_femur_and_tibia_by_hand(time, jit_mode):
     # Identity orientation, bone along local y; acceleration 100 g along y and
     # 40 g along x: axial = m * 100 g, planar = m * 40 g.
     a = np.outer(pulse(1.0), [40 * G, 100 * G, 0.0])
@@ -102,7 +103,7 @@ def test_femur_and_tibia_by_hand(time):
     assert r.measures["D_FAR"].reason == "no segment upper_leg_r in schema"
 
 
-def test_same_situation_in_a_rotated_segment_frame_and_either_quaternion_order(time):
+def test_same_situation_in_a_rotated_segment_frame_and_either_quaternion_order(time, jit_mode):
     rng = np.random.default_rng(1)
     a = rng.normal(0, 300, (N, 3))
     q = axis_angle(rng.normal(size=3), 1.1)
@@ -145,7 +146,7 @@ def neck_case(time, on_head, on_chest, q_head=(1, 0, 0, 0), axis=(0, 1, 0)):
     return score_arrays(time, segs, joints)
 
 
-def test_neck_compression_pushes_the_head_away_from_the_chest(time):
+def test_neck_compression_pushes_the_head_away_from_the_chest(time, jit_mode):
     # Head frame: identity; the neck's Y axis (chest -> head) is world +y.
     f = np.outer(pulse(2000.0, length=400), [0, 1, 0])  # 2 kN for 40 ms
     r = neck_case(time, on_head=f, on_chest=-f)
@@ -160,7 +161,7 @@ def test_neck_compression_pushes_the_head_away_from_the_chest(time):
     assert r.measures["D_NC"].peak == pytest.approx(0.0, abs=1e-12)
 
 
-def test_neck_axis_follows_the_head_orientation_and_frames_agree(time):
+def test_neck_axis_follows_the_head_orientation_and_frames_agree(time, jit_mode):
     # The character lies on its back: head frame turned so local y is world +z.
     q = axis_angle([1, 0, 0], np.pi / 2)
     assert np.allclose(matrix(q) @ [0, 1, 0], [0, 0, 1])
@@ -178,7 +179,7 @@ def test_neck_axis_follows_the_head_orientation_and_frames_agree(time):
     assert r3.measures["D_NC"].value == pytest.approx(r.measures["D_NC"].value, rel=1e-12)
 
 
-def test_neck_in_a_turned_head_frame_with_the_axis_turned_back(time):
+def test_neck_in_a_turned_head_frame_with_the_axis_turned_back(time, jit_mode):
     # Head upright (neck axis world +z), forces with a sideways part. Describing the
     # head in a frame turned by p (orientation q p, axis p^-1 y) changes nothing.
     rng = np.random.default_rng(4)
@@ -202,7 +203,7 @@ def test_neck_in_a_turned_head_frame_with_the_axis_turned_back(time):
         assert r.measures["D_NT"].peak == pytest.approx(window_max(time, tension, 0.035).average, rel=1e-9)
 
 
-def test_neck_axis_in_the_parent_frame(time):
+def test_neck_axis_in_the_parent_frame(time, jit_mode):
     q = axis_angle([0, 0, 1], np.pi / 2)  # chest frame: local x is world y
     f = np.outer(pulse(1000.0, length=400), [0, 1, 0])
     segs = {"head": {"acceleration": np.zeros((N, 3))},
@@ -213,7 +214,7 @@ def test_neck_axis_in_the_parent_frame(time):
     assert r.measures["D_NC"].peak == pytest.approx(2.0, rel=1e-12)
 
 
-def test_wrist_and_ankle_sum_both_sides_and_one_side_is_assumed(time):
+def test_wrist_and_ankle_sum_both_sides_and_one_side_is_assumed(time, jit_mode):
     f = np.outer(pulse(3000.0), [0.0, 0.6, 0.8])  # |f| = 3 kN
     joints = {"wrist_l": {"force_on_child": f, "force_on_parent": -f},
               "ankle_r": {"force_on_child": f}}
@@ -316,3 +317,80 @@ def test_row_norm_is_numpy_norm_to_the_last_bit(width):
         a[::7, 0] = 0.0
         assert np.array_equal(row_norm(a), np.linalg.norm(a, axis=1))
     assert np.array_equal(row_norm(np.zeros((0, width))), np.zeros(0))
+
+
+AXES = [(0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.9984603532054123, 0.055470019622522855),
+        (-0.6, 0.0, 0.8), (0.48, -0.6, 0.64)]
+
+
+def random_character(seed, n, order, axis_world, frame, one_sided):
+    """Every measure's inputs, random: quaternions within the check's 1 % of unit length (some
+    axis-aligned, some with zero components), accelerations and forces with zero rows and components, axes from AXES."""
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(n, 4))
+    q[rng.random((n, 4)) < 0.1] = 0.0
+    q[np.all(q == 0, axis=1)] = [1.0, 0.0, 0.0, 0.0]
+    q *= rng.uniform(0.991, 1.009, size=(n, 1)) / np.linalg.norm(q, axis=1, keepdims=True)  # the check's 1 %
+    q[rng.random(n) < 0.2] = [0.0, 0.0, 0.0, 1.005]
+
+    def series(scale):
+        x = rng.normal(0, scale, (n, 3))
+        x[rng.random((n, 3)) < 0.15] = 0.0
+        x[rng.random(n) < 0.05] = 0.0
+        return x
+
+    segments = {}
+    for k, role in enumerate(("head", "chest", "pelvis", "foot_l", "foot_r", "upper_leg_l", "upper_leg_r",
+                              "lower_leg_l", "lower_leg_r", "lower_arm_l", "hand_l", "lower_arm_r", "hand_r")):
+        quats = np.roll(q, k, axis=0)
+        segments[role] = {"acceleration": series(400.0), "orientation": quats if order == "wxyz" else quats[:, [1, 2, 3, 0]],
+                          "mass": float(rng.uniform(0.2, 9.0)), "long_axis": AXES[k % len(AXES)]}
+    joints = {role: {"force_on_parent": series(2000.0), "force_on_child": series(2000.0)}
+              for role in ("wrist_l", "wrist_r", "ankle_l", "ankle_r")}
+    joints["neck"] = {"force_on_child": series(3000.0), "axis": AXES[seed % len(AXES)], "axis_frame": frame}
+    if not one_sided:
+        joints["neck"]["force_on_parent"] = series(3000.0)
+    if axis_world:
+        joints["neck"]["axis_world"] = rng.normal(size=(n, 3))
+    del joints["ankle_r"]["force_on_parent"]
+    return np.arange(n) * 1e-4, segments, joints
+
+
+@pytest.mark.parametrize("order", ["wxyz", "xyzw"])
+@pytest.mark.parametrize("axis_world, frame, one_sided", [(False, "child", False), (False, "parent", True),
+                                                          (True, "child", False)])
+def test_every_signal_s_compiled_loop_is_its_numpy_form_bit_for_bit(jit_mode, monkeypatch, order, axis_world,
+                                                                     frame, one_sided):
+    from injurycli.core.character import character_arrays
+    from injurycli.core.measures import BUILTIN
+
+    for seed, n in enumerate((2, 3, 17, 1025, 1400, 5000)):
+        t, segments, joints = random_character(seed, n, order, axis_world, frame, one_sided)
+
+        def signals(mode):
+            monkeypatch.setenv("INJURYCLI_JIT", mode)
+            ch = character_arrays(t, segments, joints, quaternion=order)
+            return {m.id: m.signal(ch) for m in BUILTIN}
+
+        expected, found = signals("0"), signals("1" if jit_mode == "numba" else "0")
+        for mid, v in expected.items():
+            assert v.dtype == found[mid].dtype and v.tobytes() == found[mid].tobytes(), mid
+        monkeypatch.setenv("INJURYCLI_JIT", "1" if jit_mode == "numba" else "0")
+
+
+def test_a_needs_check_leaves_the_orientation_to_be_normalised(jit_mode):
+    from injurycli.core.character import Deferred, character_arrays
+    from injurycli.core.measures import BUILTIN
+
+    t, segments, joints = random_character(3, 50, "wxyz", False, "child", False)
+    ch = character_arrays(t, segments, joints)
+    for m in BUILTIN:
+        assert m.needs.missing(ch) is None
+    assert all(isinstance(seg.__dict__["_orientation"], Deferred) for seg in ch.segments.values())
+    for m in BUILTIN:
+        m.signal(ch)
+    rotated = {"upper_leg_l", "upper_leg_r", "lower_leg_l", "lower_leg_r", "head"}
+    for role, seg in ch.segments.items():  # the loops divide the quaternions as they read them
+        assert isinstance(seg.__dict__["_orientation"], Deferred) == (jit_mode == "numba" or role not in rotated)
+    q = segments["head"]["orientation"]
+    assert np.array_equal(ch.segments["head"].orientation, q / np.linalg.norm(q, axis=1, keepdims=True))

@@ -120,6 +120,7 @@ def score_batch(
                 for b in part:
                     _one(b, t, segments, joints or {}, options, require_all)
                 raise
+            character.extent = batch * t.size  # every rollout's samples: what compiled kernels repay
             _signals(character, part, rows, table, signals)
         reports += _score_rows(character, signals, len(rows), table, hic, aggregate)
     if require_all:

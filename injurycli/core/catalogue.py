@@ -108,7 +108,7 @@ class Needs:
                            ("no-acceleration", "acceleration"), ("no-orientation", "orientation"),
                            ("no-angular-velocity", "angular_velocity")):
             for role in getattr(self, attr):
-                if getattr(ch.segments[role], attr) is None:
+                if not ch.segments[role].given(attr):  # a deferred orientation left so
                     return Reason(code, role)
         for role in self.moments:
             if ch.joints[role].moment_on_child is None:
@@ -119,7 +119,7 @@ class Needs:
                 frame = axis_frame_segment(role, joint.axis_frame)
                 if frame not in ch.segments:
                     return Reason("missing-segment", frame, axis_of=role)
-                if ch.segments[frame].orientation is None:
+                if not ch.segments[frame].given("orientation"):
                     return Reason("no-orientation", frame, axis_of=role)
         return None
 

@@ -32,6 +32,26 @@ class Deferred:
         self.compute = compute
 
 
+class Unnormalised(Deferred):
+    """A segment's checked quaternions ``q`` (N, 4) ``wxyz`` and their lengths ``norm`` (N,),
+    normalised (:func:`~injurycli.core.rotation.to_wxyz`) when first read, unless a compiled
+    kernel divides them as it reads them (:func:`quaternions`)."""
+
+    def __init__(self, q: np.ndarray, norm: np.ndarray) -> None:
+        super().__init__(lambda: to_wxyz(q, "wxyz", norm=norm))
+        self.q, self.norm = q, norm
+
+
+def quaternions(seg: "SegmentArrays") -> tuple[np.ndarray, np.ndarray | None]:
+    """A segment's orientation as a compiled kernel reads it: quaternions (N, 4) ``wxyz``
+    and, if they are still to be divided by their lengths, those lengths (N,), else None
+    (the unit quaternions, normalised already)."""
+    value = seg.__dict__["_orientation"]
+    if value.__class__ is Unnormalised:
+        return value.q, value.norm
+    return seg.orientation, None  # type: ignore[return-value]
+
+
 class _OnFirstRead:
     """A dataclass field that may be set to a :class:`Deferred`, computed on first read."""
 
@@ -42,7 +62,7 @@ class _OnFirstRead:
         if obj is None:
             return None  # the field's default
         value = obj.__dict__[self.slot]
-        if value.__class__ is Deferred:
+        if isinstance(value, Deferred):
             value = obj.__dict__[self.slot] = value.compute()
         return value
 
@@ -66,6 +86,11 @@ class SegmentArrays:
     mass: float | None = None
     long_axis: np.ndarray | None = None
     angular_velocity: np.ndarray | None = None
+
+    def given(self, name: str) -> bool:
+        """Whether the field ``name`` is set (not None), without computing a deferred one."""
+        value = self.__dict__.get("_" + name) if name == "orientation" else getattr(self, name)
+        return value is not None
 
 
 @dataclass
@@ -97,14 +122,18 @@ class Character:
     """Everything the measures read: time (N,) s, segments and joints by role.
 
     ``filtered`` is the channel frequency class (Hz) the signals were filtered
-    with, or None for raw signals. ``shared`` holds intermediate results two
-    measures share (a bone's axis in the world, the neck's projections).
+    with, or None for raw signals. ``extent`` is the samples of the whole work this
+    character is part of (a streamed log's chunk: the log's; a batch's rollouts: all of
+    them), which decides whether compiled kernels repay loading (:mod:`injurycli.core.jit`);
+    0 for the character's own. ``shared`` holds intermediate results two measures share
+    (a bone's axis in the world, the neck's projections).
     """
 
     time: np.ndarray
     segments: dict[str, SegmentArrays]
     joints: dict[str, JointArrays]
     filtered: float | None = None
+    extent: int = field(default=0, compare=False)
     shared: dict[tuple[str, str], Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
 
@@ -223,7 +252,8 @@ class CharacterCheck:
         if seg.orientation is not None:
             q = self.series(seg.orientation, 4, t, f"{key}.orientation")
             norm = checks.check_quaternions(q, t, self.name(f"{key}.orientation"), offset=self.offset)
-            out.orientation = Deferred(lambda: to_wxyz(q, quaternion, norm=norm))  # type: ignore[assignment]
+            out.orientation = (Unnormalised(q, norm) if quaternion == "wxyz"  # type: ignore[assignment]
+                               else Deferred(lambda: to_wxyz(q, quaternion, norm=norm)))
         if seg.mass is not None:
             name = self.name(f"{key}.mass")
             out.mass = checks.check_mass(seg.mass * self.units.get("mass", 1.0), name)

@@ -16,8 +16,9 @@ from typing import Any, Callable
 
 import numpy as np
 
+from injurycli.core import jit
 from injurycli.core.catalogue import Measure, Needs, Signal, axis_frame_segment
-from injurycli.core.character import Character
+from injurycli.core.character import Character, quaternions
 from injurycli.core.reduction import HIC
 from injurycli.core.rotation import rotate, row_norm
 from injurycli.core.units import STANDARD_GRAVITY
@@ -116,6 +117,80 @@ def tension_of(on_head: np.ndarray, on_chest: np.ndarray) -> np.ndarray:
     return _less(np.maximum(on_chest, 0.0), np.minimum, on_head)
 
 
+# Compiled loops (:mod:`injurycli.core.jit`): each signal above in one pass over its inputs,
+# doing the numpy forms' IEEE operations in their order (products commute exactly, so only
+# the order of the sums is kept: row_norm's squares left to right, row_dot's (a0 b0 + a2 b2)
+# + a1 b1 + 0). The rotation is rotate()'s v + 2 (w (u x v) + u x (u x v)) with every term:
+# rotate() leaves out the products with a zero component of v, which changes at most the
+# sign of a zero component of the axis, and no signal here (a length, |a . u|, a dot plus
+# zero) can tell that sign.
+
+_EMPTY = np.empty(0)
+_NO_QUATERNIONS = np.empty((0, 4))
+_NO_AXES = np.empty((0, 3))
+
+
+def _values(ch: Character, a: np.ndarray, width: int) -> int:
+    """The values a loop over ``a``'s rows reads, ``width`` a row, counted over the whole
+    work the character is part of (:attr:`Character.extent`), for :func:`jit.worth`."""
+    return max(ch.extent, a.shape[0]) * width
+
+
+@jit.kernel
+def _lengths_loop(a, b, scale, out):  # pragma: no cover - compiled
+    """out = |a| / scale, or (|a| + |b|) / scale for a non-empty b: (N, 3) rows."""
+    for i in range(a.shape[0]):
+        x, y, z = a[i, 0], a[i, 1], a[i, 2]
+        length = np.sqrt((x * x + y * y) + z * z)
+        if b.shape[0]:
+            x, y, z = b[i, 0], b[i, 1], b[i, 2]
+            length = length + np.sqrt((x * x + y * y) + z * z)
+        out[i] = length / scale
+
+
+@jit.kernel
+def _frame_loop(q, norm, v, world, a, b, mass, neck, out1, out2):  # pragma: no cover - compiled
+    """An axis in the world over time, and the loads along and across it.
+
+    The axis u is ``v`` (3,) rotated by the quaternions ``q`` (N, 4) wxyz, each divided by
+    ``norm`` (N,) first unless it is empty, or ``world`` (N, 3) when not empty. A bone
+    (not ``neck``): ``a`` (N, 3) its accelerations, ``mass`` kg; out1 (if not empty) the
+    axial force mass |a . u| / 1e3, out2 (if not empty) the planar mass |a - (a . u) u| / 1e3.
+    The ``neck``: ``a``, ``b`` the forces on parent and child; out1 the compression, out2
+    the tension (:func:`compression_of`, :func:`tension_of`).
+    """
+    v0, v1, v2 = v[0], v[1], v[2]
+    for i in range(a.shape[0]):
+        if world.shape[0]:
+            u0, u1, u2 = world[i, 0], world[i, 1], world[i, 2]
+        else:
+            w, x, y, z = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+            if norm.shape[0]:
+                s = norm[i]
+                w, x, y, z = w / s, x / s, y / s, z / s
+            c0, c1, c2 = y * v2 - z * v1, z * v0 - x * v2, x * v1 - y * v0
+            d0, d1, d2 = y * c2 - z * c1, z * c0 - x * c2, x * c1 - y * c0
+            u0, u1, u2 = v0 + (w * c0 + d0) * 2.0, v1 + (w * c1 + d1) * 2.0, v2 + (w * c2 + d2) * 2.0
+        a0, a1, a2 = a[i, 0], a[i, 1], a[i, 2]
+        along = (a0 * u0 + a2 * u2) + a1 * u1 + 0.0
+        if neck:
+            on_chest = along / 1e3
+            on_head = ((b[i, 0] * u0 + b[i, 2] * u2) + b[i, 1] * u1 + 0.0) / 1e3
+            # numpy's maximum(x, 0.0) and minimum(x, 0.0), nan kept
+            head_up = on_head if on_head >= 0.0 or on_head != on_head else 0.0
+            head_down = on_head if on_head <= 0.0 or on_head != on_head else 0.0
+            chest_up = on_chest if on_chest >= 0.0 or on_chest != on_chest else 0.0
+            chest_down = on_chest if on_chest <= 0.0 or on_chest != on_chest else 0.0
+            out1[i] = head_up - chest_down
+            out2[i] = chest_up - head_down
+        else:
+            if out1.shape[0]:
+                out1[i] = mass * abs(along) / 1e3
+            if out2.shape[0]:
+                p0, p1, p2 = a0 - along * u0, a1 - along * u1, a2 - along * u2
+                out2[i] = mass * np.sqrt((p0 * p0 + p1 * p1) + p2 * p2) / 1e3
+
+
 def _family(signal: Signal, kind: str, role: str) -> Signal:
     """Mark ``signal`` as the ``kind`` of signal of ``role``, which
     :mod:`injurycli.core.stacked` computes for every role of that kind at once."""
@@ -133,7 +208,13 @@ def _once(ch: Character, key: tuple[str, str], compute: Callable[[], Any]) -> An
 def resultant_g(role: str) -> Signal:
     """|a_role| in g (eqs. 3, 6, 7, 13): the resultant proper acceleration of a segment."""
     def signal(ch: Character) -> np.ndarray:
-        return resultant_of(ch.segments[role].acceleration)
+        a = ch.segments[role].acceleration
+        loop = _lengths_loop.compiled(_values(ch, a, 3))
+        if loop is None:
+            return resultant_of(a)
+        out = np.empty(a.shape[0])
+        loop(a, _NO_AXES, STANDARD_GRAVITY, out)
+        return out
     signal.__name__ = f"resultant_g[{role}]"
     return _family(signal, "resultant_g", role)
 
@@ -158,6 +239,28 @@ def _neck_projections(ch: Character) -> tuple[np.ndarray, np.ndarray]:
     return _once(ch, ("neck_projections", ""), lambda: _project_neck(ch))
 
 
+def _neck_loads(ch: Character) -> tuple[np.ndarray, np.ndarray] | None:
+    """(compression, tension) in kN from the compiled loop, or None where it is not worth it."""
+    joint = ch.joints["neck"]
+    loop = _frame_loop.compiled(_values(ch, joint.force_on_child, 10))
+    if loop is None:
+        return None
+    return _once(ch, ("neck_loads", ""), lambda: _neck_by_loop(ch, joint, loop))
+
+
+def _neck_by_loop(ch: Character, joint: Any, loop: Callable) -> tuple[np.ndarray, np.ndarray]:
+    n = joint.force_on_child.shape[0]
+    compression, tension = np.empty(n), np.empty(n)
+    if joint.axis_world is not None:
+        q, norm, world = _NO_QUATERNIONS, None, joint.axis_world
+    else:
+        q, norm = quaternions(ch.segments[axis_frame_segment("neck", joint.axis_frame)])
+        world = _NO_AXES
+    loop(q, _EMPTY if norm is None else norm, joint.axis, world, joint.force_on_parent, joint.force_on_child,
+         0.0, True, compression, tension)
+    return compression, tension
+
+
 def _project_neck(ch: Character) -> tuple[np.ndarray, np.ndarray]:
     joint = ch.joints["neck"]
     return neck_of(joint.force_on_parent, joint.force_on_child,
@@ -172,12 +275,14 @@ def neck_compression(ch: Character) -> np.ndarray:
     forces are equal and opposite is counted twice, as the paper's IARVs were
     applied (docs/model.md §4).
     """
-    return compression_of(*_neck_projections(ch))
+    loads = _neck_loads(ch)
+    return compression_of(*_neck_projections(ch)) if loads is None else loads[0]
 
 
 def neck_tension(ch: Character) -> np.ndarray:
     """max(F_chest . y_N, 0) - min(F_head . y_N, 0) in kN (eq. 5)."""
-    return tension_of(*_neck_projections(ch))
+    loads = _neck_loads(ch)
+    return tension_of(*_neck_projections(ch)) if loads is None else loads[1]
 
 
 _family(neck_compression, "neck_compression", "neck")
@@ -188,7 +293,12 @@ def joint_load(role: str) -> Signal:
     """|F_parent| + |F_child| at a joint, kN (eqs. 8, 12; the load counts twice)."""
     def signal(ch: Character) -> np.ndarray:
         joint = ch.joints[role]
-        return joint_load_of(joint.force_on_parent, joint.force_on_child)
+        loop = _lengths_loop.compiled(_values(ch, joint.force_on_parent, 6))
+        if loop is None:
+            return joint_load_of(joint.force_on_parent, joint.force_on_child)
+        out = np.empty(joint.force_on_parent.shape[0])
+        loop(joint.force_on_parent, joint.force_on_child, 1e3, out)
+        return out
     signal.__name__ = f"joint_load[{role}]"
     return _family(signal, "joint_load", role)
 
@@ -207,10 +317,25 @@ def _bone_axis(seg: Any) -> tuple[np.ndarray, np.ndarray]:
     return u, row_dot(seg.acceleration, u)
 
 
+def _bone_by_loop(ch: Character, role: str, planar: bool) -> np.ndarray | None:
+    """A bone's axial (or ``planar``) force in kN from the compiled loop, or None where it is
+    not worth it."""
+    seg = ch.segments[role]
+    loop = _frame_loop.compiled(_values(ch, seg.acceleration, 7))
+    if loop is None:
+        return None
+    q, norm = quaternions(seg)
+    out = np.empty(seg.acceleration.shape[0])
+    loop(q, _EMPTY if norm is None else norm, seg.long_axis, _NO_AXES, seg.acceleration, seg.acceleration,
+         float(seg.mass), False, _EMPTY if planar else out, out if planar else _EMPTY)
+    return out
+
+
 def axial_force(role: str) -> Signal:
     """m |a_local . u| in kN (eqs. 9, 11): a bone's axial inertial force."""
     def signal(ch: Character) -> np.ndarray:
-        return axial_of(*_bone(ch, role))
+        out = _bone_by_loop(ch, role, planar=False)
+        return axial_of(*_bone(ch, role)) if out is None else out
     signal.__name__ = f"axial_force[{role}]"
     return _family(signal, "axial_force", role)
 
@@ -218,7 +343,8 @@ def axial_force(role: str) -> Signal:
 def planar_force(role: str) -> Signal:
     """m |a_local - (a_local . u) u| in kN (eq. 10): a bone's inertial force across its axis."""
     def signal(ch: Character) -> np.ndarray:
-        return planar_of(*_bone(ch, role))
+        out = _bone_by_loop(ch, role, planar=True)
+        return planar_of(*_bone(ch, role)) if out is None else out
     signal.__name__ = f"planar_force[{role}]"
     return _family(signal, "planar_force", role)
 

@@ -275,7 +275,7 @@ def assemble(log: LogData, schema: Schema, *, extra: tuple[str, ...] = (),
     except InputArrayError as exc:
         raise LogError(exc.message, file=log.file, key=exc.key) from None
     for frame in _axis_frames(schema, found.joints):
-        if frame in found.segments and found.segments[frame].orientation is None:
+        if frame in found.segments and not found.segments[frame].given("orientation"):
             raise missing(log, schema.segment_channel(frame, "orientation"))
     if not found.segments and not found.joints:
         raise LogError(f"none of the roles of schema '{schema.name}' is in the log "
