@@ -156,8 +156,10 @@ def batch_rows(count: int) -> list[Row]:
 
 def csv_rows(megabytes: float, repeat: int) -> list[Row]:
     """The CSV reader's time against ``pandas.read_csv`` on one file (a canonical log of
-    white-noise channels, ``bench_hostile``'s), and the peak resident memory of
-    ``injury-score`` scoring it, end to end in its own process, against the file's size."""
+    white-noise channels, ``bench_hostile``'s): as installed, and by each parser it falls back
+    to alone (pyarrow's, numpy's), the best and the median of ``repeat`` runs taken in turn;
+    and the peak resident memory of ``injury-score`` scoring it, end to end in its own
+    process, against the file's size."""
     import importlib.util
 
     import pandas
@@ -166,31 +168,50 @@ def csv_rows(megabytes: float, repeat: int) -> list[Row]:
     from injurycli.files.readers import csv as reader
     from injurycli.files.readers import read_log
 
-    arrow = importlib.util.find_spec("pyarrow") is not None
+    found = {m: importlib.util.find_spec(m) is not None for m in ("numba", "pyarrow")}
+    parsers = [("as installed", {})]
+    if found["numba"] and found["pyarrow"]:
+        parsers.append(("pyarrow's parser alone", {"FAST_BYTES": 1 << 62}))
+    if found["numba"] or found["pyarrow"]:
+        parsers.append(("numpy's parser alone", {"FAST_BYTES": 1 << 62, "ARROW_BYTES": 1 << 62}))
+
+    def read(settings: dict[str, int]) -> float:
+        default = {k: getattr(reader, k) for k in settings}
+        for k, v in settings.items():
+            setattr(reader, k, v)
+        try:
+            return best_of(lambda: dict(read_log(path).arrays), 1)
+        finally:
+            for k, v in default.items():
+                setattr(reader, k, v)
+
     with tempfile.TemporaryDirectory() as tmp:
         path = _csv(Path(tmp) / "big.csv", megabytes)
         size = path.stat().st_size
         label = f"CSV log, {size / 1e6:.0f} MB"
-        ours = base = plain = np.inf
-        for _ in range(repeat):  # taken in turn, so that a change of load falls on all three alike
-            ours = min(ours, best_of(lambda: dict(read_log(path).arrays), 1))
-            base = min(base, best_of(lambda: pandas.read_csv(path, skiprows=1), 1))
-            if arrow:  # the same file by numpy's parser alone, as without the csv extra
-                default, reader.ARROW_BYTES = reader.ARROW_BYTES, 1 << 62
-                try:
-                    plain = min(plain, best_of(lambda: dict(read_log(path).arrays), 1))
-                finally:
-                    reader.ARROW_BYTES = default
+        read({})  # numba and pyarrow loaded (as a scoring run's kernels would load numba)
+        ratios: list[list[float]] = [[] for _ in parsers]
+        times: list[list[float]] = [[] for _ in parsers]
+        bases = []
+        for _ in range(repeat):  # taken in turn, so that a change of load falls on all alike
+            base = best_of(lambda: pandas.read_csv(path, skiprows=1), 1)
+            bases.append(base)
+            for k, (_, settings) in enumerate(parsers):
+                times[k].append(read(settings))
+                ratios[k].append(times[k][-1] / base)
         runs = [_run([str(path)]) for _ in range(repeat)]
     peak, status = min(r[1] for r in runs), max(r[2] for r in runs)  # MiB; exit status
     mib = size / 2 ** 20
     if status != 0:
         return [(f"{label}: injury-score failed (exit {status})", "-", "-", "-")]
-    parser = "pyarrow's parser (the csv extra)" if arrow else "numpy's parser (no csv extra)"
-    rows = [(f"{label}: read, {parser} (vs pandas.read_csv)", ms(ours), ms(base), f"{ours / base:.2f}x pandas")]
-    if arrow:
-        rows.append((f"{label}: read, numpy's parser alone (vs pandas.read_csv)", ms(plain), ms(base),
-                     f"{plain / base:.2f}x pandas"))
+    parser = "compiled parser (the fast extra)" if found["numba"] else \
+        "pyarrow's parser (the csv extra)" if found["pyarrow"] else "numpy's parser (no extra)"
+    rows = []
+    for k, (what, _) in enumerate(parsers):
+        what = f"read, {parser}" if k == 0 else f"read, {what}"
+        median = sorted(ratios[k])[len(ratios[k]) // 2]
+        rows.append((f"{label}: {what} (vs pandas.read_csv)", ms(min(times[k])), ms(min(bases)),
+                     f"{min(ratios[k]):.2f}x pandas" + (f" (median of {repeat}: {median:.2f}x)" if repeat > 1 else "")))
     return rows + [(f"{label}: injury-score peak RSS (vs the file's size)", f"{peak:.0f} MiB", f"{mib:.0f} MiB",
                     f"{peak / mib:.2f}x its size")]
 

@@ -92,14 +92,19 @@ def jit_mode(request, monkeypatch) -> str:
     return request.param
 
 
-@pytest.fixture(params=["numpy", "pyarrow"])
+@pytest.fixture(params=["numpy", "pyarrow", "numba"])
 def csv_engine(request, monkeypatch) -> str:
-    """A CSV test run twice: with numpy's reader alone, as without the ``csv`` extra, and with
-    pyarrow's parsing every block it can of every log, however small (where it is installed:
-    always under CI)."""
+    """A CSV test run three times: with numpy's reader alone, as without the ``csv`` and
+    ``fast`` extras; with pyarrow's parsing every block it can of every log, however small;
+    and with the compiled parser doing so, numpy's reading what it stops at (where the extras
+    are installed: always under CI)."""
     from injurycli.files.readers import csv as reader
 
-    if request.param == "pyarrow":
-        pytest.importorskip("pyarrow", reason="the csv extra (pyarrow) is not installed")
+    extra = {"pyarrow": "csv", "numba": "fast"}.get(request.param)
+    if extra is not None:
+        pytest.importorskip(request.param, reason=f"the {extra} extra ({request.param}) is not installed")
     monkeypatch.setattr(reader, "ARROW_BYTES", 0 if request.param == "pyarrow" else 1 << 62)
+    monkeypatch.setattr(reader, "FAST_BYTES", 0 if request.param == "numba" else 1 << 62)
+    if request.param == "numba":
+        monkeypatch.setenv("INJURYCLI_JIT", "1")
     return request.param

@@ -17,6 +17,13 @@ from injurycli.files.readers import csv as reader
 
 pa = pytest.importorskip("pyarrow", reason="the csv extra (pyarrow) is not installed")
 
+
+@pytest.fixture(autouse=True)
+def _pyarrow_not_the_compiled_parser(monkeypatch):
+    """pyarrow's parser is the one tested here, whatever the log's size (the compiled one would
+    be first: tests/test_csv_fast.py)."""
+    monkeypatch.setattr(reader, "FAST_BYTES", 1 << 62)
+
 WIDTH = 3
 
 digits = st.text("0123456789", min_size=0, max_size=40)

@@ -49,7 +49,7 @@ from typing import Any, BinaryIO, Callable, Iterator, Sequence
 import numpy as np
 
 from injurycli.core.errors import LogError
-from injurycli.files.readers import LogData, Reader
+from injurycli.files.readers import LogData, Reader, csv_fast
 from injurycli.files.yamlio import load_yaml
 
 DELIMITERS = (",", ";", "\t")
@@ -62,6 +62,10 @@ cores, ``os.fork`` and no other thread), or threads where pyarrow parses them.""
 ARROW_BYTES = 4 << 20
 """Samples of at least this many bytes are parsed by pyarrow where it is installed (a
 smaller log is parsed sooner than pyarrow is imported)."""
+FAST_BYTES = 4 << 20
+"""Samples of at least this many bytes (and numbers enough for numba to be worth loading:
+:func:`injurycli.core.jit.worth`) are parsed by the compiled parser where the ``fast`` extra
+is installed (:mod:`injurycli.files.readers.csv_fast`)."""
 GZIP_SIGNATURE = b"\x1f\x8b"
 VECTOR_SUFFIXES = ("x", "y", "z", "w")
 _GZIP_ERRORS = (EOFError, OSError, zlib.error)
@@ -206,8 +210,12 @@ class CsvSource:
         if not self._pieces:
             raise LogError("no samples (a header but no rows)", file=name)
         self._rows: int | None = None
-        big = sum(p.length for p in self._pieces) >= ARROW_BYTES
-        self._arrow = _arrow_parser(self.delimiter, len(self.header)) if big else None
+        size, cells = sum(p.length for p in self._pieces), sum(p.lines for p in self._pieces) * len(self.header)
+        self._arrow = _arrow_parser(self.delimiter, len(self.header)) if size >= ARROW_BYTES else None
+        self._fast = csv_fast.fast_parser(self.delimiter, cells) if size >= FAST_BYTES else None
+        self._threads = self._arrow is not None or self._fast is not None
+        """Whether blocks are parsed by threads (pyarrow and the compiled parser let go of the
+        GIL) rather than forked processes."""
 
     def names(self) -> list[str]:
         """Every column, in header order."""
@@ -246,9 +254,9 @@ class CsvSource:
             The first bad row or cell.
         """
         groups, workers = _groups(self.header), self._workers()
-        lines = sum(p.lines for p in self._pieces)
-        arrays = [_empty((lines, g.stop - g.start), workers > 1 and self._arrow is None) for g in groups]
-        counts, bad = self._parse_all(list(zip(groups, arrays)), workers)
+        out = _out(groups, sum(p.lines for p in self._pieces), workers > 1 and not self._threads)
+        arrays = [array for _, array in out.groups]
+        counts, bad = self._parse_all(out, workers)
         if self._arrow is not None:
             self._arrow.release()
         if bad is not None:
@@ -286,9 +294,32 @@ class CsvSource:
         self._fh.seek(piece.offset)
         return self._fh.read(piece.length)
 
-    def _parsed(self, block: bytes, lines: int) -> Parsed | None:
-        """A block's samples (a table or its columns: :func:`_parse`), or None if it has an error."""
-        return _parse(block, self.delimiter, len(self.header), lines, self._arrow)
+    def _parsed(self, block: bytes, lines: int, fast: bool = True) -> Parsed | None:
+        """A block's samples (a table or its columns: :func:`_parse`), or None if it has an
+        error; by the compiled parser first where there is one, unless not ``fast``."""
+        return _parse(block, self.delimiter, len(self.header), lines, self._arrow, self._fast if fast else None)
+
+    def _fill(self, block: bytes, lines: int, row: int, out: _Out) -> int | None:
+        """Parse a block of ``lines`` lines into ``out`` from sample ``row``: its samples, or
+        None if it has an error (straight into ``out`` by the compiled parser where it can)."""
+        fast = self._fast
+        if fast is not None and fast.on:
+            m = fast.fill(block, out.flat, out.base, out.stride, row, row + lines)
+            if m is not None:
+                return m
+        parsed = self._parsed(block, lines, fast=False)
+        if parsed is None:
+            return None
+        if fast is not None:
+            fast.on = False  # plain numbers no more: the other reader's from now on
+        m = parsed.shape[0] if isinstance(parsed, np.ndarray) else parsed[0].shape[0]
+        for group, array in out.groups:
+            if isinstance(parsed, np.ndarray):
+                array[row:row + m] = parsed[:, group.start:group.stop]
+            else:
+                for j in range(group.start, group.stop):
+                    array[row:row + m, j - group.start] = parsed[j]
+        return m
 
     def _tables(self) -> Iterator[np.ndarray]:
         self._seen = 0
@@ -308,45 +339,42 @@ class CsvSource:
         """How many processes (or, where pyarrow parses, threads) parse the log (1: this one alone)."""
         size = sum(p.length for p in self._pieces)
         forks = hasattr(os, "fork") and not isinstance(self._fh, gzip.GzipFile) and threading.active_count() == 1
-        if size < PARALLEL_BYTES or not (forks or self._arrow is not None):
+        if size < PARALLEL_BYTES or not (forks or self._threads):
             return 1
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
         return max(1, min(cores, len(self._pieces) // 4))
 
-    def _parse_range(self, first: int, stop: int, out: list[tuple[_Group, np.ndarray]], workers: int = 1
-                     ) -> tuple[list[int], int | None]:
+    def _parse_range(self, first: int, stop: int, out: _Out, workers: int = 1) -> tuple[list[int], int | None]:
         """Parse blocks ``[first, stop)`` into ``out``, each at the row its lines start on;
         each block's samples, up to the first bad block, and that block's index (or None)."""
-        row = sum(p.lines for p in self._pieces[:first])
+        starts = np.cumsum([0] + [p.lines for p in self._pieces]).tolist()
         counts: list[int] = []
-        for k, parsed in enumerate(self._parsed_blocks(first, stop, workers), first):
-            if parsed is None:
+        work = lambda k, block: self._fill(block, self._pieces[k].lines, starts[k], out)  # noqa: E731
+        for k, m in enumerate(self._each_block(work, first, stop, workers), first):
+            if m is None:
                 return counts, k
-            m = parsed.shape[0] if isinstance(parsed, np.ndarray) else parsed[0].shape[0]
-            for group, array in out:
-                if isinstance(parsed, np.ndarray):
-                    array[row:row + m] = parsed[:, group.start:group.stop]
-                else:
-                    for j in range(group.start, group.stop):
-                        array[row:row + m, j - group.start] = parsed[j]
             counts.append(m)
-            row += self._pieces[k].lines
         return counts, None
 
     def _parsed_blocks(self, first: int, stop: int, workers: int) -> Iterator[Parsed | None]:
-        """Blocks ``[first, stop)`` parsed (:meth:`_parsed`), in order; by ``workers`` threads
-        where pyarrow parses them (it lets go of the GIL), read here in order, a few ahead."""
-        if workers == 1 or self._arrow is None:
-            for piece in self._pieces[first:stop]:
-                yield self._parsed(self._bytes(piece), piece.lines)
+        """Blocks ``[first, stop)`` parsed (:meth:`_parsed`), in order (:meth:`_each_block`)."""
+        return self._each_block(lambda k, block: self._parsed(block, self._pieces[k].lines), first, stop, workers)
+
+    def _each_block(self, work: Callable[[int, bytes], Any], first: int, stop: int, workers: int) -> Iterator[Any]:
+        """``work(k, block)`` for blocks ``k`` in ``[first, stop)``, in order; by ``workers``
+        threads where pyarrow or the compiled parser parses them (they let go of the GIL),
+        each block read here in order, a few ahead."""
+        if workers == 1 or not self._threads:
+            for k in range(first, stop):
+                yield work(k, self._bytes(self._pieces[k]))
             return
         from concurrent.futures import ThreadPoolExecutor
 
         ahead: deque = deque()
         with ThreadPoolExecutor(workers) as pool:
             try:
-                for piece in self._pieces[first:stop]:
-                    ahead.append(pool.submit(self._parsed, self._bytes(piece), piece.lines))
+                for k in range(first, stop):
+                    ahead.append(pool.submit(work, k, self._bytes(self._pieces[k])))
                     if len(ahead) > 2 * workers:
                         yield ahead.popleft().result()
                 while ahead:
@@ -355,10 +383,10 @@ class CsvSource:
                 for future in ahead:
                     future.cancel()
 
-    def _parse_all(self, out: list[tuple[_Group, np.ndarray]], workers: int) -> tuple[list[int], int | None]:
-        """Parse every block into ``out`` (by ``workers`` processes, this one and forked ones:
-        then ``out`` is in shared memory), as :meth:`_parse_range` does all of them."""
-        if workers > 1 and self._arrow is not None:
+    def _parse_all(self, out: _Out, workers: int) -> tuple[list[int], int | None]:
+        """Parse every block into ``out`` (by ``workers`` threads, or processes, this one and
+        forked ones: then ``out`` is in shared memory), as :meth:`_parse_range` does all of them."""
+        if workers > 1 and self._threads:
             return self._parse_range(0, len(self._pieces), out, workers)
         cuts = _split(self._pieces, workers)
         ranges = list(zip(cuts[1:-1], cuts[2:]))
@@ -437,12 +465,30 @@ def _fork(work: Callable[[], tuple[list[int], int | None]]) -> _Child:
     return _Child(pid, read_fd)
 
 
-def _empty(shape: tuple[int, int], shared: bool) -> np.ndarray:
-    """An uninitialised float64 array, in memory shared with forked workers if ``shared``."""
-    if not shared:
-        return np.empty(shape)
-    buffer = mmap.mmap(-1, max(1, shape[0] * shape[1] * 8))
-    return np.frombuffer(buffer, dtype=float, count=shape[0] * shape[1]).reshape(shape)
+@dataclass(frozen=True)
+class _Out:
+    """Where a log's samples are parsed to: one flat float64 buffer holding each group's
+    (lines, k) array in turn (``groups``, views of it); column ``j`` of sample ``r`` is
+    ``flat[base[j] + r * stride[j]]``."""
+
+    flat: np.ndarray
+    groups: list[tuple[_Group, np.ndarray]]
+    base: np.ndarray
+    stride: np.ndarray
+
+
+def _out(groups: list[_Group], lines: int, shared: bool) -> _Out:
+    """An uninitialised :class:`_Out` for ``lines`` samples of ``groups``, in memory shared
+    with forked workers if ``shared``."""
+    width = groups[-1].stop
+    if shared:
+        flat = np.frombuffer(mmap.mmap(-1, max(1, lines * width * 8)), dtype=float, count=lines * width)
+    else:
+        flat = np.empty(lines * width)
+    views = [(g, flat[lines * g.start:lines * g.stop].reshape(lines, g.stop - g.start)) for g in groups]
+    base = np.array([lines * g.start + j for g in groups for j in range(g.stop - g.start)], dtype=np.int64)
+    stride = np.array([g.stop - g.start for g in groups for _ in range(g.start, g.stop)], dtype=np.int64)
+    return _Out(flat, views, base, stride)
 
 
 def _groups(header: list[str]) -> list[_Group]:
@@ -540,11 +586,20 @@ Parsed = np.ndarray | list[np.ndarray]
 of (samples,) each (pyarrow's)."""
 
 
-def _parse(block: bytes, delimiter: str, width: int, lines: int, arrow: _ArrowParser | None = None
-           ) -> Parsed | None:
+def _parse(block: bytes, delimiter: str, width: int, lines: int, arrow: _ArrowParser | None = None,
+           fast: csv_fast.FastParser | None = None) -> Parsed | None:
     """A block's (samples, width) floats, or None if any line is not ``width`` numbers
-    (``lines`` of them, some perhaps blank); by pyarrow's parser, as its columns, where
-    ``arrow`` is given and that parser is sure of them, else by numpy's."""
+    (``lines`` of them, some perhaps blank); by the compiled parser where ``fast`` is given
+    and the block is plain numbers; else by pyarrow's parser, as its columns, where
+    ``arrow`` is given and that parser is sure of them; else by numpy's."""
+    if fast is not None and fast.on:
+        table = fast.table(block, width, lines)
+        if table is not None:
+            return table
+        parsed = _parse(block, delimiter, width, lines, arrow)
+        if parsed is not None:
+            fast.on = False  # plain numbers no more: the other readers' from now on
+        return parsed
     if delimiter != ",":
         block = block.replace(b",", b".")  # a decimal comma
     if b"\r" in block and block.count(b"\r") != block.count(b"\r\n"):
