@@ -231,14 +231,9 @@ class CharacterCheck:
 
         A float64 array in SI is itself the checked one (nothing here writes to it unless
         owned); another is converted to a new array (or, owned, in place)."""
-        name = self.name(key)
         factor = 1.0 if quantity is None else self.units.get(quantity, 1.0)
-        arr = checks.check_series(value, width, t, name, copy=False, offset=self.offset, layout=self.layout,
-                                  quantity=quantity if factor == 1.0 else None)
-        if factor != 1.0:
-            arr = np.multiply(arr, factor, out=arr if self.owned else None)
-            check_plausible(arr, quantity, time=t, key=name, offset=self.offset)  # type: ignore[arg-type]
-        return arr
+        return checks.check_series(value, width, t, self.name(key), copy=factor != 1.0 and not self.owned,
+                                   offset=self.offset, layout=self.layout, quantity=quantity, factor=factor)
 
     def segment(self, role: str, seg: Segment, t: np.ndarray) -> SegmentArrays:
         """One segment's checked arrays (``t`` from :meth:`time`)."""

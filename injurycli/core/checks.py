@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core import jit
 from injurycli.core.errors import InputArrayError
 from injurycli.core.rotation import row_norm
 
@@ -103,7 +104,8 @@ def check_layout(dtype: np.dtype, shape: tuple[int, ...], width: int, n: int, ke
 
 
 def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, copy: bool = True,
-                 offset: int = 0, layout: bool = True, quantity: str | None = None) -> np.ndarray:
+                 offset: int = 0, layout: bool = True, quantity: str | None = None,
+                 factor: float = 1.0) -> np.ndarray:
     """One (N, width) channel: numbers, the right shape and length, all finite (and plausible).
 
     Parameters
@@ -115,22 +117,30 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, co
     time : (N,) float, s
         The checked time, for the length and to name bad samples.
     copy : bool
-        False: a float64 ``value`` is returned itself, not copied.
+        False: a float64 ``value`` is returned itself, not copied (scaled in place if
+        ``factor`` is not 1).
     offset : int
         The log's index of ``time[0]`` (a chunk of a streamed log), for messages.
     layout : bool
         Check the dtype and shape (:func:`check_layout`); False for a chunk of a streamed
         log, whose layout was checked whole.
     quantity : str, optional
-        Also check the values, as they are (in SI), against the plausibility bound of this
-        quantity (:func:`~injurycli.core.plausible.check_plausible`, same message). A channel
-        whose largest and smallest values are within the bound is finite and plausible: the
-        two reductions are the whole check; only a channel failing them is looked at sample
-        by sample, non-finite values reported first.
+        Also check the values in SI (times ``factor``) against the plausibility bound of this
+        quantity (:func:`~injurycli.core.plausible.check_plausible`, same message).
+    factor : float
+        > 0: the values' unit in SI (a schema's unit factor); the array returned is scaled by it.
 
     Returns
     -------
-    (N, width) float64 array, a copy unless ``copy`` is False (the caller may scale it in place)
+    (N, width) float64 array, SI: a copy unless ``copy`` is False
+
+    Notes
+    -----
+    A channel is finite (and plausible) when its largest magnitude is: that one reduction is
+    the whole check, done on the values as given (a float32 log's before their conversion,
+    which like a positive factor keeps their order) and, compiled (:func:`_converted`), in
+    the conversion's own pass. Only a channel failing it is looked at sample by sample:
+    non-finite values reported first (as given), then implausible ones (in SI).
 
     Examples
     --------
@@ -147,20 +157,90 @@ def check_series(value: ArrayLike, width: int, time: np.ndarray, key: str, *, co
     arr = np.asarray(value)
     if layout:
         check_layout(arr.dtype, arr.shape, width, time.shape[0], key)
-    arr = arr.astype(float, copy=copy)
+    limit = float(np.finfo(np.float64).max)  # within it: finite
     if quantity is not None:
-        from injurycli.core.plausible import bounds, check_plausible  # plausible imports this module
+        from injurycli.core.plausible import bounds  # plausible imports this module
 
         limit = bounds()[quantity]
-        if arr.size == 0 or (arr.max() <= limit and arr.min() >= -limit):  # False for NaN: then look closer
-            return arr
+    out = _converted(arr, copy, factor, limit)
+    if out is not None:
+        return out
+    arr = arr.astype(float, copy=copy)  # a value fails: find the first, as today's messages name it
     finite = np.isfinite(arr)
     if not finite.all():
         i = int(np.flatnonzero(~finite.all(axis=1))[0])
         raise InputArrayError(f"not finite ({arr[i][~finite[i]][0]}) at {at(time, i, offset)}", key=key)
+    if factor != 1.0:
+        arr = arr * factor
     if quantity is not None:
+        from injurycli.core.plausible import check_plausible
+
         check_plausible(arr, quantity, time=time, key=key, offset=offset)
     return arr
+
+
+def _converted(arr: np.ndarray, copy: bool, factor: float, limit: float) -> np.ndarray | None:
+    """``arr`` as float64 times ``factor`` (> 0), if every value's magnitude in SI is within
+    ``limit`` (finite, so the values are); else None. One compiled pass (:func:`_convert_float32`,
+    :func:`_largest_float64`) where that is worth it; otherwise numpy's extremes of the values
+    as given, then the conversion. Either way the largest magnitude decides: both forms
+    pass and fail the same arrays, and convert them to the same numbers."""
+    plain = arr.dtype.isnative and arr.dtype in (np.float32, np.float64) and arr.flags.c_contiguous
+    loop = None
+    if plain and arr.size:
+        loop = (_convert_float32 if arr.dtype == np.float32 else _largest_float64).compiled(arr.size)
+    if loop is not None:
+        flat = arr.reshape(-1)
+        if arr.dtype == np.float32:
+            out = np.empty(arr.shape)
+            largest = np.uint32(loop(flat.view(np.uint32), flat, out.reshape(-1), factor)).view(np.float32)
+        else:
+            largest = np.uint64(loop(flat.view(np.uint64))).view(np.float64)
+        if not np.float64(largest) * factor <= limit:  # (NaN: not)
+            return None
+        if arr.dtype == np.float32:
+            return out
+    elif arr.dtype.kind == "f" and arr.size:
+        hi, lo = arr.max(), arr.min()  # order kept by the conversion and the factor; NaN if any
+        if not (np.float64(hi) * factor <= limit and np.float64(lo) * factor >= -limit):
+            return None
+    out = arr.astype(float, copy=copy)
+    if arr.dtype.kind != "f" and out.size:  # integers: always finite; judged once converted
+        if not (out.max() * factor <= limit and out.min() * factor >= -limit):
+            return None
+    if factor != 1.0:
+        out = np.multiply(out, factor, out=out if out.flags.writeable else None)
+    return out
+
+
+# The compiled loops. The largest magnitude of IEEE numbers is the largest of their bit
+# patterns with the sign bit cleared (as unsigned integers: they order as the magnitudes,
+# inf after every finite one and NaN after inf), an integer maximum that compiles to vector
+# instructions without reordering any floating-point arithmetic.
+
+@jit.kernel
+def _convert_float32(bits, raw, out, factor):  # pragma: no cover - compiled
+    """``out = float64(raw) * factor`` (flat arrays); returns the largest of ``bits & 0x7fffffff``
+    (``bits``: ``raw`` viewed as uint32)."""
+    largest = np.uint32(0)
+    magnitude = np.uint32(0x7FFFFFFF)
+    for i in range(raw.size):
+        out[i] = np.float64(raw[i]) * factor
+        b = bits[i] & magnitude
+        largest = b if b > largest else largest
+    return largest
+
+
+@jit.kernel
+def _largest_float64(bits):  # pragma: no cover - compiled
+    """The largest of ``bits & 0x7fff...`` (a flat float64 array viewed as uint64)."""
+    largest = np.uint64(0)
+    magnitude = np.uint64(0x7FFFFFFFFFFFFFFF)
+    for i in range(bits.size):
+        b = bits[i] & magnitude
+        if b > largest:
+            largest = b
+    return largest
 
 
 def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
@@ -181,11 +261,19 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
     ...
     injurycli.core.errors.InputArrayError: bodies/head/orientation: quaternion far from unit length (|q| = 0.5) at sample 1 (t = 0.5 s)
     """
-    with np.errstate(over="ignore"):  # a length past 1e154 overflows to inf: far from 1 all the same
-        norm = row_norm(q)
+    loop = None
+    if q.dtype == np.float64 and q.ndim == 2 and q.shape[1] == 4:
+        loop = _quaternion_norms.compiled(q.size)
     # The rows furthest from 1 are the longest and the shortest (rounding is monotonic): if
     # they are within the tolerance, all are; else find the first row that is not.
-    if norm.size == 0 or (norm.max() - 1.0 <= tolerance and 1.0 - norm.min() <= tolerance):
+    if loop is not None and q.shape[0]:
+        norm = np.empty(q.shape[0])
+        longest, shortest = np.array(loop(q, norm), dtype=np.uint64).view(np.float64)  # NaN if a length is
+    else:
+        with np.errstate(over="ignore"):  # a length past 1e154 overflows to inf: far from 1 all the same
+            norm = row_norm(q)
+        longest, shortest = (norm.max(), norm.min()) if norm.size else (1.0, 1.0)
+    if longest - 1.0 <= tolerance and 1.0 - shortest <= tolerance:
         return norm
     bad = np.flatnonzero(np.abs(norm - 1.0) > tolerance)
     if bad.size:
@@ -228,3 +316,23 @@ def check_axis_rows(aw: np.ndarray, time: np.ndarray, key: str, *, offset: int =
         raise InputArrayError(f"zero-length axis at {at(time, int(zero[0]), offset)}", key=key)
     aw = aw / scale[:, None]  # only its direction counts; now free of overflow
     return aw / np.linalg.norm(aw, axis=1, keepdims=True)
+
+
+@jit.kernel
+def _quaternion_norms(q, norm):  # pragma: no cover - compiled
+    """``norm[i]`` = :func:`~injurycli.core.rotation.row_norm` of each row of ``q`` (N, 4), N >= 1
+    (the squares summed left to right); returns the largest and the smallest of the lengths'
+    bit patterns, sign bit cleared (a NaN length's above every other)."""
+    for i in range(q.shape[0]):
+        total = q[i, 0] * q[i, 0] + q[i, 1] * q[i, 1]
+        total = total + q[i, 2] * q[i, 2]
+        total = total + q[i, 3] * q[i, 3]
+        norm[i] = np.sqrt(total)
+    bits = norm.view(np.uint64)
+    magnitude = np.uint64(0x7FFFFFFFFFFFFFFF)
+    longest, shortest = np.uint64(0), magnitude
+    for i in range(bits.size):
+        b = bits[i] & magnitude
+        longest = b if b > longest else longest
+        shortest = b if b < shortest else shortest
+    return longest, shortest
