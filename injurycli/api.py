@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import os
 import warnings as warnings_module
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import TYPE_CHECKING, Any, BinaryIO, Callable
 
+from injurycli.core.records import record
 from injurycli.files.assemble import Assembled, assemble, fit_warnings
 from injurycli.core.criteria import apply_overrides
 from injurycli.core.errors import InjuryError, InjuryWarning, LogError, SchemaError
@@ -33,7 +34,7 @@ DEFAULT_SCHEMA = "canonical"
 Source = str | os.PathLike[str]
 
 
-@dataclass
+@record
 class CheckResult:
     """What :func:`check_file` found in a valid log.
 
@@ -218,7 +219,7 @@ def add_assessments(report: Report, *, risk: bool = False, rating: str | None = 
             raise exc.with_file(report.file or "")
 
 
-@dataclass
+@record
 class Trace:
     """A scored log with what it takes to draw it (see :func:`trace_file`).
 

@@ -16,11 +16,11 @@ import math
 import os
 import sys
 import warnings
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import click
 
+from injurycli.core.records import record
 from injurycli import __version__
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.errors import InjuryError
@@ -55,7 +55,7 @@ cannot be evaluated on a log; 3 internal error (a bug); 130 interrupted;
 141 output pipe closed.
 """
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Threshold:
     """One ``--fail-above``: a target (the chosen aggregate, an aggregate, a region,
     a measure id or ``any`` measure) and the value it must not exceed."""
@@ -373,7 +373,7 @@ def _default_jobs() -> int:
     return default_jobs()
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Options:
     """How each log of a batch is read and scored."""
 

@@ -33,10 +33,11 @@ may override any of them).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from functools import lru_cache
 from typing import TYPE_CHECKING, Callable, Iterable
 
+from injurycli.core.records import record
 from injurycli.core.errors import CriteriaError
 from injurycli.core.roles import JOINT_ROLES
 from injurycli.core.reasons import Reason
@@ -51,7 +52,7 @@ Signal = Callable[["Character"], "np.ndarray"]
 """v(t): a function of a character whose needs are met, returning (N,) in the measure's unit."""
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Needs:
     """What a measure reads from a character (role names of docs/model.md §4).
 
@@ -130,7 +131,7 @@ def axis_frame_segment(joint: str, axis_frame: str) -> str:
     return child if axis_frame == "child" else parent
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Defaults:
     """A measure's default criteria (a schema or caller may override window and iarv).
 
@@ -157,7 +158,7 @@ class Defaults:
     cfc: float | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Measure:
     """One injury measure, declared once.
 

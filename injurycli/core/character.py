@@ -8,12 +8,13 @@ arrays (:func:`injurycli.score_arrays`) alike.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core.records import record
 from injurycli.core import checks
 from injurycli.core.errors import InputArrayError
 from injurycli.core.inputs import (AccelerationKind, Joint, QuaternionOrder, Segment, as_joint,
@@ -70,7 +71,7 @@ class _OnFirstRead:
         obj.__dict__[self.slot] = value
 
 
-@dataclass
+@record
 class SegmentArrays:
     """A segment's checked inputs.
 
@@ -93,7 +94,7 @@ class SegmentArrays:
         return value is not None
 
 
-@dataclass
+@record
 class JointArrays:
     """A joint's checked inputs.
 
@@ -117,7 +118,7 @@ class JointArrays:
     forward: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))
 
 
-@dataclass
+@record
 class Character:
     """Everything the measures read: time (N,) s, segments and joints by role.
 

@@ -8,15 +8,16 @@ A schema (or a caller) may override ``window`` and ``iarv`` per measure, or set
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from functools import lru_cache
 from typing import Any, Iterable, Mapping
 
+from injurycli.core.records import record
 from injurycli.core import catalogue
 from injurycli.core.errors import CriteriaError
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Criterion:
     """One measure's criteria in force.
 

@@ -24,12 +24,12 @@ bit for bit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core.records import record
 from injurycli.core.errors import InputArrayError
 from injurycli.core.window import WINDOW_RTOL, check_time, cumulative_integral, window_max_checked
 
@@ -43,7 +43,7 @@ _STEPS_RTOL = 1e-12  # far more than the few roundings between a sum of steps an
 _TINY = 1e-200  # below this a bound's powers may underflow: no pruning against a best this small
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class HicResult:
     """HIC and its window.
 

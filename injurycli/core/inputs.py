@@ -7,19 +7,19 @@ the caller names (``"wxyz"`` or ``"xyzw"``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Literal, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from injurycli.core.records import record
 from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES  # noqa: F401  (re-exported)
 
 AccelerationKind = Literal["proper", "kinematic"]
 QuaternionOrder = Literal["wxyz", "xyzw"]
 
 
-@dataclass
+@record
 class Segment:
     """One body segment of a character.
 
@@ -47,7 +47,7 @@ class Segment:
     angular_velocity: ArrayLike | None = None
 
 
-@dataclass
+@record
 class Joint:
     """One joint of a character: the constraint forces it applies.
 

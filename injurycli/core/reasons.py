@@ -29,8 +29,9 @@ Codes (docs/model.md §10):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal
+
+from injurycli.core.records import record
 
 Source = Literal["schema", "log"]
 
@@ -62,7 +63,7 @@ _NOTES = {
 _WHERE = {"schema": "schema", "log": "the log"}
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Reason:
     """Why a measure is not available.
 
@@ -103,7 +104,7 @@ DISABLED = Reason("disabled")
 """The reason of a measure disabled in the criteria."""
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Note:
     """A remark on an available measure (or, rendered, a report warning).
 

@@ -11,8 +11,9 @@ function wrapped in :class:`Reduction`; nothing else needs to know about it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Literal
+
+from injurycli.core.records import record
 
 if TYPE_CHECKING:  # numpy is imported with the kernels, when a reduction first runs
     import numpy as np
@@ -23,7 +24,7 @@ HicMode = Literal["standard", "fixed"]
 HIC_MODES: tuple[str, ...] = ("standard", "fixed")
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Options:
     """Scoring options a reduction may read.
 
@@ -50,7 +51,7 @@ class Options:
     size: int = 0
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Peak:
     """A reduced signal.
 
@@ -73,7 +74,7 @@ class Peak:
 ReduceFn = Callable[["np.ndarray", "np.ndarray", float, Options], Peak]
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Reduction:
     """A named reduction.
 

@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
+from injurycli.core.records import record
 from injurycli.core.aggregate import AGGREGATES
 from injurycli.core.reasons import DISABLED, Note, Reason
 from injurycli.core.reduction import Reduction
 
 
-@dataclass
+@record
 class MeasureResult:
     """One measure's result.
 
@@ -119,7 +120,7 @@ class MeasureResult:
         return out
 
 
-@dataclass
+@record
 class Report:
     """The scores of one log.
 

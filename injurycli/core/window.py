@@ -14,12 +14,12 @@ candidates can miss it by a fraction of a step's contribution.)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from injurycli.core import jit
+from injurycli.core.records import record
 from injurycli.core.checks import check_time  # noqa: F401  (the public kernels check their inputs)
 from injurycli.core.errors import InputArrayError
 from injurycli.core.workspace import work
@@ -28,7 +28,7 @@ WINDOW_RTOL = 1e-9
 """Relative tolerance on a window's length when comparing it with the log."""
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class WindowMax:
     """The largest window average of a signal.
 

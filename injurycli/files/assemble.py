@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Mapping
 
 import numpy as np
 
+from injurycli.core.records import record
 from injurycli.core import catalogue
 from injurycli.core.catalogue import axis_frame_segment
 from injurycli.core.character import Character, CharacterCheck, JointArrays, SegmentArrays
@@ -44,7 +45,7 @@ VECTOR = ("x", "y", "z")
 MAX_LISTED = 12
 
 
-@dataclass
+@record
 class Assembled:
     """A log as the scoring core's checked character.
 

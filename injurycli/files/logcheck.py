@@ -12,11 +12,12 @@ that the CLI prints one line such as::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Callable, Iterable
 
 import numpy as np
 
+from injurycli.core.records import record
 from injurycli.core import checks
 from injurycli.core.checks import at as _at
 from injurycli.core.criteria import Criterion
@@ -37,7 +38,7 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, *, file: str, key: str,
         raise _as_log_error(exc, file) from None
 
 
-@dataclass
+@record
 class Sampling:
     """What the sampling check found.
 
@@ -56,7 +57,7 @@ class Sampling:
     notes: dict[str, Note] = field(default_factory=dict)
 
 
-@dataclass
+@record
 class Steps:
     """What the sampling check reads of a log's steps ``t[i + 1] - t[i]``.
 

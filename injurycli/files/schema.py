@@ -21,11 +21,12 @@ import math
 import os
 import stat
 import string
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from injurycli.core.records import record
 from injurycli.core import catalogue
 from injurycli.core.criteria import apply_overrides, every_criterion
 from injurycli.core.errors import InjuryError, SchemaError
@@ -61,7 +62,7 @@ DEFAULT_CHANNELS: dict[str, Channel] = {
 DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.80665)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class SegmentSpec:
     """Where a log keeps one segment role.
 
@@ -83,7 +84,7 @@ class SegmentSpec:
     columns: Mapping[str, Channel] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class JointSpec:
     """Where a log keeps one joint role.
 
@@ -116,7 +117,7 @@ class JointSpec:
     child_body: str | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Schema:
     """A validated character schema.
 

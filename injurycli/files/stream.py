@@ -18,12 +18,13 @@ one bit for bit; only the channels the schema maps are read.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import TYPE_CHECKING, Any, Iterator, Mapping
 
 import numpy as np
 
 from injurycli.core import jit
+from injurycli.core.records import record
 from injurycli.core.character import Character, CharacterCheck
 from injurycli.core.checks import at, check_layout, check_time_layout
 from injurycli.core.errors import InjuryError, InputArrayError, LogError
@@ -170,7 +171,7 @@ def check_layouts(log: LogData, schema: Schema, n: int) -> None:
         raise LogError(exc.message, file=log.file, key=exc.key) from None
 
 
-@dataclass
+@record
 class Streamed:
     """A log scored in chunks: the report, and what the log check reads of its time.
 

@@ -20,11 +20,12 @@ import io
 import os
 import sys
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import field
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, Callable, Mapping
 
+from injurycli.core.records import record
 from injurycli.core.errors import LogError
 
 if TYPE_CHECKING:  # pragma: no cover - numpy is needed only by the readers themselves
@@ -42,7 +43,7 @@ first whose ``sniff`` recognises the content reads it; a reader without ``sniff`
 content (CSV, last). Modules are imported on the first read."""
 
 
-@dataclass
+@record
 class LogData:
     """The raw content of one log.
 
@@ -100,7 +101,7 @@ class LogData:
         return list(out)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Reader:
     """One log format.
 
