@@ -85,6 +85,14 @@ class Datasets(Mapping[str, np.ndarray]):
         self._datasets: dict[str, Any] = {}
         self._hard: dict[bytes, bool] = {}
         self._opened: dict[str, Any] = {}
+        self._ids: dict[str, Any] = {}
+
+    def close(self) -> None:
+        """Drop every object opened (each closed as it goes), then the file: h5py closes what is
+        still open in a file one by one, each through a new Python object."""
+        for cache in (self._ids, self._datasets, self._opened, self._nodes):
+            cache.clear()
+        self._fh.close()
 
     def dataset(self, path: str) -> Any:
         """The h5py dataset at ``path`` (for reading a slice of it, ``ds[i:j]``), or None if there is none.
@@ -96,26 +104,37 @@ class Datasets(Mapping[str, np.ndarray]):
             virtual dataset.
         """
         known = self._datasets.get(path, self)
+        if known is self:
+            oid = self._dataset_id(path)
+            known = self._datasets[path] = None if oid is None else _h5py().Dataset(oid)
+        return known
+
+    def _dataset_id(self, path: str) -> Any:
+        """The low-level id of the dataset at ``path`` (h5py's ``DatasetID``, all that reading it
+        whole takes), or None; refused as :meth:`dataset` says."""
+        known = self._ids.get(path, self)
         if known is not self:
             return known
         h5py = _h5py()
         node = self._by_hard_links(h5py, path)
         if node is self:  # not a path of hard links only: followed link by link
             node = self._node(tuple(path.strip("/").split("/")), path)
-        if not isinstance(node, h5py.Dataset):
+            node = node.id if isinstance(node, h5py.Dataset) else None
+        elif not isinstance(node, h5py.h5d.DatasetID):
             node = None
-        elif node.is_virtual:
-            sources = sorted({v.file_name for v in node.virtual_sources()})
+        # A virtual dataset stores no data of its own: one that does is not virtual (the cheap test).
+        if node is not None and not node.get_storage_size() and _is_virtual(h5py, node):
+            sources = sorted({v.file_name for v in h5py.Dataset(node).virtual_sources()})
             raise LogError(f"a virtual dataset (its data are in {', '.join(sources)}); virtual datasets are not "
                            "read, as a missing source reads as zeros (export the data into the log itself)",
                            file=self._name, key=path)
-        self._datasets[path] = node
+        self._ids[path] = node
         return node
 
     def _by_hard_links(self, h5py: Any, path: str) -> Any:
         """The group or dataset at ``path`` opened in one low-level call when every link on the
-        way is a hard link (the common case, and several times cheaper than link by link); None
-        for anything else there. ``self`` when the path is not such a path (a soft or external
+        way is a hard link (the common case, and several times cheaper than link by link), as its
+        low-level id (``GroupID``, ``DatasetID``); None when nothing is there. ``self`` when the path is not such a path (a soft or external
         link on the way, a name missing, an odd name): :meth:`_node` then judges it."""
         known = self._opened.get(path, self)
         if known is not self:
@@ -134,13 +153,14 @@ class Datasets(Mapping[str, np.ndarray]):
                 prefix = b"/".join(names[:end])
                 hard = self._hard.get(prefix)
                 if hard is None:
+                    if end == len(names) and not links.exists(prefix):
+                        return None  # every link on the way is hard and the last name is not there
                     hard = self._hard[prefix] = links.get_info(prefix).type == h5py.h5l.TYPE_HARD
                 if not hard:
                     return self
-            oid = h5py.h5o.open(self._fh.id, prefix)
+            return h5py.h5o.open(self._fh.id, prefix)
         except (OSError, RuntimeError, ValueError, KeyError, UnicodeError):
             return self
-        return _wrap(h5py, oid)
 
     def _node(self, parts: tuple[str, ...], path: str) -> Any:
         """The object at ``parts``, followed link by link, or None; each prefix is looked up once
@@ -177,11 +197,11 @@ class Datasets(Mapping[str, np.ndarray]):
             raise hdf5_error(exc, self._name, path) from None
 
     def __getitem__(self, path: str) -> np.ndarray:
-        node = self.dataset(path)
-        if node is None:
+        oid = self._dataset_id(path)
+        if oid is None:
             raise KeyError(path)
         try:
-            return _read_whole(node)  # dtype kept; the log check judges it
+            return _read_whole(oid)  # dtype kept; the log check judges it
         except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:
             raise hdf5_error(exc, self._name, path) from None
 
@@ -201,7 +221,7 @@ class Datasets(Mapping[str, np.ndarray]):
         return read
 
     def __contains__(self, path: object) -> bool:
-        return isinstance(path, str) and self.dataset(path) is not None
+        return isinstance(path, str) and self._dataset_id(path) is not None
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._listing())
@@ -246,10 +266,10 @@ def _hard_link(h5py: Any, parent: Any, part: str) -> Any:
 
 
 def _wrap(h5py: Any, oid: Any) -> Any:
-    """An opened object as h5py's group or dataset; None for anything else (a named datatype)."""
+    """An opened object as h5py's group, dataset or named datatype."""
     if isinstance(oid, h5py.h5g.GroupID):
         return h5py.Group(oid)
-    return h5py.Dataset(oid) if isinstance(oid, h5py.h5d.DatasetID) else None
+    return h5py.Dataset(oid) if isinstance(oid, h5py.h5d.DatasetID) else h5py.Datatype(oid)
 
 
 class TooLarge:
@@ -283,16 +303,19 @@ class Attributes(Mapping[str, dict[str, Any]]):
         fh = datasets._fh
         if path == "":
             return AttributeValues(fh.attrs, datasets._name, path)
-        node = datasets.dataset(path)  # a dataset, or None: then maybe a group
-        if node is None:
-            node = datasets._by_hard_links(_h5py(), path)
-        if node is None or node is datasets:
+        h5py = _h5py()
+        oid = datasets._dataset_id(path)  # a dataset, or None: then maybe a group
+        if oid is None:
+            oid = datasets._by_hard_links(h5py, path)
+        if oid is datasets:
             try:
                 node = fh.get(path)
             except (OSError, RuntimeError, ValueError, KeyError):
                 node = None
-        if node is None or not _h5py().h5o.get_info(node.id).num_attrs:
+            oid = None if node is None else node.id
+        if oid is None or not h5py.h5a.get_num_attrs(oid):
             return {}  # most datasets have no attributes: no attribute manager for them
+        node = _wrap(h5py, oid)
         return AttributeValues(node.attrs, datasets._name, path)
 
     def __iter__(self) -> Iterator[str]:
@@ -308,8 +331,8 @@ def _read(target: Any, name: str) -> LogData:
         fh = h5py.File(target, "r")
     except OSError as exc:
         raise hdf5_error(exc, name) from None
-    log = LogData(file=name, format="hdf5", closer=fh.close)
     datasets = Datasets(fh, name)
+    log = LogData(file=name, format="hdf5", closer=datasets.close)
     log.arrays = datasets
     log.attrs = Attributes(datasets)  # type: ignore[assignment]
     try:
@@ -320,18 +343,21 @@ def _read(target: Any, name: str) -> LogData:
     return log
 
 
-def _read_whole(node: Any) -> np.ndarray:
-    """A dataset's values as stored: a plain numeric array is read straight into its buffer
-    (h5py's low-level read, which ``node[()]`` ends in after its checks); anything else
-    (strings, compounds, empty or scalar) through ``node[()]``."""
+def _read_whole(oid: Any) -> np.ndarray:
+    """A dataset's values as stored, from its low-level id: a plain numeric array is read
+    straight into its buffer (h5py's low-level read, which ``ds[()]`` ends in after its checks);
+    anything else (strings, compounds, empty or scalar) through ``ds[()]``."""
     h5py = _h5py()
-    oid = node.id
     dtype, shape = oid.dtype, oid.shape
     if dtype.kind in "fiu" and len(shape) >= 1 and 0 not in shape:
         out = np.empty(shape, dtype=dtype)
         oid.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
         return out
-    return np.asarray(node[()])
+    return np.asarray(h5py.Dataset(oid)[()])
+
+
+def _is_virtual(h5py: Any, oid: Any) -> bool:
+    return bool(oid.get_create_plist().get_layout() == h5py.h5d.VIRTUAL)
 
 
 class AttributeValues(Mapping[str, Any]):
