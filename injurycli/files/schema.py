@@ -206,7 +206,7 @@ def json_schema() -> dict[str, Any]:
 
 @lru_cache(maxsize=1)
 def _json_schema_data() -> str:
-    return (PACKAGE / "data" / "character.schema.json").read_text("utf-8")
+    return (Path(PACKAGE) / "data" / "character.schema.json").read_text("utf-8")
 
 
 @lru_cache(maxsize=4)
@@ -221,7 +221,7 @@ def _json_schema(version: int) -> dict[str, Any]:
 
 
 def _schemas_dir() -> Path:
-    packaged = PACKAGE / "schemas"
+    packaged = Path(PACKAGE) / "schemas"
     if packaged.is_dir():
         return packaged
     return Path(__file__).resolve().parents[2] / "schemas"  # editable install / source tree
