@@ -307,7 +307,7 @@ def test_every_measure_in_the_report_in_table_order(time):
 
 
 @pytest.mark.parametrize("width", [3, 4])
-def test_row_norm_is_numpy_norm_to_the_last_bit(width):
+def test_row_norm_is_numpy_norm_to_the_last_bit(width, jit_mode):
     """The column-at-a-time row length equals numpy.linalg.norm(axis=1) bit for bit, at every scale."""
     from injurycli.core.rotation import row_norm
 
@@ -317,6 +317,23 @@ def test_row_norm_is_numpy_norm_to_the_last_bit(width):
         a[::7, 0] = 0.0
         assert np.array_equal(row_norm(a), np.linalg.norm(a, axis=1))
     assert np.array_equal(row_norm(np.zeros((0, width))), np.zeros(0))
+
+
+@pytest.mark.parametrize("width", range(1, 9))
+def test_row_norm_s_compiled_loop_is_its_numpy_form_bit_for_bit(width, jit_mode, monkeypatch):
+    from injurycli.core.rotation import row_norm
+
+    rng = np.random.default_rng(width)
+    for rows in (1, 5, 1000, 1500, 6000):
+        a = rng.normal(size=(rows, width)) * 10.0 ** rng.uniform(-160, 160, size=(rows, width))
+        a[rng.random((rows, width)) < 0.1] = 0.0
+        views = (a, np.asfortranarray(a), a[::-1], np.repeat(a, 2, axis=1)[:, ::2])
+        with np.errstate(over="ignore"):  # squares past 1e308: inf both ways
+            monkeypatch.setenv("INJURYCLI_JIT", "0")
+            expected = [row_norm(v) for v in views]
+            monkeypatch.setenv("INJURYCLI_JIT", "1" if jit_mode == "numba" else "0")
+            for v, e in zip(views, expected):
+                assert row_norm(v).tobytes() == e.tobytes()
 
 
 AXES = [(0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.9984603532054123, 0.055470019622522855),

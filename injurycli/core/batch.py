@@ -22,7 +22,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from injurycli.core import catalogue
+from injurycli.core import catalogue, jit
 from injurycli.core.catalogue import Measure
 from injurycli.core.character import Character
 from injurycli.core.criteria import Criterion, apply_overrides, with_filter
@@ -114,14 +114,14 @@ def score_batch(
         signals: dict[str, np.ndarray] = {}
         for at in range(rows.start, rows.stop, chunk):
             part = range(at, min(rows.stop, at + chunk))
-            try:
-                character = _rows_character(t, part, segments, joints or {}, acceleration, gravity, quaternion)
-            except InjuryError:  # find the rollout and say what score_arrays would say about it
-                for b in part:
-                    _one(b, t, segments, joints or {}, options, require_all)
-                raise
-            character.extent = batch * t.size  # every rollout's samples: what compiled kernels repay
-            _signals(character, part, rows, table, signals)
+            with jit.parts(batch / len(part)):  # the checks' and signals' kernels chosen as for all rollouts
+                try:
+                    character = _rows_character(t, part, segments, joints or {}, acceleration, gravity, quaternion)
+                except InjuryError:  # find the rollout and say what score_arrays would say about it
+                    for b in part:
+                        _one(b, t, segments, joints or {}, options, require_all)
+                    raise
+                _signals(character, part, rows, table, signals)
         reports += _score_rows(character, signals, len(rows), table, hic, aggregate)
     if require_all:
         for b, r in enumerate(reports):

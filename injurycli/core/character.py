@@ -123,18 +123,14 @@ class Character:
     """Everything the measures read: time (N,) s, segments and joints by role.
 
     ``filtered`` is the channel frequency class (Hz) the signals were filtered
-    with, or None for raw signals. ``extent`` is the samples of the whole work this
-    character is part of (a streamed log's chunk: the log's; a batch's rollouts: all of
-    them), which decides whether compiled kernels repay loading (:mod:`injurycli.core.jit`);
-    0 for the character's own. ``shared`` holds intermediate results two measures share
-    (a bone's axis in the world, the neck's projections).
+    with, or None for raw signals. ``shared`` holds intermediate results two
+    measures share (a bone's axis in the world, the neck's projections).
     """
 
     time: np.ndarray
     segments: dict[str, SegmentArrays]
     joints: dict[str, JointArrays]
     filtered: float | None = None
-    extent: int = field(default=0, compare=False)
     shared: dict[tuple[str, str], Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
 

@@ -130,10 +130,10 @@ _NO_QUATERNIONS = np.empty((0, 4))
 _NO_AXES = np.empty((0, 3))
 
 
-def _values(ch: Character, a: np.ndarray, width: int) -> int:
-    """The values a loop over ``a``'s rows reads, ``width`` a row, counted over the whole
-    work the character is part of (:attr:`Character.extent`), for :func:`jit.worth`."""
-    return max(ch.extent, a.shape[0]) * width
+def _values(a: np.ndarray, width: int) -> int:
+    """The values a loop over ``a``'s rows reads, ``width`` a row (a chunk's: its part of the
+    whole, :func:`jit.parts`)."""
+    return a.shape[0] * width
 
 
 @jit.kernel
@@ -209,7 +209,7 @@ def resultant_g(role: str) -> Signal:
     """|a_role| in g (eqs. 3, 6, 7, 13): the resultant proper acceleration of a segment."""
     def signal(ch: Character) -> np.ndarray:
         a = ch.segments[role].acceleration
-        loop = _lengths_loop.compiled(_values(ch, a, 3))
+        loop = _lengths_loop.compiled(_values(a, 3))
         if loop is None:
             return resultant_of(a)
         out = np.empty(a.shape[0])
@@ -242,7 +242,7 @@ def _neck_projections(ch: Character) -> tuple[np.ndarray, np.ndarray]:
 def _neck_loads(ch: Character) -> tuple[np.ndarray, np.ndarray] | None:
     """(compression, tension) in kN from the compiled loop, or None where it is not worth it."""
     joint = ch.joints["neck"]
-    loop = _frame_loop.compiled(_values(ch, joint.force_on_child, 10))
+    loop = _frame_loop.compiled(_values(joint.force_on_child, 10))
     if loop is None:
         return None
     return _once(ch, ("neck_loads", ""), lambda: _neck_by_loop(ch, joint, loop))
@@ -293,7 +293,7 @@ def joint_load(role: str) -> Signal:
     """|F_parent| + |F_child| at a joint, kN (eqs. 8, 12; the load counts twice)."""
     def signal(ch: Character) -> np.ndarray:
         joint = ch.joints[role]
-        loop = _lengths_loop.compiled(_values(ch, joint.force_on_parent, 6))
+        loop = _lengths_loop.compiled(_values(joint.force_on_parent, 6))
         if loop is None:
             return joint_load_of(joint.force_on_parent, joint.force_on_child)
         out = np.empty(joint.force_on_parent.shape[0])
@@ -321,7 +321,7 @@ def _bone_by_loop(ch: Character, role: str, planar: bool) -> np.ndarray | None:
     """A bone's axial (or ``planar``) force in kN from the compiled loop, or None where it is
     not worth it."""
     seg = ch.segments[role]
-    loop = _frame_loop.compiled(_values(ch, seg.acceleration, 7))
+    loop = _frame_loop.compiled(_values(seg.acceleration, 7))
     if loop is None:
         return None
     q, norm = quaternions(seg)

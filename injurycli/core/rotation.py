@@ -6,6 +6,7 @@ from typing import Callable, Union
 
 import numpy as np
 
+from injurycli.core import jit
 from injurycli.core.errors import InputArrayError
 from injurycli.core.workspace import work
 
@@ -71,6 +72,12 @@ def row_norm(a: np.ndarray) -> np.ndarray:
     >>> row_norm(np.array([[3.0, 4.0], [0.0, 0.0]]))
     array([5., 0.])
     """
+    if a.ndim == 2 and a.shape[1]:
+        loop = _row_norm_loop.compiled(a.size)
+        if loop is not None:
+            out = np.empty(a.shape[0])
+            loop(a, out)
+            return out
     if a.size <= 4096 and a.shape[-1] < 8:  # few rows: one reduction (in order below 8), fewer calls
         return np.sqrt(np.add.reduce(a * a, axis=-1))
     if a.strides[-1] == a.itemsize and a.shape[-1] > 1:  # rows contiguous: squared in one pass, then added
@@ -81,6 +88,16 @@ def row_norm(a: np.ndarray) -> np.ndarray:
                 total += square[..., k]
         return np.sqrt(total, out=total)
     return _columns_norm([a[..., k] for k in range(a.shape[-1])])
+
+
+@jit.kernel
+def _row_norm_loop(a, out):  # pragma: no cover - compiled
+    """:func:`row_norm` of (N, k) rows, k >= 1, into ``out`` (N,): the squares added left to right."""
+    for i in range(a.shape[0]):
+        total = a[i, 0] * a[i, 0]
+        for k in range(1, a.shape[1]):
+            total += a[i, k] * a[i, k]
+        out[i] = np.sqrt(total)
 
 
 def _columns_norm(columns: list[np.ndarray]) -> np.ndarray:

@@ -282,7 +282,6 @@ class _Reader:
             if not first:
                 first.append(data)
                 warnings.extend(data.warnings)
-            data.character.extent = samples(self.head, self.schema)  # the log's, for compiled kernels
             yield data.character
             before = float(np.asarray(block[self.time_channel][-1], dtype=float))
             offset += t.size
