@@ -211,8 +211,12 @@ class CsvSource:
             raise LogError("no samples (a header but no rows)", file=name)
         self._rows: int | None = None
         size, cells = sum(p.length for p in self._pieces), sum(p.lines for p in self._pieces) * len(self.header)
-        self._arrow = _arrow_parser(self.delimiter, len(self.header)) if size >= ARROW_BYTES else None
         self._fast = csv_fast.fast_parser(self.delimiter, cells) if size >= FAST_BYTES else None
+        self._arrow_wanted = size >= ARROW_BYTES
+        """Whether pyarrow parses what the compiled parser does not (imported only if it stops)."""
+        self._arrow: _ArrowParser | None = None
+        if self._fast is None:
+            self._other()
         self._threads = self._arrow is not None or self._fast is not None
         """Whether blocks are parsed by threads (pyarrow and the compiled parser let go of the
         GIL) rather than forked processes."""
@@ -240,7 +244,7 @@ class CsvSource:
             The first bad row or cell of the log, when the block holding it is parsed.
         """
         columns = [(n, self._index[n]) for n in names]
-        for table in _rechunk(self._tables(), max(1, rows)):
+        for table in _rechunk(self._tables(), max(1, rows), sum(p.lines for p in self._pieces)):
             yield {n: table[:, j] for n, j in columns}
         if not self._rows:
             self._rows = self._seen
@@ -296,8 +300,16 @@ class CsvSource:
 
     def _parsed(self, block: bytes, lines: int, fast: bool = True) -> Parsed | None:
         """A block's samples (a table or its columns: :func:`_parse`), or None if it has an
-        error; by the compiled parser first where there is one, unless not ``fast``."""
-        return _parse(block, self.delimiter, len(self.header), lines, self._arrow, self._fast if fast else None)
+        error; by the compiled parser first where it parses the log, unless not ``fast``."""
+        if fast and self._fast is not None and self._fast.on:
+            return _parse(block, self.delimiter, len(self.header), lines, None, self._fast)
+        return _parse(block, self.delimiter, len(self.header), lines, self._other())
+
+    def _other(self) -> _ArrowParser | None:
+        """pyarrow's parser where it parses the log (made, and pyarrow imported, when first wanted)."""
+        if self._arrow_wanted:
+            self._arrow, self._arrow_wanted = _arrow_parser(self.delimiter, len(self.header)), False
+        return self._arrow
 
     def _fill(self, block: bytes, lines: int, row: int, out: _Out) -> int | None:
         """Parse a block of ``lines`` lines into ``out`` from sample ``row``: its samples, or
@@ -312,7 +324,7 @@ class CsvSource:
             return None
         if fast is not None:
             fast.on = False  # plain numbers no more: the other reader's from now on
-        m = parsed.shape[0] if isinstance(parsed, np.ndarray) else parsed[0].shape[0]
+        m = _height(parsed)
         for group, array in out.groups:
             if isinstance(parsed, np.ndarray):
                 array[row:row + m] = parsed[:, group.start:group.stop]
@@ -321,14 +333,13 @@ class CsvSource:
                     array[row:row + m, j - group.start] = parsed[j]
         return m
 
-    def _tables(self) -> Iterator[np.ndarray]:
+    def _tables(self) -> Iterator[Parsed]:
         self._seen = 0
         for k, parsed in enumerate(self._parsed_blocks(0, len(self._pieces), self._workers())):
             if parsed is None:
                 self._raise(k, before=self._seen)
-            table = parsed if isinstance(parsed, np.ndarray) else np.column_stack(parsed)
-            self._seen += table.shape[0]
-            yield table
+            self._seen += _height(parsed)
+            yield parsed
 
     def _raise(self, k: int, *, before: int) -> None:
         """The error of block ``k``, after ``before`` samples."""
@@ -700,26 +711,42 @@ def _arrow_parser(delimiter: str, width: int) -> _ArrowParser | None:
     return _ArrowParser(pyarrow, pyarrow.csv, delimiter, width)
 
 
-def _rechunk(tables: Iterator[np.ndarray], rows: int) -> Iterator[np.ndarray]:
-    """The rows of consecutive tables, ``rows`` at a time (the last fewer).
+def _rechunk(tables: Iterator[Parsed], rows: int, most: int) -> Iterator[np.ndarray]:
+    """The rows of consecutive tables (or blocks' columns), ``rows`` at a time (the last
+    fewer), each copied into a table of its own as they come (no more than ``most`` rows in
+    all: a table is never made longer than what is left of them).
 
     Examples
     --------
-    >>> [t[:, 0].tolist() for t in _rechunk(iter([np.arange(3.0)[:, None], np.arange(3.0, 5)[:, None]]), 2)]
+    >>> tables = iter([np.arange(3.0)[:, None], [np.arange(3.0, 5)]])
+    >>> [t[:, 0].tolist() for t in _rechunk(tables, 2, 5)]
     [[0.0, 1.0], [2.0, 3.0], [4.0]]
     """
-    pending: list[np.ndarray] = []
-    have = 0
-    for table in tables:
-        pending.append(table)
-        have += table.shape[0]
-        while have >= rows:
-            whole = pending[0] if len(pending) == 1 else np.concatenate(pending)
-            yield whole[:rows]
-            rest = whole[rows:]
-            pending, have = ([rest] if rest.shape[0] else []), rest.shape[0]
-    if have:
-        yield pending[0] if len(pending) == 1 else np.concatenate(pending)
+    out, have, done = None, 0, 0
+    for parsed in tables:
+        m, start = _height(parsed), 0
+        while start < m:
+            if out is None:
+                out, have = np.empty((max(1, min(rows, most - done)), len(parsed) if isinstance(parsed, list)
+                                      else parsed.shape[1])), 0
+            take = min(out.shape[0] - have, m - start)
+            if isinstance(parsed, np.ndarray):
+                out[have:have + take] = parsed[start:start + take]
+            else:
+                for j, column in enumerate(parsed):
+                    out[have:have + take, j] = column[start:start + take]
+            have, start = have + take, start + take
+            if have == out.shape[0]:
+                done += have
+                yield out
+                out = None
+    if out is not None and have:
+        yield out[:have]
+
+
+def _height(parsed: Parsed) -> int:
+    """A block's samples."""
+    return parsed.shape[0] if isinstance(parsed, np.ndarray) else parsed[0].shape[0]
 
 
 def _text(line: bytes, name: str) -> str:

@@ -146,8 +146,8 @@ class FastParser:
         it out, from sample ``row``, at most up to ``stop``: its samples, or None if a byte of
         it is not plain numbers (``out`` is then partly written)."""
         if not block.endswith(b"\n"):  # the log's last line
-            if block.endswith(b"\r"):
-                return None  # a lone carriage return (another reader's error)
+            if not block or block.endswith(b"\r"):
+                return None  # no line, or a lone carriage return: another reader's to judge
             block += b"\n"
         count = self._loop(np.frombuffer(block, np.uint8), self._delimiter, self._point, out, base, stride,
                            row, stop, POW10)
