@@ -244,7 +244,7 @@ class _Reader:
             size = len(block[self.time_channel])
             for part, (a, b) in zip(parts, spans):
                 if a < done + size and b > done:
-                    part.append({n: v[max(0, a - done):b - done] for n, v in block.items()})
+                    part.append({n: v[max(0, a - done):b - done].copy() for n, v in block.items()})
             done += size
             if done >= max(b for _, b in spans):
                 break
