@@ -153,9 +153,12 @@ class Datasets(Mapping[str, np.ndarray]):
                 prefix = b"/".join(names[:end])
                 hard = self._hard.get(prefix)
                 if hard is None:
-                    if end == len(names) and not links.exists(prefix):
-                        return None  # every link on the way is hard and the last name is not there
-                    hard = self._hard[prefix] = links.get_info(prefix).type == h5py.h5l.TYPE_HARD
+                    try:
+                        hard = self._hard[prefix] = links.get_info(prefix).type == h5py.h5l.TYPE_HARD
+                    except KeyError:
+                        if end == len(names) and not links.exists(prefix):
+                            return None  # every link on the way is hard and the last name is not there
+                        raise
                 if not hard:
                     return self
             return h5py.h5o.open(self._fh.id, prefix)
@@ -302,7 +305,7 @@ class Attributes(Mapping[str, dict[str, Any]]):
         datasets = self._datasets
         fh = datasets._fh
         if path == "":
-            return AttributeValues(fh.attrs, datasets._name, path)
+            return AttributeValues(fh.attrs, datasets._name, path, listed=True)
         h5py = _h5py()
         oid = datasets._dataset_id(path)  # a dataset, or None: then maybe a group
         if oid is None:
@@ -361,30 +364,47 @@ def _is_virtual(h5py: Any, oid: Any) -> bool:
 
 
 class AttributeValues(Mapping[str, Any]):
-    """The attributes of one group or dataset: their names listed when it is first looked at,
-    each value read when looked up (a log's root holds a recorder's settings beside the
-    schema, which alone scoring needs). An error reading one names the file and the path."""
+    """The attributes of one group or dataset, each value read when looked up (a log's root
+    holds a recorder's settings beside the schema, which alone scoring needs); their names
+    listed when first iterated, or at once with ``listed`` (the root's, so that a file whose
+    root cannot be listed is refused when opened). An error reading one names the file and
+    the path."""
 
-    def __init__(self, attrs: Any, file: str, path: str) -> None:
+    def __init__(self, attrs: Any, file: str, path: str, *, listed: bool = False) -> None:
         self._attrs, self._file, self._path = attrs, file, path
-        self._names = list(attrs) if len(attrs) else []  # most datasets have none: no iterator
+        self._names: list[str] | None = None
         self._values: dict[str, Any] = {}
+        if listed:
+            self._listing()
 
     def __getitem__(self, key: str) -> Any:
         if key not in self._values:
-            if key not in self._names:
+            errors = (OSError, RuntimeError, ValueError, KeyError, TypeError)
+            try:  # a name looked up is asked of the file (H5Aexists), not found in a listing of them all
+                present = key in self._names if self._names is not None else key in self._attrs
+            except errors as exc:
+                raise hdf5_error(exc, self._file, self._path or "/") from None
+            if not present:
                 raise KeyError(key)
             try:
                 self._values[key] = _attribute(self._attrs, key)
-            except (OSError, RuntimeError, ValueError, KeyError, TypeError) as exc:
+            except errors as exc:
                 raise hdf5_error(exc, self._file, self._path or "/") from None
         return self._values[key]
 
+    def _listing(self) -> list[str]:
+        if self._names is None:
+            try:
+                self._names = list(self._attrs) if len(self._attrs) else []  # most have none: no iterator
+            except (OSError, RuntimeError, ValueError, KeyError, TypeError) as exc:
+                raise hdf5_error(exc, self._file, self._path or "/") from None
+        return self._names
+
     def __iter__(self) -> Iterator[str]:
-        return iter(self._names)
+        return iter(self._listing())
 
     def __len__(self) -> int:
-        return len(self._names)
+        return len(self._listing())
 
     def __repr__(self) -> str:
         return repr(dict(self))
