@@ -116,6 +116,11 @@ def score_file_row(repeat: int) -> Row:
 
 
 def startup_rows(repeat: int) -> list[Row]:
+    """Start-up of one scored log and of ``--version`` against importing numpy and h5py: each
+    command run ``5 * repeat`` times, the three in turn (so that a change of load falls on all
+    alike); the ratio of the best times, and the median's in brackets."""
+    import statistics
+
     def run(*args: str) -> Callable[[], object]:
         return lambda: subprocess.run([sys.executable, *args], capture_output=True, check=True)
 
@@ -123,12 +128,19 @@ def startup_rows(repeat: int) -> list[Row]:
     # with PYTHONDONTWRITEBYTECODE=1 would otherwise lack, compiling injurycli at each start.
     subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "injurycli")], check=True)
 
-    base = best_of(run("-c", "import numpy, h5py"), repeat)
-    score = best_of(run("-m", "injurycli", str(SAMPLE)), repeat)
-    version = best_of(run("-m", "injurycli", "--version"), repeat)
+    commands = {"base": run("-c", "import numpy, h5py"), "score": run("-m", "injurycli", str(SAMPLE)),
+                "version": run("-m", "injurycli", "--version")}
+    times: dict[str, list[float]] = {k: [] for k in commands}
+    for _ in range(5 * repeat):
+        for k, command in commands.items():
+            times[k].append(best_of(command, 1))
+    best = {k: min(v) for k, v in times.items()}
+    median = {k: statistics.median(v) for k, v in times.items()}
     label = '(vs python -c "import numpy, h5py")'
-    return [(f"injury-score samples/head_first.h5 {label}", ms(score), ms(base), f"{score / base:.2f}x"),
-            (f"injury-score --version {label}", ms(version), ms(base), f"{version / base:.2f}x")]
+    return [(f"injury-score samples/head_first.h5 {label}", ms(best["score"]), ms(best["base"]),
+             f"{best['score'] / best['base']:.2f}x (median {median['score'] / median['base']:.2f}x)"),
+            (f"injury-score --version {label}", ms(best["version"]), ms(best["base"]),
+             f"{best['version'] / best['base']:.2f}x (median {median['version'] / median['base']:.2f}x)")]
 
 
 def batch_rows(count: int) -> list[Row]:
