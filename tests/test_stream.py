@@ -94,11 +94,6 @@ def test_blocks_read_straight_from_the_file_or_through_hdf5(tmp_path: Path, layo
         blocks = list(source.blocks(["time", "a"], rows))
         assert np.array_equal(np.concatenate([b["a"] for b in blocks]), x)
         assert all(b["a"].dtype == x.dtype for b in blocks)
-        floats = list(source.float_blocks(["time", "a"], rows))
-        assert len(floats) == len(blocks)
-        for b, fb in zip(blocks, floats):
-            assert fb["a"].dtype == np.float64 and np.array_equal(fb["a"], b["a"].astype(float))
-            assert np.array_equal(fb["time"], b["time"])
     source.close()
 
 

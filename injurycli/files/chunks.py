@@ -7,8 +7,7 @@ window's worth of samples is kept between blocks. Where the blocks come from is 
 ``(path, name) -> ChunkSource``); HDF5 slices only the mapped datasets with h5py
 (:func:`injurycli.files.readers.hdf5.open_hdf5_source`); a dataset stored contiguously and
 unfiltered (HDF5's default layout) is read straight from the file's bytes (:class:`FileRows`),
-and the scoring pass's blocks are read and converted in a thread while the blocks before them
-are scored. A log of any other reader is
+as stored: the checks convert each block to float64 in their own pass. A log of any other reader is
 read whole as today and wrapped in :class:`LogSource`, so that its scoring is still
 chunked.
 
@@ -34,10 +33,6 @@ A class with the attributes and methods of :class:`ChunkSource`:
 - optionally ``rows(names, start, stop)``: samples ``[start, stop)`` of each channel, as a
   block is (the artefact guard reads each peak window's samples again; without it they are
   found by reading blocks from the start).
-- optionally ``float_blocks(names, rows)``: :meth:`blocks` with every numeric channel already
-  converted to float64 as the checks would (``astype``), for the scoring pass; a source may
-  read and convert them in a thread ahead of the scoring (:func:`~injurycli.core.stream.read_ahead`). Without it the
-  checks convert each block.
 - ``close()``.
 
 ``Reader.chunks(path, name)`` may return None for content it recognises but does not
@@ -148,30 +143,6 @@ class LogSource:
             self._raws[name] = None if node is None else FileRows.of(node)
         return self._raws[name]
 
-    def float_blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
-        """:meth:`blocks` with every numeric channel as float64 (the checks' conversion, done
-        here), read ahead in a thread (:func:`~injurycli.core.stream.read_ahead`)."""
-        from injurycli.core.stream import read_ahead
-
-        return read_ahead(self._float_blocks(names, rows))
-
-    def _float_blocks(self, names: Sequence[str], rows: int) -> Iterator[dict[str, np.ndarray]]:
-        import numpy as np
-
-        readers = self._readers(names)
-        total = max((self.layout(n)[1][0] for n in names), default=0)  # type: ignore[index]
-        for start in range(0, total, max(1, rows)):
-            stop = min(start + rows, total)
-            block = {}
-            for n, read in readers.items():
-                if isinstance(read, FileRows):  # read into its scratch buffer unless no conversion is due
-                    values = read(start, stop, scratch=read.dtype != np.float64)
-                else:
-                    values = read(start, stop)
-                convert = values.dtype.kind in "fiu" and (values.dtype != np.float64 or not values.flags.writeable)
-                block[n] = values.astype(np.float64) if convert else values
-            yield block
-
     def log(self) -> LogData:
         return self._log
 
@@ -209,7 +180,6 @@ class FileRows:
         self.dtype, self.shape, self.offset = dtype, shape, offset
         self.row = dtype.itemsize * int(np.prod(shape[1:], dtype=np.int64))
         self._fd = os.open(path, os.O_RDONLY)
-        self._scratch = np.empty(0, dtype=dtype)
 
     @classmethod
     def of(cls, node: Any) -> FileRows | None:
@@ -234,17 +204,11 @@ class FileRows:
             return None
         return rows
 
-    def __call__(self, start: int, stop: int, *, scratch: bool = False) -> np.ndarray:
-        """The rows as stored; ``scratch``: in a buffer of its own that the next call overwrites."""
+    def __call__(self, start: int, stop: int) -> np.ndarray:
+        """The rows as stored, read into a new array."""
         import numpy as np
 
-        count = stop - start
-        if scratch:
-            if self._scratch.shape[0] < count:
-                self._scratch = np.empty((count,) + self.shape[1:], dtype=self.dtype)
-            out = self._scratch[:count]
-        else:
-            out = np.empty((count,) + self.shape[1:], dtype=self.dtype)
+        out = np.empty((stop - start,) + self.shape[1:], dtype=self.dtype)
         view, at = memoryview(out).cast("B"), self.offset + start * self.row
         done = 0
         while done < view.nbytes:

@@ -7,9 +7,10 @@ A log is read through a :class:`~injurycli.files.chunks.ChunkSource`, in three p
 2. the time channel again, for what needs its length and ends first: whether each window
    is a whole number of uniform steps, the first step too long for each window
    (:class:`~injurycli.core.stream.LagScan`);
-3. every mapped channel, a block of rows at a time: each block is assembled, checked and
-   converted exactly as a whole log is (:func:`~injurycli.files.assemble.assemble` with
-   ``chunk=``), and scored by :func:`~injurycli.core.stream.score_chunks`.
+3. every mapped channel, a block of rows at a time, read as stored (a thread reads the next
+   block meanwhile): each block is assembled, checked and converted exactly as a whole log is
+   (:func:`~injurycli.files.assemble.assemble` with ``chunk=``; the checks convert a float32
+   channel in the pass that judges it), and scored by :func:`~injurycli.core.stream.score_chunks`.
 
 Before pass 3 the layout (dtype, shape, length) of every mapped channel is checked from the
 source's metadata, with the messages a whole log gets. The report equals the in-memory
@@ -200,9 +201,10 @@ class _Reader:
         self.source, self.schema, self.rows = source, schema, rows
         self.layouts: dict[str, Layout | None] = {}
         self.head = block_log(source, self.layouts)
-        # the time channel alone is read in blocks as large as a chunk of every channel, where
-        # a source reads channels apart (a CSV block is every column of its rows: no larger)
-        self.time_rows = rows * max(1, row_bytes(self.head, schema) // 8) if source.columns_apart else rows
+        # the time channel alone is read in blocks as large as a chunk of every channel (at most
+        # MAX_ROWS), where a source reads channels apart (a CSV block is every column of its rows)
+        self.time_rows = min(MAX_ROWS, rows * max(1, row_bytes(self.head, schema) // 8)) if source.columns_apart \
+            else rows
         self.time_channel = time_prelude(self.head, schema)
         self.check: CharacterCheck = character_check(schema, self.time_channel)
 
@@ -274,8 +276,9 @@ class _Reader:
         and its warnings (absent roles) added to ``warnings``."""
         names = read_names(self.schema, self.head)
         before, offset = -np.inf, 0
-        blocks = getattr(self.source, "float_blocks", self.source.blocks)  # converted, read ahead: optional
-        for block in blocks(names, self.rows):
+        from injurycli.core.stream import read_ahead
+
+        for block in read_ahead(self.source.blocks(names, self.rows), depth=1):  # the next read meanwhile
             self.check.offset = offset
             t = self._time(block, before)
             data = assemble(block_log(self.source, self.layouts, block), self.schema, chunk=(t, offset))
