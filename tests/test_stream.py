@@ -132,7 +132,7 @@ def test_read_ahead_makes_items_in_the_consumers_context() -> None:
 
 # --- the scans: the whole-log kernels over chunks ---------------------------------------
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 from injurycli.core.hic import hic_checked  # noqa: E402
 from injurycli.core.stream import HicScan, LagScan, TimeScan, TimeSummary, WindowScan  # noqa: E402
@@ -178,9 +178,9 @@ def summarised(t: np.ndarray, window: float, chunks: list[slice]) -> "TimeSummar
     return lags.finish()
 
 
-@settings(max_examples=300, deadline=None, derandomize=True)
+@settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(signals())
-def test_scans_equal_the_whole_log_kernels_bit_for_bit(case: tuple) -> None:
+def test_scans_equal_the_whole_log_kernels_bit_for_bit(jit_mode: str, case: tuple) -> None:
     t, v, window, chunks = case
     summary = summarised(t, window, chunks)
     assert summary.n == t.size and summary.t0 == t[0] and summary.t1 == t[1] and summary.end == t[-1]
@@ -218,21 +218,29 @@ def impacts(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, float, list[slice]
     return t, v, window, split(n, sizes)
 
 
-@settings(max_examples=40, deadline=None, derandomize=True)
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(impacts())
-def test_window_scans_skip_blocks_and_still_equal_the_whole_log(case: tuple) -> None:
+def test_window_scans_skip_blocks_and_still_equal_the_whole_log(jit_mode: str, monkeypatch, case: tuple) -> None:
+    """With the numpy kernels (blocks bounded and skipped) and with the compiled ones (every
+    window evaluated), against the whole log's numpy kernels."""
     t, v, window, chunks = case
     summary = summarised(t, window, chunks)
     rows = np.stack([v, v[::-1], np.roll(v, 7)])
     windows = WindowScan(window, summary, rows=3)
     for s in chunks:
         windows.push(t[s], rows[:, s])
-    assert windows.result() == [window_max_checked(t, r, window) for r in rows]
+    got = windows.result()
+    monkeypatch.setenv("INJURYCLI_JIT", "0")
+    expected = [window_max_checked(t, r, window) for r in rows]
+    monkeypatch.setenv("INJURYCLI_JIT", "1" if jit_mode == "numba" else "0")  # for the next example
+    assert got == expected
 
 
-def test_window_scans_skip_the_blocks_below_the_peak() -> None:
+def test_window_scans_skip_the_blocks_below_the_peak(monkeypatch) -> None:
     """A burst early, then noise far below it and a lower burst: most later windows are never
-    evaluated, and the peak is still the whole log's."""
+    evaluated, and the peak is still the whole log's (the numpy kernels: compiled ones evaluate
+    every window, which costs them less than the bounds)."""
+    monkeypatch.setenv("INJURYCLI_JIT", "0")
     rng = np.random.default_rng(11)
     n = 6000
     t = np.arange(n) * 3e-4

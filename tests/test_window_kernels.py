@@ -40,11 +40,12 @@ def logs(draw, uniform: bool | None = None):
     t = np.arange(n) * dt + draw(st.sampled_from([0.0, 0.37, -2.0]))
     if not even:
         t = np.cumsum(rng.uniform(0.05, 2.0, n) * dt) + t[0]
-    kind = draw(st.sampled_from(["normal", "positive", "spikes", "huge", "zeros"]))
+    kind = draw(st.sampled_from(["normal", "positive", "spikes", "huge", "huge positive", "zeros"]))
     v = {"normal": lambda: rng.normal(0, 50, (rows, n)),
          "positive": lambda: np.abs(rng.normal(0, 50, (rows, n))),
          "spikes": lambda: np.where(rng.uniform(size=(rows, n)) < 0.05, 1e4, 0.0),
          "huge": lambda: rng.choice([1e308, -1e308, 1.0, 0.0], (rows, n)),
+         "huge positive": lambda: rng.choice([1.7e308, 1e300, 1.0, 0.0], (rows, n)),
          "zeros": lambda: rng.choice([0.0, -0.0], (rows, n))}[kind]()
     span = t[-1] - t[0]
     window_ = draw(st.sampled_from([dt * draw(st.integers(1, 40)), dt * draw(st.floats(0.3, 40.0)),
@@ -125,3 +126,27 @@ def test_the_shortest_logs_and_a_window_of_the_whole_log(jit_mode, monkeypatch, 
         assert same(window_max(t, v, w).__dict__.values(), reference(monkeypatch, window_max, t, v, w).__dict__.values())
     # A ramp over the whole log: its one window averages the middle value.
     assert window_max(t, v, t[-1]).average == pytest.approx(1.5, rel=1e-12)
+
+
+@SETTINGS
+@given(logs(uniform=False), st.floats(-0.5, 1.5))
+def test_scans_skip_only_what_cannot_beat_the_best(jit_mode, monkeypatch, log, level):
+    """start/end_window_max given each row's best so far (``least``): wherever the largest window
+    beats it, the first largest and its place are numpy's; elsewhere nothing above it is claimed."""
+    from injurycli.core.window import end_window_max, start_window_max
+
+    t, v, w = log
+    v = np.abs(v) % 1e6
+    c = cumulative_integral(t, v)
+    count = int(np.count_nonzero(t + w <= t[-1]))
+    lo = count // 3
+    if count - lo < 1:
+        return
+    for scan, args in ((start_window_max, (lo, count - lo, w, t[-1])), (end_window_max, (lo, t.size, w, t[0]))):
+        top, at, _ = reference(monkeypatch, scan, t, v, c, *args)
+        least = top * level
+        got, where, done = scan(t, v, c, *args, least=least, bounded=True, size=1 << 30)
+        beats = top > least
+        assert got[beats].tobytes() == top[beats].tobytes() and (where[beats] == at[beats]).all()
+        assert ((where[~beats] == -1) | (got[~beats] <= least[~beats])).all()
+        assert done <= v.shape[0] * (args[1] - lo if scan is end_window_max else args[1])

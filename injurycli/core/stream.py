@@ -38,7 +38,8 @@ from injurycli.core.errors import InjuryError
 from injurycli.core.hic import HicResult, hic_search
 from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode, Options, Peak, Reduction
 from injurycli.core.report import Report
-from injurycli.core.window import WINDOW_RTOL, WindowMax, cumulative_integral, integral_to
+from injurycli.core.window import (WINDOW_RTOL, WindowMax, continue_integral, cumulative_integral,
+                                   end_window_max, integral_to, start_window_max, sums_compiled)
 
 
 @dataclass
@@ -191,11 +192,7 @@ class _Buffer:
         else:  # the trapezoids from the last sample on, summed on from its integral
             cc = np.empty((rows, size))
             cc[:, :start] = self.c
-            area = cc[:, start:]
-            np.add(vv[:, start:], vv[:, start - 1:-1], out=area)
-            area *= 0.5
-            area *= np.diff(tt[start - 1:])
-            np.cumsum(cc[:, start - 1:], axis=1, out=cc[:, start - 1:])
+            continue_integral(tt, vv, cc, start)
         self.t, self.v, self.c = tt, vv, cc
         return start
 
@@ -288,6 +285,14 @@ class WindowScan:
         better = top > best
         best[better], at[better] = top[better], where[k[better]]
 
+    def _better(self, best: np.ndarray, at: np.ndarray, top: np.ndarray, index: np.ndarray,
+                where: np.ndarray, done: int) -> None:
+        """Keep a compiled scan's ``top`` (B,) where it beats ``best`` (its windows at ``where``
+        (B,) s; ``index`` -1 where every block was skipped), counting ``done`` evaluated."""
+        better = (index >= 0) & (top > best)
+        best[better], at[better] = top[better], where[better]
+        self.evaluated += done
+
     def _lag_windows(self, first: int) -> None:
         b, m = self.buf, self.m
         assert m is not None
@@ -310,6 +315,10 @@ class WindowScan:
         lo = max(first, int(np.searchsorted(b.t, self.first_end_time, side="left")))
         if lo >= n:
             return
+        if sums_compiled(b.v[:, lo:].size):  # one loop, bounding blocks itself
+            top, j, done = end_window_max(b.t, b.v, b.c, lo, n, self.w, self.s.t0, self.best_end, self.bounded)
+            self._better(self.best_end, self.end_at, top, j, np.maximum(b.t[j] - self.w, self.s.t0), done)
+            return
         ends, last = self._blocks(lo, n)
         reach = np.clip(np.searchsorted(b.t, np.maximum(b.t[ends] - self.w, self.s.t0), side="right") - 1,
                         0, n - 2)  # integral_to's sample before each block's first start
@@ -329,6 +338,12 @@ class WindowScan:
             count = int(np.count_nonzero(ends_at < b.t[-1]))
             ends_at = ends_at[:count]
         if count == 0:
+            return
+        if sums_compiled(b.v.shape[0] * count):
+            top, i, done = start_window_max(b.t, b.v, b.c, lo, count, self.w, self.s.end, self.best_start,
+                                            self.bounded)
+            self._better(self.best_start, self.start_at, top, i, b.t[i], done)
+            self.next_start = b.base + lo + count
             return
         first, last = self._blocks(0, count)
         reach = np.clip(np.searchsorted(b.t, ends_at[last], side="right") - 1, 0, n - 2) + 1

@@ -14,6 +14,7 @@ candidates can miss it by a fraction of a step's contribution.)
 
 from __future__ import annotations
 
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -113,7 +114,7 @@ def _cumulative_into(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None, out
     where :func:`~injurycli.core.jit.worth` it for ``size`` values (default ``v.size``)."""
     loop = _integrate.compiled(max(size, v.size)) if _plain(t, v) and v.ndim <= 2 and out.flags.c_contiguous else None
     if loop is not None:
-        loop(t, v.reshape(-1, t.size), out.reshape(-1, t.size), 1)
+        loop(t, v.reshape(-1, t.size), out.reshape(-1, t.size), 1, True)
         return out
     out[..., 0] = 0.0
     with work(1, out[..., 1:].size) as w:
@@ -122,6 +123,30 @@ def _cumulative_into(t: np.ndarray, v: np.ndarray, steps: np.ndarray | None, out
         area *= np.diff(t) if steps is None else steps  # the trapezoids 0.5 * (v[i+1] + v[i]) * (t[i+1] - t[i]), in place
         np.cumsum(area, axis=-1, out=out[..., 1:])
     return out
+
+
+def continue_integral(t: np.ndarray, v: np.ndarray, c: np.ndarray, start: int) -> None:
+    """Continue a cumulative integral over samples appended to a stretch of a log.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+    v : (B, N) float
+    c : (B, N) float
+        Holds the log's cumulative integral of ``v`` up to ``c[:, start - 1]``; filled from
+        ``start`` on (1 <= ``start``): the trapezoids from ``t[start - 1]`` summed on from that
+        integral one at a time, as ``numpy.cumsum`` over ``[carry, trapezoids]`` (the streamed
+        scans' arithmetic, which equals the whole log's).
+    """
+    loop = _integrate.compiled(v[:, start:].size) if _plain(t, v) else None
+    if loop is not None:
+        loop(t, v, c, start, False)
+        return
+    area = c[:, start:]
+    np.add(v[:, start:], v[:, start - 1:-1], out=area)
+    area *= 0.5
+    area *= np.diff(t[start - 1:])
+    np.cumsum(c[:, start - 1:], axis=1, out=c[:, start - 1:])
 
 
 def integral_to(t: np.ndarray, v: np.ndarray, c: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -274,43 +299,96 @@ def _window_max(t: np.ndarray, v: np.ndarray, window: float, grid: TimeGrid | No
     _cumulative_into(t, v, None if grid is None else grid.steps, c, size)
     if short:
         return c[:, -1] / window, np.full(v.shape[0], t[0]), True
-    loops = _start_sums.compiled(size), _end_sums.compiled(size)
-    if loops[0] is not None and loops[1] is not None and _plain(t, v):
-        return _interpolated_max(t, v, c, window, loops)
-
-    # Windows that start at a sample.
-    starts = t[t + window <= t[-1] + tol]
-    ends_at = np.minimum(starts + window, t[-1])
-    ia = integral_to(t, v, c, ends_at) - c[:, : starts.size]
-    # Windows that end at a sample.
-    first_end = np.searchsorted(t, t[0] + window - tol, side="left")
-    ends = t[first_end:]
-    starts_at = np.maximum(ends - window, t[0])
-    ib = c[:, first_end:] - integral_to(t, v, c, starts_at)
-
-    a, b = np.argmax(ia, axis=1), np.argmax(ib, axis=1)
-    use_start = ia[rows, a] >= ib[rows, b]
-    best = np.where(use_start, ia[rows, a], ib[rows, b])
-    t0 = np.where(use_start, starts[a], starts_at[b])
-    return best / window, t0, False
-
-
-def _interpolated_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, window: float,
-                      loops: tuple) -> tuple[np.ndarray, np.ndarray, bool]:
-    """The interpolated candidates of :func:`_window_max` by the compiled loops
-    (:func:`_start_sums`, :func:`_end_sums`): the same windows and values."""
-    tol = WINDOW_RTOL * window
     count = int(np.count_nonzero(t + window <= t[-1] + tol))  # the starts: a prefix, t increases
+    bounded = bool(np.min(v) >= 0)
+    ia, a, _ = start_window_max(t, v, c, 0, count, window, t[-1], bounded=bounded, size=size)
     first_end = int(np.searchsorted(t, t[0] + window - tol, side="left"))
-    rows = np.arange(v.shape[0])
-    with work(v.shape[0], count) as ia, work(v.shape[0], t.size - first_end) as ib:
-        loops[0](t, v, c, 0, window, t[-1], ia)
-        loops[1](t, v, c, first_end, window, t[0], ib)
-        a, b = np.argmax(ia, axis=1), np.argmax(ib, axis=1)
-        use_start = ia[rows, a] >= ib[rows, b]
-        best = np.where(use_start, ia[rows, a], ib[rows, b])
-    t0 = np.where(use_start, t[a], np.maximum(t[first_end + b] - window, t[0]))
-    return best / window, t0, False
+    ib, b, _ = end_window_max(t, v, c, first_end, t.size, window, t[0], bounded=bounded, size=size)
+    use_start = ia >= ib
+    t0 = np.where(use_start, t[a], np.maximum(t[b] - window, t[0]))
+    return np.where(use_start, ia, ib) / window, t0, False
+
+
+BLOCK = 64
+"""The compiled scans bound candidate windows this many at a time (:func:`start_window_max`)."""
+
+
+def start_window_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, count: int, window: float,
+                     end: float, least: np.ndarray | None = None, bounded: bool = False,
+                     size: int = 0) -> tuple[np.ndarray, np.ndarray, int]:
+    """The largest integral of the windows starting at the samples ``t[lo:lo + count]``.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+    v, c : (B, N) float
+        Values and their :func:`cumulative_integral` (of the whole log, or continued:
+        :func:`continue_integral`).
+    lo, count : int
+        The first start and how many (``count`` > 0).
+    window : float, s
+    end : float, s
+        The log's last time: a window ends at ``min(t[i] + window, end)``, within ``t``.
+    least : (B,) float, optional
+        Each row's best so far, elsewhere: windows that cannot beat it need not be evaluated.
+    bounded : bool
+        Every value of ``v`` is >= 0, so ``c`` never falls and a block of windows integrates
+        no more than ``c`` across it (with a margin for rounding): compiled, blocks of
+        :data:`BLOCK` that cannot beat ``least`` or the best found are skipped.
+    size : int, optional
+        As for :func:`window_max_rows`.
+
+    Returns
+    -------
+    top : (B,) float
+        Each row's first largest ``integral_to(min(t[i] + window, end)) - c[:, i]`` as
+        ``numpy.argmax`` finds it, among the windows evaluated: the largest of all of them
+        wherever it beats ``least``.
+    at : (B,) int
+        Its start ``i``.
+    evaluated : int
+        Windows evaluated, all rows.
+    """
+    rows = v.shape[0]
+    loop = _start_scan.compiled(max(size, rows * count)) if _plain(t, v) else None
+    if loop is None:
+        ends_at = np.minimum(t[lo:lo + count] + window, end)
+        sums = integral_to(t, v, c, ends_at) - c[:, lo:lo + count]
+        k = np.argmax(sums, axis=1)
+        return sums[np.arange(rows), k], lo + k, sums.size
+    return _scan(loop, t, v, c, lo, count, window, end, least, bounded)
+
+
+def end_window_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, hi: int, window: float,
+                   first: float, least: np.ndarray | None = None, bounded: bool = False,
+                   size: int = 0) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`start_window_max` of the windows ending at the samples ``t[lo:hi]``
+    (``hi`` > ``lo``), each starting at ``max(t[j] - window, first)`` (``first``: the log's
+    first time): ``top`` the first largest ``c[:, j] - integral_to(...)``, at its end ``j``."""
+    rows = v.shape[0]
+    loop = _end_scan.compiled(max(size, rows * (hi - lo))) if _plain(t, v) else None
+    if loop is None:
+        starts_at = np.maximum(t[lo:hi] - window, first)
+        sums = c[:, lo:hi] - integral_to(t, v, c, starts_at)
+        k = np.argmax(sums, axis=1)
+        return sums[np.arange(rows), k], lo + k, sums.size
+    return _scan(loop, t, v, c, lo, hi - lo, window, first, least, bounded)
+
+
+def _scan(loop: Any, t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, count: int, window: float,
+          edge: float, least: np.ndarray | None, bounded: bool) -> tuple[np.ndarray, np.ndarray, int]:
+    """Run a compiled scan (:func:`_start_scan`, :func:`_end_scan`)."""
+    rows = v.shape[0]
+    top, at, done = np.empty(rows), np.empty(rows, dtype=np.int64), np.zeros(1, dtype=np.int64)
+    least = np.full(rows, -np.inf) if least is None else np.asarray(least, dtype=float)
+    loop(t, v, c, lo, count, window, edge, bounded, least, top, at, done)
+    return top, at, int(done[0])
+
+
+def sums_compiled(values: int) -> bool:
+    """Whether :func:`start_window_max` and :func:`end_window_max` run compiled over
+    ``values`` values (then they skip what cannot beat the best themselves)."""
+    return _start_scan.compiled(values) is not None and _end_scan.compiled(values) is not None
 
 
 # The compiled loops. Each does numpy's operations of the reference above in the same order
@@ -318,13 +396,13 @@ def _interpolated_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, window: float
 # of equal ones, and a NaN, if any, counts as the largest, as for numpy.argmax.
 
 @jit.kernel
-def _integrate(t, v, c, start):  # pragma: no cover - compiled
-    """c[r, i] for i >= start from c[r, start - 1] (start 1: c[r, 0] = 0 and c[r, 1] the
-    first trapezoid, as numpy.cumsum gives it), rows of ``v`` (B, N) over ``t`` (N,)."""
+def _integrate(t, v, c, start, fresh):  # pragma: no cover - compiled
+    """c[r, i] for i >= start from c[r, start - 1], rows of ``v`` (B, N) over ``t`` (N,); ``fresh``
+    (start 1): c[r, 0] = 0 and c[r, 1] the first trapezoid itself, as numpy.cumsum gives it."""
     n = t.size
     for r in range(v.shape[0]):
         i = start
-        if start == 1:
+        if fresh:
             c[r, 0] = 0.0
             if n < 2:
                 continue
@@ -352,39 +430,73 @@ def _integrate_lags(t, v, c, m, sums):  # pragma: no cover - compiled
             sums[r, i] = c[r, i + m] - c[r, i]
 
 
+# A scan's window values are evaluated as integral_to does it; a block of BLOCK windows is skipped,
+# when the signal is >= 0, if the integral across it (with stream.py's rounding margin) cannot
+# beat the row's best so far: a skipped window is never the first largest.
+
 @jit.kernel
-def _start_sums(t, v, c, lo, w, end, out):  # pragma: no cover - compiled
-    """``out[r, q] = integral_to(x) - c[r, i]`` for the windows starting at ``t[i]``,
-    ``i = lo + q``, and ending at ``x = min(t[i] + w, end)`` (``out`` (B, Q))."""
+def _start_scan(t, v, c, lo, count, w, end, bounded, least, top, at, done):  # pragma: no cover - compiled
+    """:func:`start_window_max`'s loop (``done[0]``: windows evaluated)."""
     n = t.size
     for r in range(v.shape[0]):
-        p = 0
-        for q in range(out.shape[1]):
-            i = lo + q
-            x = min(t[i] + w, end)
-            while p < n and t[p] <= x:  # numpy.searchsorted(t, x, side="right"): x never falls
-                p += 1
-            j = min(max(p - 1, 0), n - 2)
-            dx = x - t[j]
-            vj = v[r, j]
-            vx = vj + (v[r, j + 1] - vj) * (dx / (t[j + 1] - t[j]))
-            out[r, q] = (c[r, j] + 0.5 * dx * (vj + vx)) - c[r, i]
+        p, p2, k, best, bar = 0, 0, -1, 0.0, least[r]
+        for q0 in range(0, count, BLOCK):
+            q1 = min(q0 + BLOCK, count)
+            if bounded and bar > -np.inf:
+                x = min(t[lo + q1 - 1] + w, end)  # the block's last window's end
+                while p2 < n and t[p2] <= x:
+                    p2 += 1
+                hi = min(max(p2 - 1, 0), n - 2) + 1
+                reach = c[r, hi] - c[r, lo + q0]
+                reach += 1e-12 * (abs(reach) + abs(c[r, hi])) + 1e-300
+                if reach <= bar:
+                    continue
+            done[0] += q1 - q0
+            for i in range(lo + q0, lo + q1):
+                x = min(t[i] + w, end)
+                while p < n and t[p] <= x:  # numpy.searchsorted(t, x, side="right"): x never falls
+                    p += 1
+                j = min(max(p - 1, 0), n - 2)
+                dx = x - t[j]
+                vj = v[r, j]
+                vx = vj + (v[r, j + 1] - vj) * (dx / (t[j + 1] - t[j]))
+                d = (c[r, j] + 0.5 * dx * (vj + vx)) - c[r, i]
+                if k < 0 or d > best or (d != d and best == best):  # numpy.argmax: the first NaN
+                    best, k = d, i
+                    if d > bar:
+                        bar = d
+        top[r], at[r] = best, k
 
 
 @jit.kernel
-def _end_sums(t, v, c, lo, w, first, out):  # pragma: no cover - compiled
-    """``out[r, q] = c[r, j] - integral_to(x)`` for the windows ending at ``t[j]``,
-    ``j = lo + q``, and starting at ``x = max(t[j] - w, first)`` (``out`` (B, Q))."""
+def _end_scan(t, v, c, lo, count, w, first, bounded, least, top, at, done):  # pragma: no cover - compiled
+    """:func:`end_window_max`'s loop over the ends ``lo <= j < lo + count``."""
     n = t.size
     for r in range(v.shape[0]):
-        p = 0
-        for q in range(out.shape[1]):
-            j = lo + q
-            x = max(t[j] - w, first)
-            while p < n and t[p] <= x:
-                p += 1
-            i = min(max(p - 1, 0), n - 2)
-            dx = x - t[i]
-            vi = v[r, i]
-            vx = vi + (v[r, i + 1] - vi) * (dx / (t[i + 1] - t[i]))
-            out[r, q] = c[r, j] - (c[r, i] + 0.5 * dx * (vi + vx))
+        p, p2, k, best, bar = 0, 0, -1, 0.0, least[r]
+        for q0 in range(0, count, BLOCK):
+            q1 = min(q0 + BLOCK, count)
+            if bounded and bar > -np.inf:
+                x = max(t[lo + q0] - w, first)  # the block's first window's start
+                while p2 < n and t[p2] <= x:
+                    p2 += 1
+                below = min(max(p2 - 1, 0), n - 2)
+                reach = c[r, lo + q1 - 1] - c[r, below]
+                reach += 1e-12 * (abs(reach) + abs(c[r, lo + q1 - 1])) + 1e-300
+                if reach <= bar:
+                    continue
+            done[0] += q1 - q0
+            for j in range(lo + q0, lo + q1):
+                x = max(t[j] - w, first)
+                while p < n and t[p] <= x:
+                    p += 1
+                i = min(max(p - 1, 0), n - 2)
+                dx = x - t[i]
+                vi = v[r, i]
+                vx = vi + (v[r, i + 1] - vi) * (dx / (t[i + 1] - t[i]))
+                d = c[r, j] - (c[r, i] + 0.5 * dx * (vi + vx))
+                if k < 0 or d > best or (d != d and best == best):
+                    best, k = d, j
+                    if d > bar:
+                        bar = d
+        top[r], at[r] = best, k
