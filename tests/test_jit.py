@@ -45,8 +45,11 @@ def test_unset_means_auto(monkeypatch):
 def test_auto_compiles_only_from_the_threshold(monkeypatch):
     pytest.importorskip("numba")
     monkeypatch.delenv("INJURYCLI_JIT", raising=False)
-    assert not jit.worth(jit.MIN_VALUES - 1)
+    monkeypatch.setattr(jit, "_numba", None)  # not loaded yet (it is imported again, from sys.modules)
+    assert not jit.worth(jit.MIN_VALUES - 1) and not jit.worth(jit.MIN_LOADED) and jit._numba is None
     assert jit.worth(jit.MIN_VALUES)
+    assert jit._numba is not None  # loaded now: a smaller kernel's own load is all it must repay
+    assert jit.worth(jit.MIN_LOADED) and not jit.worth(jit.MIN_LOADED - 1)
     monkeypatch.setenv("INJURYCLI_JIT", "0")
     assert not jit.worth(1 << 40)
     monkeypatch.setenv("INJURYCLI_JIT", "1")
@@ -87,6 +90,7 @@ def test_within_parts_a_kernel_decides_by_the_whole(monkeypatch):
 
     pytest.importorskip("numba")
     monkeypatch.delenv("INJURYCLI_JIT", raising=False)
+    monkeypatch.setattr(jit, "MIN_LOADED", jit.MIN_VALUES)  # the parts alone decide here
     part = jit.MIN_VALUES // 8
     assert _running_sum.compiled(part) is None
     with jit.parts(8):

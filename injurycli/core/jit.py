@@ -43,6 +43,12 @@ from typing import Any, Callable, Iterator
 MIN_VALUES = 1 << 18
 """Below this many values a kernel's work is too small to repay loading numba (auto mode)."""
 
+MIN_LOADED = 1 << 15
+"""Once numba is loaded (by work that repaid it), a kernel runs compiled from this many values:
+what is left to repay is the kernel's own load from the disk cache, 5-15 ms once per process
+(auto mode). A 4 s log at 10 kHz scored in memory loads numba for its windows; its row
+lengths (40,000 x 4 values) then run compiled too."""
+
 OPTIONS = {"nogil": True, "cache": True, "fastmath": False, "error_model": "numpy"}
 """How every kernel is compiled: without the GIL, cached on disk, strict IEEE arithmetic,
 and numpy's rules for division by zero (inf or nan, never an exception)."""
@@ -81,11 +87,14 @@ def worth(values: int) -> bool:
     """Whether a kernel over ``values`` values should run compiled.
 
     False whatever the size when ``INJURYCLI_JIT=0`` or numba is not installed; true
-    whatever the size with ``INJURYCLI_JIT=1``; otherwise true from :data:`MIN_VALUES`.
+    whatever the size with ``INJURYCLI_JIT=1``; otherwise true from :data:`MIN_VALUES`, or
+    from :data:`MIN_LOADED` once numba is loaded.
     """
     m = mode()
-    if m == "never" or (m == "auto" and values < MIN_VALUES):
+    if m == "never":
         return False
+    if m == "auto" and values < MIN_VALUES:
+        return _numba is not None and values >= MIN_LOADED
     return available()
 
 
