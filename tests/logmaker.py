@@ -143,3 +143,10 @@ if __name__ == "__main__":  # python tests/logmaker.py DIR: the hand-checked log
     write_h5(out / "fall.h5", hand_checked_log())
     write_csv(out / "fall.csv", hand_checked_log())
     print(out / "fall.h5", out / "fall.csv")
+
+
+def same_bits(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Whether two tables (or two Nones) are the same float64s bit for bit, shape and all."""
+    if a is None or b is None:
+        return a is None and b is None
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))

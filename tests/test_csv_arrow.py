@@ -14,6 +14,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 from injurycli.core.errors import LogError
 from injurycli.files.readers import csv as reader
+from logmaker import same_bits
 
 pa = pytest.importorskip("pyarrow", reason="the csv extra (pyarrow) is not installed")
 
@@ -92,12 +93,6 @@ def numpy_only(data: bytes, lines: int, delimiter: str = ",") -> np.ndarray | No
 
 def table(parsed) -> np.ndarray | None:
     return parsed if parsed is None or isinstance(parsed, np.ndarray) else np.column_stack(parsed)
-
-
-def same_bits(a: np.ndarray | None, b: np.ndarray | None) -> bool:
-    if a is None or b is None:
-        return a is None and b is None
-    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
 @settings(max_examples=600, deadline=None, derandomize=True)

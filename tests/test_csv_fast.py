@@ -14,6 +14,7 @@ from hypothesis import given, settings, strategies as st
 from injurycli.core.errors import LogError
 from injurycli.files.readers import csv as reader
 from injurycli.files.readers import csv_fast
+from logmaker import same_bits
 
 pytest.importorskip("numba", reason="the fast extra (numba) is not installed")
 
@@ -74,12 +75,6 @@ def block(draw) -> tuple[bytes, int]:
     text = "\n".join(rows) + draw(st.sampled_from(["\n", "", "\r"]))
     lines = text.count("\n") + (not text.endswith("\n"))
     return text.encode("utf-8"), lines
-
-
-def same_bits(a: np.ndarray | None, b: np.ndarray | None) -> bool:
-    if a is None or b is None:
-        return a is None and b is None
-    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
 @settings(max_examples=600, deadline=None, derandomize=True)
