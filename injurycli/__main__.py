@@ -1,6 +1,6 @@
 """Run the command line interface: ``python -m injurycli``."""
 
-from injurycli.cli import main
+from injurycli.cli import program
 
 if __name__ == "__main__":
-    main()
+    program()

@@ -12,6 +12,8 @@ the worst status wins.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import os
 import sys
@@ -247,9 +249,10 @@ class ScoreCommand(click.Command):
         prog_name = prog_name or PROG
         if args and args[0] in SUBCOMMANDS:
             command, prog_name, args = _load(SUBCOMMANDS[args[0]]), f"{prog_name} {args[0]}", args[1:]
-        if not extra.pop("standalone_mode", True):
-            return click.Command.main(command, args, prog_name=prog_name, standalone_mode=False, **extra)
-        sys.exit(run(command, args, prog_name, debug=("--debug" in args) if command is self else None, **extra))
+        with collection_paused() if command is self else contextlib.nullcontext():
+            if not extra.pop("standalone_mode", True):
+                return click.Command.main(command, args, prog_name=prog_name, standalone_mode=False, **extra)
+            sys.exit(run(command, args, prog_name, debug=("--debug" in args) if command is self else None, **extra))
 
     def _main_shell_completion(self, ctx_args: Any, prog_name: str, complete_var: str | None = None) -> None:
         """Completion after a subcommand's name is that subcommand's (its words shifted by one)."""
@@ -491,14 +494,51 @@ def _run(logs: Sequence[str], options: Options, *, fmt: str, thresholds: list[Th
     return status
 
 
+_COLLECTION = {"paused": False, "frozen": False, "exiting": False}
+"""What :func:`collection_paused` did to the garbage collector in the run in progress, and
+whether the process ends with the run (:func:`injurycli.cli.program`)."""
+
+
+@contextlib.contextmanager
+def collection_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector while a scoring run imports its modules (numpy,
+    h5py, the scoring core) and scores its first log, until :func:`resume_collection`; as it was
+    when the run ends (what that froze stays frozen when the process ends with the run: the
+    collection at interpreter exit then passes over the modules' objects, which it would not
+    free). Start-up makes many objects and frees few: the collections it triggers find almost
+    nothing, and with the one at exit they cost a one-log run about 8% of its instructions."""
+    paused = gc.isenabled()
+    gc.disable()
+    _COLLECTION.update(paused=paused, frozen=False)
+    try:
+        yield
+    finally:
+        if _COLLECTION["frozen"] and not _COLLECTION["exiting"]:
+            gc.unfreeze()
+        if paused:
+            gc.enable()
+        _COLLECTION.update(paused=False, frozen=False)
+
+
+def resume_collection() -> None:
+    """Collect again (a long batch makes cycles to free), with what is alive now (the modules)
+    frozen out of the collections (:func:`gc.freeze`): they would find nothing there."""
+    if _COLLECTION["paused"] and not gc.isenabled():
+        gc.freeze()
+        _COLLECTION["frozen"] = True
+        gc.enable()
+
+
 def _attempts(logs: Sequence[str], options: Options, client: Any = None) -> Iterator[tuple[dict[str, Any], int]]:
     """Each log's record and status, in input order: in this process, with ``options.jobs``
     worker processes when there are several logs and none is standard input, or on the Dask
-    cluster of ``client``."""
+    cluster of ``client``. The garbage collector resumes after the first log, or before the
+    workers start."""
     from injurycli.cli import jobs
 
     with jobs.progress(len(logs)) as bar:
         if client is not None or (options.jobs > 1 and len(logs) > 1 and "-" not in logs):
+            resume_collection()
             outcomes = (jobs.dask_outcomes(_attempt, logs, options, client, bug=EXIT_BUG) if client is not None
                         else jobs.outcomes(_attempt, logs, options, options.jobs, bug=EXIT_BUG))
             for record, code, said in outcomes:
@@ -507,7 +547,9 @@ def _attempts(logs: Sequence[str], options: Options, client: Any = None) -> Iter
                 yield record, code
         else:
             for source in logs:
-                yield _attempt(source, options)
+                outcome = _attempt(source, options)
+                resume_collection()
+                yield outcome
                 bar is None or bar.update(1)
 
 
