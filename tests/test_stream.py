@@ -396,6 +396,27 @@ def streamed_error(path: Path, chunk_rows: tuple[int, ...]) -> str:
     return str(whole.value)
 
 
+def test_an_hdf5_logs_time_is_read_once_before_the_scoring_pass(tmp_path: Path, monkeypatch) -> None:
+    """Its ends read first, the lags are found in the time's first pass: one pass, the same
+    report; with a bad first or last time, the whole log's error."""
+    from injurycli.files import stream
+
+    passes, before_scoring = [], []
+    times, characters = stream._Reader.times, stream._Reader.characters
+    monkeypatch.setattr(stream._Reader, "times", lambda self: (passes.append(1), times(self))[1])
+    monkeypatch.setattr(stream._Reader, "characters",
+                        lambda self, *a: (before_scoring.append(len(passes)), characters(self, *a))[1])
+    log = random_log(np.random.default_rng(8), 300, uniform=True)
+    path = write_log(tmp_path / "once.h5", log)
+    whole = score_file(path, memory_budget=None)
+    assert exact(score_file(path, memory_budget=budget_for(path, 41))) == exact(whole)
+    assert before_scoring == [1]  # (the artefact guard reads the time again, to find its windows)
+    for row, value in ((0, np.nan), (299, np.nan), (299, 0.0), (0, 1e300)):
+        broken = {"arrays": dict(log["arrays"], time=log["arrays"]["time"].copy()), "attrs": log["attrs"]}
+        broken["arrays"]["time"][row] = value
+        assert "time" in streamed_error(write_log(tmp_path / "t.h5", broken), (41, 299))
+
+
 def test_time_errors_across_a_chunk_boundary(tmp_path: Path) -> None:
     log = random_log(np.random.default_rng(4), 400, True)
     for t_bad in (log["arrays"]["time"][99], np.inf):

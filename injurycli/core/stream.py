@@ -156,8 +156,10 @@ class LagScan:
         self.done += t.size
         self.tail = joined[-self.keep:].copy()
 
-    def finish(self) -> TimeSummary:
-        s = self.summary
+    def finish(self, summary: TimeSummary | None = None) -> TimeSummary:
+        """The lags and first long steps, into ``summary`` (default the one given, whose ``n``,
+        ``t0`` and ``end`` the scan used: a summary with the same three)."""
+        s = self.summary if summary is None else summary
         s.lags = {w: (None if m is None or self.worst[w] > WINDOW_RTOL * w else m) for w, m in self.lags.items()}
         s.first_above = dict(self.limits)
         return s

@@ -4,9 +4,10 @@ A log is read through a :class:`~injurycli.files.chunks.ChunkSource`, in three p
 
 1. the time channel alone, checked chunk by chunk (sample indices and times in messages are
    the log's) and summarised (:class:`~injurycli.core.stream.TimeScan`);
-2. the time channel again, for what needs its length and ends first: whether each window
-   is a whole number of uniform steps, the first step too long for each window
-   (:class:`~injurycli.core.stream.LagScan`);
+2. what needs the time's length and ends first: whether each window is a whole number of
+   uniform steps, the first step too long for each window (:class:`~injurycli.core.stream.LagScan`),
+   in the same pass where the ends can be read first (a source with ``rows``: HDF5), else
+   over the time channel again;
 3. every mapped channel, a block of rows at a time, read as stored (a thread reads the next
    block meanwhile): each block is assembled, checked and converted exactly as a whole log is
    (:func:`~injurycli.files.assemble.assemble` with ``chunk=``; the checks convert a float32
@@ -224,6 +225,23 @@ class _Reader:
             before = float(np.asarray(block[self.time_channel][-1], dtype=float))
             self.check.offset += len(block[self.time_channel])
 
+    def ends(self) -> tuple[int, np.float64, np.float64] | None:
+        """The log's length and its first and last checked times (s), read apart before the passes
+        over the time channel, from a source that reads rows (an HDF5 log); None from another, or
+        if either fails its check (the pass over the time then says how, where it falls)."""
+        rows, layout = getattr(self.source, "rows", None), self.head.arrays.layout(self.time_channel)  # type: ignore[attr-defined]
+        if rows is None or layout is None or len(layout[1]) != 1 or layout[1][0] < 2:
+            return None
+        n, offset = int(layout[1][0]), self.check.offset
+        try:
+            first, last = (self.check.time(rows([self.time_channel], i, i + 1)[self.time_channel], -np.inf)[0]
+                           for i in (0, n - 1))
+        except Exception:  # noqa: BLE001 - whatever it is, the passes find it and say so as a whole log's check does
+            return None
+        finally:
+            self.check.offset = offset
+        return (n, first, last) if last > first else None  # (else not increasing: the pass says where)
+
     def counts(self, before: list[float], upto: list[float]) -> tuple[list[int], list[int]]:
         """For each time (s), the number of samples before it, and at or before it, in one pass."""
         left, right = np.zeros(len(before), dtype=np.int64), np.zeros(len(upto), dtype=np.int64)
@@ -307,22 +325,29 @@ def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "
     """
     from injurycli.core import catalogue
     from injurycli.core.scoring import check_window_lengths
-    from injurycli.core.stream import LagScan, TimeScan, score_chunks, streamed_table
+    from injurycli.core.stream import LagScan, TimeScan, TimeSummary, score_chunks, streamed_table
 
     reader = _Reader(source, schema, rows)
     table = streamed_table(schema.criteria, hic=hic, filter=filter, aggregate=aggregate, extra=extra)
+    windows = sorted({c.window for c in table})
+    limits = [step_limit(w) for w in windows]
+    ends = reader.ends()  # with them, the lags are found in the first pass over the time
+    early = None if ends is None else LagScan(TimeSummary(n=ends[0], t0=ends[1], end=ends[2]), windows, limits)
     scan = TimeScan()
     for t in reader.times():
         scan.push(t)
+        if early is not None:
+            early.push(t)
     summary = scan.summary
     if summary.n < 2:  # the whole log's check says so
         reader._time({reader.time_channel: np.concatenate(list(reader.times()))}, None)
     check_layouts(reader.head, schema, summary.n)
-    windows = sorted({c.window for c in table})
-    lags = LagScan(summary, windows, [step_limit(w) for w in windows])
-    for t in reader.times():
-        lags.push(t)
-    lags.finish()
+    lags = early if ends == (summary.n, summary.t0, summary.end) else None
+    if lags is None:  # a second pass, with the ends the first found
+        lags = LagScan(summary, windows, limits)
+        for t in reader.times():
+            lags.push(t)
+    lags.finish(summary)
     check_window_lengths(schema.criteria, summary.duration, lambda: median_step(reader, summary))
     first: list[Any] = []
     notes = list(warnings or [])
