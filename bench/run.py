@@ -77,16 +77,33 @@ def character(n: int, rate: float = 10_000.0) -> tuple[np.ndarray, dict, dict]:
     return t, segments, joints
 
 
-def score_arrays_row(n: int, repeat: int) -> Row:
+def score_arrays_rows(n: int, repeat: int) -> list[Row]:
+    """score_arrays against one pass over its inputs: with the numpy forms alone (what one call in
+    a new process runs, too small to load numba: ``jit.MIN_VALUES``) and with the compiled
+    kernels, numba loaded before the clock runs (what a loop of such calls runs once their work
+    has repaid loading it, ``jit.LOAD_AFTER``; only with the fast extra)."""
+    import os
+
     from injurycli import score_arrays
+    from injurycli.core import jit
 
     t, segments, joints = character(n)
     inputs = [t] + [v for s in segments.values() for v in (s["acceleration"], s["orientation"])] \
         + [v for j in joints.values() for v in j.values()]
-    ours = best_of(lambda: score_arrays(t, segments, joints), repeat)
     base = best_of(lambda: [np.add.reduce(x, axis=None) for x in inputs], repeat)
-    return (f"score_arrays, {n / 1e4:g} s at 10 kHz, every channel (vs one pass over its inputs)",
-            ms(ours), ms(base), f"{ours / base:.0f}x one pass")
+    rows, before = [], os.environ.get("INJURYCLI_JIT")
+    for setting, how in (("0", "numpy forms"), ("1", "compiled kernels")):
+        if setting == "1" and not jit.available():
+            continue
+        os.environ["INJURYCLI_JIT"] = setting
+        try:
+            score_arrays(t, segments, joints)  # the compiled kernels loaded from numba's cache
+            ours = best_of(lambda: score_arrays(t, segments, joints), repeat)
+        finally:
+            os.environ.pop("INJURYCLI_JIT") if before is None else os.environ.update(INJURYCLI_JIT=before)
+        rows.append((f"score_arrays, {n / 1e4:g} s at 10 kHz, every channel, {how} (vs one pass over its inputs)",
+                     ms(ours), ms(base), f"{ours / base:.0f}x one pass"))
+    return rows
 
 
 def score_file_row(repeat: int) -> Row:
@@ -265,7 +282,7 @@ def main(argv: list[str] | None = None) -> None:
     small, repeat = args.small, 1 if args.small else args.repeat
     rows: list[Row] = []
     rows += hic_rows(2_000 if small else 100_000, repeat)
-    rows.append(score_arrays_row(2_000 if small else 40_000, repeat))
+    rows.extend(score_arrays_rows(2_000 if small else 40_000, repeat))
     rows.append(score_file_row(repeat))
     rows += startup_rows(repeat)
     rows += batch_rows(4 if small else 200)

@@ -191,8 +191,18 @@ def test_the_errors_are_numpys(monkeypatch):
 
 
 def test_the_compiled_parser_is_for_large_logs_where_numba_is_worth_loading(monkeypatch):
+    from injurycli.core import jit
+    from injurycli.files.readers import csv_fast
+
     line = b"0.123456789,1.23456789e-5\n"
-    big = b"time,a\n" + line * (reader.FAST_BYTES // len(line) + 1)
+    lines = reader.FAST_BYTES // len(line) + 1
+    big = b"time,a\n" + line * lines
+    monkeypatch.delenv("INJURYCLI_JIT", raising=False)
+    monkeypatch.setattr(jit, "_numba", None)  # not loaded, nothing spent: the log's size decides
+    monkeypatch.setattr(jit, "_spent", 0)
+    monkeypatch.setattr(jit, "MIN_VALUES", 2 * lines * csv_fast.CELL_WEIGHT + 1)  # 2 cells a line
+    assert reader.CsvSource(io.BytesIO(big), "b.csv")._fast is None
+    monkeypatch.setattr(jit, "MIN_VALUES", 2 * lines * csv_fast.CELL_WEIGHT)
     assert reader.CsvSource(io.BytesIO(big), "b.csv")._fast is not None
     assert reader.CsvSource(io.BytesIO(b"time,a\n0,1\n"), "s.csv")._fast is None
     monkeypatch.setenv("INJURYCLI_JIT", "0")

@@ -46,6 +46,7 @@ def test_auto_compiles_only_from_the_threshold(monkeypatch):
     pytest.importorskip("numba")
     monkeypatch.delenv("INJURYCLI_JIT", raising=False)
     monkeypatch.setattr(jit, "_numba", None)  # not loaded yet (it is imported again, from sys.modules)
+    monkeypatch.setattr(jit, "_spent", 0)
     assert not jit.worth(jit.MIN_VALUES - 1) and not jit.worth(jit.MIN_LOADED) and jit._numba is None
     assert jit.worth(jit.MIN_VALUES)
     assert jit._numba is not None  # loaded now: a smaller kernel's own load is all it must repay
@@ -54,6 +55,22 @@ def test_auto_compiles_only_from_the_threshold(monkeypatch):
     assert not jit.worth(1 << 40)
     monkeypatch.setenv("INJURYCLI_JIT", "1")
     assert jit.worth(1)
+
+
+def test_many_small_kernels_load_numba_once_they_have_spent_what_loading_costs(monkeypatch):
+    pytest.importorskip("numba")
+    monkeypatch.delenv("INJURYCLI_JIT", raising=False)
+    monkeypatch.setattr(jit, "_numba", None)
+    monkeypatch.setattr(jit, "_spent", 0)
+    call = jit.MIN_VALUES - 1  # each too small to repay loading numba by itself
+    calls = -(-jit.LOAD_AFTER // call)  # ceil: the call that reaches LOAD_AFTER
+    for _ in range(calls - 1):
+        assert not jit.worth(call)
+    assert jit._numba is None and jit._spent == (calls - 1) * call < jit.LOAD_AFTER
+    assert jit.worth(call) and jit._numba is not None
+    spent = jit._spent
+    assert jit.worth(jit.MIN_LOADED) and not jit.worth(jit.MIN_LOADED - 1)
+    assert jit._spent == spent  # loaded: nothing more is counted
 
 
 def test_without_numba_every_kernel_falls_back_to_numpy(monkeypatch):

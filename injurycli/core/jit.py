@@ -40,14 +40,28 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from typing import Any, Callable, Iterator
 
-MIN_VALUES = 1 << 18
-"""Below this many values a kernel's work is too small to repay loading numba (auto mode)."""
+MIN_VALUES = 1 << 25
+"""A kernel over this many values is work enough to repay loading numba by itself (auto mode).
+
+Loading numba and the first compiled kernel costs about 0.6 s in a process with its disk
+cache warm (the first run after an install or an upgrade also compiles each kernel, some
+seconds each, once); a value costs a numpy form about 20 ns, a compiled loop a few. So one
+score of a log of about 2,000,000 samples (17 measures) loads numba; a 4 s log at 10 kHz
+does not, and neither does a bundled sample. A kernel whose numpy form costs much more per
+value than that (parsing a CSV cell) weighs its values accordingly."""
+
+LOAD_AFTER = 1 << 28
+"""Values already run by numpy forms in this process (auto mode) after which numba is loaded
+for the kernels still to come: many calls each too small to repay the load (an optimiser
+scoring 4 s rollouts one by one) repay it together. Loading then costs at most about what
+was spent so far, so such a loop runs at worst about twice as slow as the better choice
+made in hindsight, and at full speed after that."""
 
 MIN_LOADED = 1 << 15
 """Once numba is loaded (by work that repaid it), a kernel runs compiled from this many values:
 what is left to repay is the kernel's own load from the disk cache, 5-15 ms once per process
-(auto mode). A 4 s log at 10 kHz scored in memory loads numba for its windows; its row
-lengths (40,000 x 4 values) then run compiled too."""
+(auto mode). A 4 s log at 10 kHz scored once numba is loaded has its row lengths
+(40,000 x 4 values) compiled too."""
 
 OPTIONS = {"nogil": True, "cache": True, "fastmath": False, "error_model": "numpy"}
 """How every kernel is compiled: without the GIL, cached on disk, strict IEEE arithmetic,
@@ -57,6 +71,8 @@ _lock = threading.Lock()
 _parts: ContextVar[float] = ContextVar("injurycli_jit_parts", default=1.0)
 _numba: Any = None
 _missing = False
+_spent = 0
+"""Values run by numpy forms in auto mode before numba was loaded (see :data:`LOAD_AFTER`)."""
 
 
 def mode() -> str:
@@ -87,15 +103,21 @@ def worth(values: int) -> bool:
     """Whether a kernel over ``values`` values should run compiled.
 
     False whatever the size when ``INJURYCLI_JIT=0`` or numba is not installed; true
-    whatever the size with ``INJURYCLI_JIT=1``; otherwise true from :data:`MIN_VALUES`, or
-    from :data:`MIN_LOADED` once numba is loaded.
+    whatever the size with ``INJURYCLI_JIT=1``; otherwise (auto) true from :data:`MIN_VALUES`,
+    or from :data:`MIN_LOADED` once numba is loaded, which happens at the first kernel of
+    :data:`MIN_VALUES` or once :data:`LOAD_AFTER` values have been run by numpy forms.
     """
+    global _spent
     m = mode()
     if m == "never":
         return False
-    if m == "auto" and values < MIN_VALUES:
-        return _numba is not None and values >= MIN_LOADED
-    return available()
+    if m == "always" or values >= MIN_VALUES:
+        return available()
+    if _numba is None and not _missing:
+        _spent += values  # unlocked: an estimate, off by at most the values of racing calls
+        if _spent < LOAD_AFTER:
+            return False
+    return values >= MIN_LOADED and available()
 
 
 @contextmanager

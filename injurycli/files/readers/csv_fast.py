@@ -161,8 +161,19 @@ class FastParser:
         return None if count is None else table[:count]
 
 
+CELL_WEIGHT = 4
+"""What parsing a cell weighs against a value of the scoring's kernels in deciding whether
+numba is worth loading (:data:`injurycli.core.jit.MIN_VALUES`): pyarrow's reader spends about
+70 ns of CPU on a cell and numpy's about 130 ns, the compiled parser about 35 ns (a 204 MB log
+of 20.8 million cells), a saving two to five times a window value's. So a CSV log of about
+85 MB or more (8.4 million cells) loads numba for its parsing alone; a smaller one of
+:data:`~injurycli.files.readers.csv.FAST_BYTES` or more is parsed compiled where numba is
+loaded already."""
+
+
 def fast_parser(delimiter: str, cells: int) -> FastParser | None:
     """The compiled parser for a log of about ``cells`` numbers, or None where it is not worth
-    loading numba for it (:func:`injurycli.core.jit.worth`) or numba is not installed."""
-    loop = fill_rows.compiled(cells)
+    loading numba for it (:func:`injurycli.core.jit.worth`, the cells weighed by
+    :data:`CELL_WEIGHT`) or numba is not installed."""
+    loop = fill_rows.compiled(cells * CELL_WEIGHT)
     return None if loop is None else FastParser(loop, delimiter)
