@@ -409,3 +409,45 @@ def test_each_steps_signals_are_the_offline_scorers(jit_mode):
             assert got.tobytes() == want.tobytes(), c.id
         else:
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9, err_msg=c.id)
+
+
+@pytest.mark.parametrize("hic, batch, block", [("standard", None, 1), ("fixed", None, 5), ("standard", 3, 1),
+                                               ("fixed", 3, 4)])
+def test_the_compiled_steady_state_gives_the_numpy_forms_doubles(monkeypatch, hic, batch, block):
+    # Two monitors on the same (compiled) signals, one taking the steady state's steps in compiled
+    # loops, the other in numpy's blocks: the same state after every update, bit for bit, and the
+    # same events; through a restart (batch), a step off the uniform case and uneven steps after it.
+    pytest.importorskip("numba", reason="the fast extra (numba) is not installed")
+    from injurycli.core import online
+
+    monkeypatch.setenv("INJURYCLI_JIT", "1")
+    rng = np.random.default_rng(13)
+    n, shape = 700, () if batch is None else (batch,)
+    t = np.arange(n) / 3300.0
+    t[500:] += np.cumsum(rng.uniform(0.0, 2e-4, size=n - 500))  # uneven from sample 500 on
+    log = random_log(rng, n, shape)
+    segs, joints = constants()
+    compiled, reference = (Monitor(segs, joints, hic=hic, batch=batch, levels=[0.3, 1.0, 3.0]) for _ in "ab")
+
+    def feed(m: Monitor, lo: int, hi: int) -> list:
+        pick = slice(lo, hi) if hi - lo > 1 else lo
+        tt = t[pick] if batch is None else np.broadcast_to(t[pick], shape + np.shape(t[pick])).copy()
+        return m.update(float(tt) if np.ndim(tt) == 0 else tt, *sliced(log, pick if batch is None
+                                                                          else (slice(None), pick)))
+
+    steady = 0
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
+        if lo == 300 and batch:
+            compiled.reset(np.array([False, True, False])), reference.reset(np.array([False, True, False]))
+        with monkeypatch.context() as m:
+            if lo == 0:  # the first update makes a monitor's loops: none for the reference
+                m.setattr(online.Steady, "make", classmethod(lambda cls: None))
+            want = feed(reference, lo, hi)
+        assert feed(compiled, lo, hi) == want
+        steady += compiled._fast
+        a, b = compiled.state(), reference.state()
+        for name in ("value", "peak", "window", "short", "time", "samples"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert compiled._steady is not None and reference._steady is None
+    assert steady > 150 / block  # the compiled steady state took a good part of the steps

@@ -40,7 +40,7 @@ from injurycli.core.criteria import Criterion, apply_overrides
 from injurycli.core.errors import InjuryError, InputArrayError
 from injurycli.core.inputs import (JOINT_ROLES, SEGMENT_ROLES, AccelerationKind, Joint,
                                    QuaternionOrder, Segment, as_joint, as_segment)
-from injurycli.core.online import Ring, RunningHic, UniformWindows
+from injurycli.core.online import Ring, RunningHic, Steady, UniformWindows
 from injurycli.core.reasons import DISABLED, Reason
 from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode
 from injurycli.core.report import Report
@@ -277,6 +277,7 @@ class Monitor:
                                             np.array([live[k].window for k in windowed]))
         self._hics = [(k, RunningHic(self.ring, k, live[k].window)) for k in hic_std]
         self._banks = [self._windows] + [h for _, h in self._hics]
+        self._steady = Steady.make() if self._compiled else None
         self._pending = 0  # samples in the ring the running maxima have not taken in yet
         self._block = 0
         self._families_only = all(family(m) is not None for m in self._measures)
@@ -415,11 +416,37 @@ class Monitor:
                 self._room -= 2  # (see :meth:`_reserve`)
             else:
                 self._reserve()
+            if self._fast and self._steady is not None:  # compiled: each step taken in at once
+                self._step(times[:, i].copy() if n > 1 else times[:, 0],
+                           np.ascontiguousarray(values[:, i::n]) if n > 1 else values)
+                continue
             ring.push(times[:, i], values[:, i::n] if n > 1 else values)
             self._pending += 1
             if not self._fast or self._pending >= self._block:
                 self._catch_up()
         return self._events(n)
+
+    def _step(self, t: np.ndarray, values: np.ndarray) -> None:
+        """Take in one step, times (B,) and signals (M, B), in the steady state, compiled
+        (:class:`~injurycli.core.online.Steady`); note whether an event may have happened."""
+        ring, w, steady = self.ring, self._windows, self._steady
+        if self._pending:
+            self._catch_up()
+        if self._thresholds is None or self._thresholds[0] != (id(w), w.whole):
+            self._maxima_quiet()  # the bounds of the levels not yet reached
+        windowed, hics = self._thresholds[1]
+        if ring.young or not steady.push(ring, t, values):
+            ring.push(t, values)  # (numpy: a character's first samples, or the error)
+        self._calm = self._loose = None
+        reached = steady.windows(w, windowed)
+        if reached == Steady.BROKEN:  # numpy finds where, and the general form takes over
+            self._pending = 1
+            self._catch_up()
+            return
+        quiet = not reached
+        for (_, h), bound in zip(self._hics, hics):
+            quiet = not steady.hic(h, bound) and quiet
+        self._calm = quiet
 
     def _reserve(self) -> None:
         """Make room in the ring for the next sample, and note how long the room lasts.

@@ -1,4 +1,4 @@
-"""Running window maxima and HIC over samples that arrive one at a time (numpy only).
+"""Running window maxima and HIC over samples that arrive one at a time.
 
 The offline scorer (:mod:`injurycli.core.window`, :mod:`injurycli.core.hic`)
 sees a whole log. Here each character's samples arrive step by step and only
@@ -25,6 +25,10 @@ Every array has the batch of characters on axis 0 (the signals' arrays have
 the signal first, then the batch); all characters take one sample per push
 (they step together), each with its own time and its own first sample (a
 character can start over with :meth:`Ring.restart`).
+
+The steady state (uniform steps, every window full) has one more form: each step
+as compiled loops (:class:`Steady`, where numba is installed), the same
+arithmetic as the numpy form one value at a time, so the same doubles.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from typing import Iterator
 
 import numpy as np
 
+from injurycli.core import jit
 from injurycli.core.errors import InputArrayError
 from injurycli.core.window import WINDOW_RTOL
 
@@ -134,6 +139,11 @@ class Ring:
         t_far[...] = t
         v_far[...] = v
         c_far[...] = c
+        self.advance(j)
+
+    def advance(self, j: int) -> None:
+        """Make sample ``j``, just written into its slots, the newest."""
+        t_now, v_now, c = self.views[j % self.capacity][:3]
         # The newest sample as views of the ring (the caller's arrays may be reused).
         self.t_prev, self.v_prev, self.c_prev = self.t_last, self.v_last, self.c_last
         self.t_last, self.v_last, self.c_last, self.last = t_now, v_now, c, j
@@ -692,3 +702,149 @@ class RunningHic:
         t1 = np.where(none, r.t_first, self.t1)
         t2 = np.where(none, r.t_second, self.t2)
         return np.where(ok, value, np.nan), t1, t2
+
+
+# -- one step of the steady state as compiled loops (core/jit.py), where numba is installed --
+
+@jit.kernel
+def _push_loop(t, v, c, capacity, j, t_new, v_new):  # pragma: no cover - compiled by numba
+    """:meth:`Ring.push`'s arithmetic for sample ``j`` of characters past their second sample:
+    False (nothing written) when a time does not increase."""
+    now, last = j % capacity, (j - 1) % capacity
+    for b in range(t_new.shape[0]):
+        if not t_new[b] > t[last, b]:
+            return False
+    for b in range(t_new.shape[0]):
+        t[now, b] = t_new[b]
+        t[now + capacity, b] = t_new[b]
+    for k in range(v_new.shape[0]):
+        for b in range(v_new.shape[1]):
+            x = (v_new[k, b] + v[last, k, b]) * 0.5 * (t_new[b] - t[last, b]) + c[last, k, b]
+            v[now, k, b] = v_new[k, b]
+            v[now + capacity, k, b] = v_new[k, b]
+            c[now, k, b] = x
+            c[now + capacity, k, b] = x
+    return True
+
+
+@jit.kernel
+def _windows_loop(t, v, c, capacity, j, columns, m, whole, w, tol, best_s, best_e, t0_s, t0_e,
+                  bound):  # pragma: no cover - compiled by numba
+    """:meth:`UniformWindows.push_block`'s arithmetic for the one sample ``j``, settled.
+
+    1 (nothing changed) when the sample breaks the uniform case; else 2 when a running
+    maximum has reached its ``bound`` (K, B), 0 when none has.
+    """
+    now, prev = j % capacity, (j - 1) % capacity
+    for k in range(m.shape[0]):  # the checks first: a step off the uniform case changes nothing
+        for b in range(m.shape[1]):
+            tj = t[now, b]
+            if k < whole:
+                span = tj - t[(j - m[k, b]) % capacity, b]
+                span -= w[k]
+                if np.abs(span) > tol[k]:
+                    return 1
+            else:
+                s1 = (j - 1 - m[k, b]) % capacity
+                t1, t2, x, xs = t[s1, b], t[s1 + 1, b], tj - w[k], t[s1, b] + w[k]
+                if not (t1 <= x and x < t2 and t[prev, b] <= xs and xs < tj and t2 + w[k] > tj + tol[k]):
+                    return 1
+    reached = 0
+    for k in range(m.shape[0]):
+        col = columns[k]
+        for b in range(m.shape[1]):
+            tj = t[now, b]
+            if k < whole:
+                s = (j - m[k, b]) % capacity
+                ib = c[now, col, b] - c[s, col, b]
+                if ib > best_e[k, b]:
+                    best_e[k, b], t0_e[k, b] = ib, t[s, b]
+            else:
+                s1 = (j - 1 - m[k, b]) % capacity
+                t1, t2, tp = t[s1, b], t[s1 + 1, b], t[prev, b]
+                x, xs = tj - w[k], t1 + w[k]
+                v1, v2, c1 = v[s1, col, b], v[s1 + 1, col, b], c[s1, col, b]
+                dx = x - t1
+                vx = v1 + (v2 - v1) * (dx / (t2 - t1))
+                ib = c[now, col, b] - (c1 + 0.5 * dx * (v1 + vx))
+                vp, vj = v[prev, col, b], v[now, col, b]
+                dx = xs - tp
+                vx = vp + (vj - vp) * (dx / (tj - tp))
+                ia = c[prev, col, b] + 0.5 * dx * (vp + vx) - c1
+                if ib > best_e[k, b]:
+                    best_e[k, b], t0_e[k, b] = ib, x
+                if ia > best_s[k, b]:
+                    best_s[k, b], t0_s[k, b] = ia, t1
+            if best_e[k, b] >= bound[k, b] or best_s[k, b] >= bound[k, b]:
+                reached = 2
+    return reached
+
+
+@jit.kernel
+def _hic_loop(t, c, capacity, j, column, limit, first, best, t1, t2, bound):  # pragma: no cover
+    """:meth:`RunningHic.push`'s arithmetic for sample ``j``: whether a character's HIC has
+    reached its ``bound`` (B,). Compiled by numba."""
+    now = j % capacity
+    reached = False
+    for b in range(first.shape[0]):
+        tj, cj = t[now, b], c[now, column, b]
+        f = first[b]
+        while f < j and tj - t[f % capacity, b] > limit:  # the brute force's t_j - t_i <= W
+            f += 1
+        first[b] = f
+        top, at = -np.inf, -1
+        for i in range(f, j):
+            s = i % capacity
+            length = tj - t[s, b]
+            h = (cj - c[s, column, b]) / length
+            h = h ** 2.5 * length
+            if h > top:
+                top, at = h, s
+        if at >= 0 and top > best[b]:
+            best[b], t1[b], t2[b] = top, t[at, b], tj
+        if best[b] >= bound[b]:
+            reached = True
+    return reached
+
+
+class Steady:
+    """The steady state's step as compiled loops (:func:`_push_loop`, :func:`_windows_loop`,
+    :func:`_hic_loop`): the numpy forms' arithmetic, one value at a time.
+
+    Use :meth:`make`, which gives None where numba is not installed (or ``INJURYCLI_JIT=0``).
+    """
+
+    BROKEN = 1
+    """:meth:`windows`' answer for a sample that breaks the uniform case (nothing changed)."""
+
+    def __init__(self, loops: tuple) -> None:
+        self._push, self._windows, self._hic = loops
+
+    @classmethod
+    def make(cls) -> "Steady | None":
+        """The compiled loops (a monitor's steps repay loading numba whatever their size)."""
+        loops = tuple(k.compiled(jit.MIN_VALUES) for k in (_push_loop, _windows_loop, _hic_loop))
+        return None if loops[0] is None else cls(loops)
+
+    def push(self, ring: Ring, t: np.ndarray, v: np.ndarray) -> bool:
+        """:meth:`Ring.push` of times (B,) s and values (M, B), contiguous, for characters past
+        their second sample; False (nothing done) when a time does not increase."""
+        j = ring.last + 1
+        if not self._push(ring.t, ring.v, ring.c, ring.capacity, j, t, v):
+            return False
+        ring.advance(j)
+        return True
+
+    def windows(self, w: UniformWindows, bound: np.ndarray) -> int:
+        """:meth:`UniformWindows.push` of the ring's newest sample, settled: :attr:`BROKEN`
+        (nothing changed; :meth:`UniformWindows.push` then finds where), else whether a
+        maximum has reached its ``bound`` (K, B)."""
+        r = w.ring
+        return self._windows(r.t, r.v, r.c, r.capacity, r.last, w.columns, w.m, w.whole or 0, w.w[:, 0],
+                             w.tol[:, 0], w.best_s, w.best_e, w.t0_s, w.t0_e, bound)
+
+    def hic(self, h: RunningHic, bound: np.ndarray) -> bool:
+        """:meth:`RunningHic.push` of the ring's newest sample: whether a HIC has reached its
+        ``bound`` (B,)."""
+        r = h.ring
+        return self._hic(r.t, r.c, r.capacity, r.last, h.column, h.limit, h.first, h.best, h.t1, h.t2, bound)
