@@ -740,12 +740,14 @@ def _windows_loop(t, v, c, capacity, j, columns, m, whole, w, tol, best_s, best_
         for b in range(m.shape[1]):
             tj = t[now, b]
             if k < whole:
-                span = tj - t[(j - m[k, b]) % capacity, b]
+                s = now - m[k, b]  # (j - m) % capacity, as m < capacity
+                span = tj - t[s + capacity if s < 0 else s, b]
                 span -= w[k]
                 if np.abs(span) > tol[k]:
                     return 1
             else:
-                s1 = (j - 1 - m[k, b]) % capacity
+                s1 = prev - m[k, b]
+                s1 = s1 + capacity if s1 < 0 else s1
                 t1, t2, x, xs = t[s1, b], t[s1 + 1, b], tj - w[k], t[s1, b] + w[k]
                 if not (t1 <= x and x < t2 and t[prev, b] <= xs and xs < tj and t2 + w[k] > tj + tol[k]):
                     return 1
@@ -755,12 +757,14 @@ def _windows_loop(t, v, c, capacity, j, columns, m, whole, w, tol, best_s, best_
         for b in range(m.shape[1]):
             tj = t[now, b]
             if k < whole:
-                s = (j - m[k, b]) % capacity
+                s = now - m[k, b]
+                s = s + capacity if s < 0 else s
                 ib = c[now, col, b] - c[s, col, b]
                 if ib > best_e[k, b]:
                     best_e[k, b], t0_e[k, b] = ib, t[s, b]
             else:
-                s1 = (j - 1 - m[k, b]) % capacity
+                s1 = prev - m[k, b]
+                s1 = s1 + capacity if s1 < 0 else s1
                 t1, t2, tp = t[s1, b], t[s1 + 1, b], t[prev, b]
                 x, xs = tj - w[k], t1 + w[k]
                 v1, v2, c1 = v[s1, col, b], v[s1 + 1, col, b], c[s1, col, b]
@@ -783,25 +787,45 @@ def _windows_loop(t, v, c, capacity, j, columns, m, whole, w, tol, best_s, best_
 @jit.kernel
 def _hic_loop(t, c, capacity, j, column, limit, first, best, t1, t2, bound):  # pragma: no cover
     """:meth:`RunningHic.push`'s arithmetic for sample ``j``: whether a character's HIC has
-    reached its ``bound`` (B,). Compiled by numba."""
-    now = j % capacity
-    reached = False
-    for b in range(first.shape[0]):
-        tj, cj = t[now, b], c[now, column, b]
+    reached its ``bound`` (B,). Compiled by numba.
+
+    The starts are taken in order, every character's at once (the ring's rows). A window
+    that cannot beat the best so far, the character's or this sample's, is told by products
+    alone (no power): the HIC it would give is below it by far more than its rounding, so
+    the maximum, and the window found first on a tie, are the numpy form's.
+    """
+    now, chars = j % capacity, first.shape[0]
+    lo = j
+    for b in range(chars):
         f = first[b]
-        while f < j and tj - t[f % capacity, b] > limit:  # the brute force's t_j - t_i <= W
+        while f < j and t[now, b] - t[f % capacity, b] > limit:  # the brute force's t_j - t_i <= W
             f += 1
         first[b] = f
-        top, at = -np.inf, -1
-        for i in range(f, j):
-            s = i % capacity
-            length = tj - t[s, b]
-            h = (cj - c[s, column, b]) / length
+        lo = min(lo, f)
+    top, at, beat = np.full(chars, -np.inf), np.full(chars, -1), best.copy()
+    base = lo % capacity  # the starts' slots run on from here (the ring keeps two copies)
+    for i in range(lo, j):
+        s = base + i - lo
+        for b in range(chars):
+            if i < first[b]:
+                continue
+            length = t[now, b] - t[s, b]
+            d = c[now, column, b] - c[s, column, b]  # >= 0: the signal is never negative
+            if beat[b] > 0.0:
+                # h = L (d / L) ** 2.5 > beat only where d ** 5 > beat ** 2 L ** 3.
+                floor = beat[b] * beat[b] * (length * length * length)
+                if floor > 1e-290 and d * d * (d * d) * d * (1.0 + 1e-9) < floor:
+                    continue
+            h = d / length
             h = h ** 2.5 * length
-            if h > top:
-                top, at = h, s
-        if at >= 0 and top > best[b]:
-            best[b], t1[b], t2[b] = top, t[at, b], tj
+            if h > top[b]:
+                top[b], at[b] = h, s
+                if h > beat[b]:
+                    beat[b] = h
+    reached = False
+    for b in range(chars):
+        if at[b] >= 0 and top[b] > best[b]:
+            best[b], t1[b], t2[b] = top[b], t[at[b], b], t[now, b]
         if best[b] >= bound[b]:
             reached = True
     return reached
