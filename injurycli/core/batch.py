@@ -122,7 +122,9 @@ def score_batch(
                         _one(b, t, segments, joints or {}, options, require_all)
                     raise
                 _signals(character, part, rows, table, signals)
-        reports += _score_rows(character, signals, len(rows), table, hic, aggregate)
+        # The reductions' compiled kernels weigh every rollout's measures, too.
+        options_all = Options(hic=hic, size=batch * t.size * len(table))  # type: ignore[arg-type]
+        reports += _score_rows(character, signals, len(rows), table, options_all, aggregate)
     if require_all:
         for b, r in enumerate(reports):
             _prefixed(b, require_all_available, r)
@@ -196,7 +198,7 @@ def _signals(character: Character, part: range, rows: range, table: Iterable[Cri
 
 
 def _score_rows(character: Character, signals: Mapping[str, np.ndarray], rows: int,
-                table: Iterable[Criterion], hic: str, aggregate: str) -> list[Report]:
+                table: Iterable[Criterion], options: Options, aggregate: str) -> list[Report]:
     """The reports of a group of rollouts from their signals (``character``: one of its chunks,
     for what the rollouts share: which roles and channels, which joints are one-sided)."""
     t = character.time
@@ -212,7 +214,7 @@ def _score_rows(character: Character, signals: Mapping[str, np.ndarray], rows: i
                 results[b][c.id].why = why
             continue
         v = signals[c.id]
-        peaks, spans, short = _reduce_rows(measure, c, t, v, Options(hic=hic))  # type: ignore[arg-type]
+        peaks, spans, short = _reduce_rows(measure, c, t, v, options)
         notes = one_sided_notes(character, measure)
         for b in range(rows):
             r = empty_result(c, measure.reduction)
@@ -221,7 +223,7 @@ def _score_rows(character: Character, signals: Mapping[str, np.ndarray], rows: i
             results[b][c.id] = r
             if short[b]:
                 warnings[b].append(short_log_warning(c, float(t[-1] - t[0])))
-            guard_result(r, c, t, v[b], Options(hic=hic), warnings[b])  # type: ignore[arg-type]
+            guard_result(r, c, t, v[b], options, warnings[b])
     assumed = one_sided_warnings(character)
     return [build_report(results[b], table, aggregate, warnings[b] + assumed) for b in range(rows)]
 
@@ -235,7 +237,7 @@ def _reduce_rows(measure: Measure, c: Criterion, t: np.ndarray, v: np.ndarray, o
     """
     rows = v.shape[0]
     if measure.reduction is WINDOW_AVERAGE or (measure.reduction is HIC and options.hic == "fixed"):
-        average, t0, short = window_max_rows(t, v, c.window)
+        average, t0, short = window_max_rows(t, v, c.window, size=options.size)
         # Python floats, as the single-log path computes the fixed form's power.
         peaks = [c.window * float(a) ** 2.5 if measure.reduction is HIC else float(a) for a in average]
         return peaks, [(s, s + c.window) for s in t0], [short] * rows
