@@ -15,19 +15,27 @@ the same run, and printed as best and median:
 3. ``score_batch`` of rollouts x 4 s at 3.3 kHz against one ``score_arrays``
    call per rollout (results checked equal); and where a batch's time goes, per
    rollout (checks, signals, window maxima and HIC, guard, reports), against one
-   ``score_arrays`` call and a call on a 200-sample log (the part of a call that
+   ``score_arrays`` call as installed, one with every kernel compiled
+   (``INJURYCLI_JIT=1``: a lone 4 s rollout is too small to repay loading numba,
+   a batch is not) and a call on a 200-sample log (the part of a call that
    does not grow with the log): the checks and signals, the scorer's own
    arithmetic on each sample, bound what any batching of it can gain.
+
+Where numba is installed the monitor's steps and a batch's kernels run compiled;
+the first monitor and the first batch in the process load numba (about 1-2 s,
+outside the monitor's clock; in the first repeat of the batch's).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -35,6 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from test_monitor import constants, random_log  # noqa: E402
 
 from injurycli import score_arrays  # noqa: E402
+from injurycli.core import jit  # noqa: E402
 from injurycli.core.batch import score_batch  # noqa: E402
 from injurycli.core.monitor import Monitor  # noqa: E402
 
@@ -106,12 +115,17 @@ def rescore_feed(steps: int, seed: int = 0) -> Callable[[], None]:
 
 
 def bench_monitor(repeat: int) -> None:
-    single, batched = [], []
+    single, batched, numpy_only = [], [], []
     for _ in range(repeat):
         _, feed = monitor_feed(None, 2400)
+        with jit_setting("0"):  # the numpy form (without the fast extra), made and fed alike
+            _, feed_numpy = monitor_feed(None, 2400)
+            for _ in range(200):
+                feed_numpy()
         for _ in range(200):  # past the longest window: the steady state
             feed()
-        one, rescore = interleaved(feed, rescore_feed(1000), steps=600, chunk=100)
+        one, rescore, plain = interleaved(feed, rescore_feed(1000), feed_numpy, steps=600, chunk=100)
+        numpy_only.append((one, plain))
         _, feed_b = monitor_feed(1024, 170)
         for _ in range(130):  # past the longest window (35 ms) here too
             feed_b()
@@ -122,6 +136,9 @@ def bench_monitor(repeat: int) -> None:
            "score_arrays on the last 0.1 s every step", target="monitor <= 200 us")
     report("monitor, B = 1024 in one update", "ms/step", 1e3, batched, "1024 single updates",
            target="monitor <= 2 ms")
+    form = "compiled steps (numba)" if jit.available() else "numpy only: the fast extra is not installed"
+    report(f"monitor, one character, as installed ({form})", "us/step", 1e6, numpy_only,
+           "the numpy form (INJURYCLI_JIT=0)")
 
 
 def interleaved(*fns: Callable[[], object], steps: int, chunk: int = 50) -> tuple[float, ...]:
@@ -187,7 +204,7 @@ def bench_batch(repeat: int, rollouts: int) -> None:
                 {r: {**joints[r], **{k: v[b].reshape(-1, v.shape[-1]) for k, v in ch.items()}}
                  for r, ch in log["joints"].items()})
 
-    pairs, ones, tiny, phases = [], [], [], []
+    pairs, ones, compiled, tiny, phases = [], [], [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         reports = score_batch(t, segments, jnts)
@@ -198,18 +215,38 @@ def bench_batch(repeat: int, rollouts: int) -> None:
         assert all(a.to_dict() == b.to_dict() for a, b in zip(reports, singles))
         pairs.append((batched, loop))
         ones.append(min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2)))
+        with jit_setting("1"):
+            compiled.append(min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2)))
         tiny.append(min(per_call(lambda: score_arrays(*_head(rollout(0, t), 200)), 5) for _ in range(2)))
         phases.append(batch_phases(t, segments, jnts, rollouts))
     report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz", "s", 1.0, pairs,
            f"{rollouts} score_arrays calls", target=">= 10x")
     best = min(phases, key=lambda p: sum(p.values()))
-    one = min(ones)
+    one, fast = min(ones), min(compiled)
     parts = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in best.items())
     floor = best["checks"] + best["signals"]
-    print(f"score_batch per rollout (best run): {sum(best.values()) * 1e3:.1f} ms: {parts} ms; one score_arrays "
-          f"call: best {one * 1e3:.1f} ms, of which {min(tiny) * 1e3:.1f} ms does not grow with the log (a call on "
-          f"200 samples). The checks and signals are the scorer's own, once per sample in both: with them alone "
-          f"a batch is at most {one / floor:.2f}x faster; >= 10x needs <= {one * 1e2:.1f} ms per rollout in all")
+    print(f"score_batch per rollout (best run): {sum(best.values()) * 1e3:.1f} ms: {parts} ms. One score_arrays "
+          f"call: best {one * 1e3:.1f} ms as installed ({'numba' if jit.available() else 'numpy only'}; a 4 s "
+          f"rollout alone does not repay loading numba, a batch of them does), {fast * 1e3:.1f} ms with every kernel "
+          f"compiled (INJURYCLI_JIT=1), of which {min(tiny) * 1e3:.1f} ms does not grow with the log (a call on 200 "
+          f"samples). A batch checks each sample and computes its signals once, with the scorer's own functions, "
+          f"as a call does: those alone bound it to {one / floor:.2f}x the calls as installed "
+          f"({fast / floor:.2f}x compiled ones); >= 10x needs <= {one * 1e2:.1f} ms per rollout in all")
+
+
+@contextmanager
+def jit_setting(value: str) -> Iterator[None]:
+    """``INJURYCLI_JIT=value`` while in the block: ``1`` compiles every kernel whatever its size,
+    ``0`` none."""
+    saved = os.environ.get("INJURYCLI_JIT")
+    os.environ["INJURYCLI_JIT"] = value
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ["INJURYCLI_JIT"]
+        else:
+            os.environ["INJURYCLI_JIT"] = saved
 
 
 def batch_phases(t: np.ndarray, segments: dict, joints: dict, rollouts: int) -> dict[str, float]:
