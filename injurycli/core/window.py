@@ -350,13 +350,13 @@ def start_window_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, count
         Windows evaluated, all rows.
     """
     rows = v.shape[0]
-    loop = _start_scan.compiled(max(size, rows * count)) if _plain(t, v) else None
+    loop = _scan.compiled(max(size, rows * count)) if _plain(t, v) else None
     if loop is None:
         ends_at = np.minimum(t[lo:lo + count] + window, end)
         sums = integral_to(t, v, c, ends_at) - c[:, lo:lo + count]
         k = np.argmax(sums, axis=1)
         return sums[np.arange(rows), k], lo + k, sums.size
-    return _scan(loop, t, v, c, lo, count, window, end, least, bounded)
+    return _run_scan(loop, t, v, c, lo, count, window, end, False, least, bounded)
 
 
 def end_window_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, hi: int, window: float,
@@ -366,29 +366,29 @@ def end_window_max(t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, hi: int
     (``hi`` > ``lo``), each starting at ``max(t[j] - window, first)`` (``first``: the log's
     first time): ``top`` the first largest ``c[:, j] - integral_to(...)``, at its end ``j``."""
     rows = v.shape[0]
-    loop = _end_scan.compiled(max(size, rows * (hi - lo))) if _plain(t, v) else None
+    loop = _scan.compiled(max(size, rows * (hi - lo))) if _plain(t, v) else None
     if loop is None:
         starts_at = np.maximum(t[lo:hi] - window, first)
         sums = c[:, lo:hi] - integral_to(t, v, c, starts_at)
         k = np.argmax(sums, axis=1)
         return sums[np.arange(rows), k], lo + k, sums.size
-    return _scan(loop, t, v, c, lo, hi - lo, window, first, least, bounded)
+    return _run_scan(loop, t, v, c, lo, hi - lo, window, first, True, least, bounded)
 
 
-def _scan(loop: Any, t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, count: int, window: float,
-          edge: float, least: np.ndarray | None, bounded: bool) -> tuple[np.ndarray, np.ndarray, int]:
-    """Run a compiled scan (:func:`_start_scan`, :func:`_end_scan`)."""
+def _run_scan(loop: Any, t: np.ndarray, v: np.ndarray, c: np.ndarray, lo: int, count: int, window: float,
+              edge: float, ends: bool, least: np.ndarray | None, bounded: bool) -> tuple[np.ndarray, np.ndarray, int]:
+    """Run the compiled scan (:func:`_scan`)."""
     rows = v.shape[0]
     top, at, done = np.empty(rows), np.empty(rows, dtype=np.int64), np.zeros(1, dtype=np.int64)
     least = np.full(rows, -np.inf) if least is None else np.asarray(least, dtype=float)
-    loop(t, v, c, lo, count, window, edge, bounded, least, top, at, done)
+    loop(t, v, c, lo, count, window, edge, ends, bounded, least, top, at, done)
     return top, at, int(done[0])
 
 
 def sums_compiled(values: int) -> bool:
     """Whether :func:`start_window_max` and :func:`end_window_max` run compiled over
     ``values`` values (then they skip what cannot beat the best themselves)."""
-    return _start_scan.compiled(values) is not None and _end_scan.compiled(values) is not None
+    return _scan.compiled(values) is not None
 
 
 # The compiled loops. Each does numpy's operations of the reference above in the same order
@@ -435,68 +435,40 @@ def _integrate_lags(t, v, c, m, sums):  # pragma: no cover - compiled
 # beat the row's best so far: a skipped window is never the first largest.
 
 @jit.kernel
-def _start_scan(t, v, c, lo, count, w, end, bounded, least, top, at, done):  # pragma: no cover - compiled
-    """:func:`start_window_max`'s loop (``done[0]``: windows evaluated)."""
+def _scan(t, v, c, lo, count, w, edge, ends, bounded, least, top, at, done):  # pragma: no cover - compiled
+    """:func:`start_window_max`'s loop over the starts ``lo <= i < lo + count`` (``ends`` False:
+    windows to ``min(t[i] + w, edge)``), or :func:`end_window_max`'s over the ends (``ends``
+    True: windows from ``max(t[i] - w, edge)``); ``done[0]``: windows evaluated."""
     n = t.size
     for r in range(v.shape[0]):
         p, p2, k, best, bar = 0, 0, -1, 0.0, least[r]
         for q0 in range(0, count, BLOCK):
             q1 = min(q0 + BLOCK, count)
             if bounded and bar > -np.inf:
-                x = min(t[lo + q1 - 1] + w, end)  # the block's last window's end
+                # from the sample before the block's first start to its last end (ends), or from
+                # its first start to the sample after its last end
+                x = max(t[lo + q0] - w, edge) if ends else min(t[lo + q1 - 1] + w, edge)
                 while p2 < n and t[p2] <= x:
                     p2 += 1
-                hi = min(max(p2 - 1, 0), n - 2) + 1
-                reach = c[r, hi] - c[r, lo + q0]
-                reach += 1e-12 * (abs(reach) + abs(c[r, hi])) + 1e-300
+                j = min(max(p2 - 1, 0), n - 2)
+                a, b = (j, lo + q1 - 1) if ends else (lo + q0, j + 1)
+                reach = c[r, b] - c[r, a]
+                reach += 1e-12 * (abs(reach) + abs(c[r, b])) + 1e-300
                 if reach <= bar:
                     continue
             done[0] += q1 - q0
             for i in range(lo + q0, lo + q1):
-                x = min(t[i] + w, end)
+                x = max(t[i] - w, edge) if ends else min(t[i] + w, edge)
                 while p < n and t[p] <= x:  # numpy.searchsorted(t, x, side="right"): x never falls
                     p += 1
                 j = min(max(p - 1, 0), n - 2)
                 dx = x - t[j]
                 vj = v[r, j]
                 vx = vj + (v[r, j + 1] - vj) * (dx / (t[j + 1] - t[j]))
-                d = (c[r, j] + 0.5 * dx * (vj + vx)) - c[r, i]
+                part = c[r, j] + 0.5 * dx * (vj + vx)  # integral_to(x)
+                d = c[r, i] - part if ends else part - c[r, i]
                 if k < 0 or d > best or (d != d and best == best):  # numpy.argmax: the first NaN
                     best, k = d, i
-                    if d > bar:
-                        bar = d
-        top[r], at[r] = best, k
-
-
-@jit.kernel
-def _end_scan(t, v, c, lo, count, w, first, bounded, least, top, at, done):  # pragma: no cover - compiled
-    """:func:`end_window_max`'s loop over the ends ``lo <= j < lo + count``."""
-    n = t.size
-    for r in range(v.shape[0]):
-        p, p2, k, best, bar = 0, 0, -1, 0.0, least[r]
-        for q0 in range(0, count, BLOCK):
-            q1 = min(q0 + BLOCK, count)
-            if bounded and bar > -np.inf:
-                x = max(t[lo + q0] - w, first)  # the block's first window's start
-                while p2 < n and t[p2] <= x:
-                    p2 += 1
-                below = min(max(p2 - 1, 0), n - 2)
-                reach = c[r, lo + q1 - 1] - c[r, below]
-                reach += 1e-12 * (abs(reach) + abs(c[r, lo + q1 - 1])) + 1e-300
-                if reach <= bar:
-                    continue
-            done[0] += q1 - q0
-            for j in range(lo + q0, lo + q1):
-                x = max(t[j] - w, first)
-                while p < n and t[p] <= x:
-                    p += 1
-                i = min(max(p - 1, 0), n - 2)
-                dx = x - t[i]
-                vi = v[r, i]
-                vx = vi + (v[r, i + 1] - vi) * (dx / (t[i + 1] - t[i]))
-                d = c[r, j] - (c[r, i] + 0.5 * dx * (vi + vx))
-                if k < 0 or d > best or (d != d and best == best):
-                    best, k = d, j
                     if d > bar:
                         bar = d
         top[r], at[r] = best, k
