@@ -257,7 +257,7 @@ def test_ctrl_c_in_a_subcommand_exits_130_with_one_line(run, tmp_path, monkeypat
 
     _patch(monkeypatch, loader, interrupted)
     result = run(*_subcommand(name, tmp_path, str(tmp_path / "r.html")))
-    assert result.exit_code == 130
+    assert result.exit_code == 130, result.stderr  # what the command said, if it was not interrupted
     assert stderr_lines(result) == ["injury-score: interrupted"]
     assert result.stdout == ""
 
