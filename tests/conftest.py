@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,26 @@ class Run:
 @pytest.fixture
 def run() -> Run:
     return Run()
+
+
+@pytest.fixture(params=["foreground", "background"])
+def launched(request) -> str:
+    """How the suite was started, as SIGINT's disposition in this process (restored after the
+    test): by a shell in the foreground, Python's handler raising KeyboardInterrupt; or as a
+    background job (``pytest &``, a script's ``... &``), which a shell starts with SIGINT
+    ignored, and Python keeps that."""
+    handler = signal.default_int_handler if request.param == "foreground" else signal.SIG_IGN
+    previous = signal.signal(signal.SIGINT, handler)
+    yield request.param
+    signal.signal(signal.SIGINT, previous)
+
+
+@pytest.fixture
+def ctrl_c(launched) -> None:
+    """SIGINT in this process is Ctrl-C at a terminal while the test runs (KeyboardInterrupt, the
+    handler a command started by a user finds), however the suite was started: a test that
+    sends itself SIGINT must not pass or fail by that (each runs as if started both ways)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")

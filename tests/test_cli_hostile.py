@@ -249,7 +249,7 @@ def _patch(monkeypatch, loader: str, replacement) -> None:
 
 
 @pytest.mark.parametrize("name, loader", LOADERS)
-def test_ctrl_c_in_a_subcommand_exits_130_with_one_line(run, tmp_path, monkeypatch, name, loader):
+def test_ctrl_c_in_a_subcommand_exits_130_with_one_line(run, tmp_path, monkeypatch, ctrl_c, name, loader):
     def interrupted(*args, **kwargs):
         signal.raise_signal(signal.SIGINT)  # a real Ctrl-C, while the runs are being read (to this thread:
         # os.kill on the process may land on another thread, and the handler run after the raise below)

@@ -83,7 +83,8 @@ def test_check_with_dask_is_the_check_with_one_process(run, client, batch):
     assert (remote.exit_code, remote.stdout, remote.stderr) == (local.exit_code, local.stdout, local.stderr)
 
 
-def test_ctrl_c_with_dask_prints_what_was_done_exits_130_and_leaves_no_tasks(run, client, batch, monkeypatch):
+def test_ctrl_c_with_dask_prints_what_was_done_exits_130_and_leaves_no_tasks(run, client, batch, monkeypatch,
+                                                                           ctrl_c):
     import json
     import signal
     import time
