@@ -43,8 +43,7 @@ def test_each_rollout_equals_score_arrays(hic, n):
 def test_own_times_per_rollout_and_chunks(monkeypatch):
     import injurycli.core.batch as batch
 
-    monkeypatch.setattr(batch, "CHUNK_SAMPLES", 150)  # 150 // 60 = 2 rollouts per chunk,
-    monkeypatch.setattr(batch, "GROUP_SAMPLES", 250)  # in groups of 4 (and one of 1) reduced together
+    monkeypatch.setattr(batch, "CHUNK_SAMPLES", 150)  # 150 // 60 = 2 rollouts per chunk (and one of 1)
     rng = np.random.default_rng(3)
     n = 60
     log = random_log(rng, n, (5,))
@@ -64,3 +63,38 @@ def test_bad_rollout_is_named():
         score_batch(np.arange(30) * 1e-4, *batched(log))
     with pytest.raises(InjuryError, match="one batch size"):
         score_batch(np.arange(30) * 1e-4, {"chest": {"acceleration": np.zeros((30, 3))}})
+
+
+@pytest.mark.parametrize("threads", [1, 3])
+def test_threads_give_the_numpy_forms_reports(monkeypatch, jit_mode, threads):
+    import injurycli.core.batch as batch
+
+    monkeypatch.setattr(batch, "CHUNK_SAMPLES", 100)  # one rollout of 70 samples a chunk: 7 chunks
+    rng = np.random.default_rng(5)
+    n = 70
+    t = np.arange(n) * 3e-4
+    log = random_log(rng, n, (7,))
+    reports = score_batch(t, *batched(log), threads=threads)  # compiled kernels in threads, or numpy's
+    monkeypatch.setenv("INJURYCLI_JIT", "0")  # the reference: numpy's forms, one call per rollout
+    for b, r in enumerate(reports):
+        same(r, score_arrays(t, *per_rollout(log, b)))
+
+
+def test_first_bad_rollout_is_named_whatever_the_threads(monkeypatch):
+    import injurycli.core.batch as batch
+
+    monkeypatch.setattr(batch, "CHUNK_SAMPLES", 30)  # a chunk per rollout, scored by 4 threads
+    rng = np.random.default_rng(6)
+    log = random_log(rng, 30, (6,))
+    log["joints"]["neck"]["force_on_child"][4, 3, 0] = np.inf  # a later chunk fails too
+    log["segments"]["head"]["orientation"][1, 9] = (2.0, 0.0, 0.0, 0.0)
+    with pytest.raises(InjuryError, match=r"rollout 1: .*segments.head.orientation.*sample 9"):
+        score_batch(np.arange(30) * 1e-4, *batched(log), threads=4)
+
+
+def test_default_threads_are_the_cores_this_process_may_use():
+    import os
+
+    from injurycli.core.batch import default_threads
+
+    assert default_threads() == len(os.sched_getaffinity(0))

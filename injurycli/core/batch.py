@@ -1,23 +1,24 @@
 """Score B rollouts of one character at once: the same reports as B calls of score_arrays.
 
 Controller optimisation and reinforcement learning score many rollouts of equal
-length. :func:`score_batch` checks the rollouts and computes each measure's
-signal a few rollouts at a time (:data:`CHUNK_SAMPLES`), with the scorer's own
-checks and signals, and takes the window maxima of a group of them
-(:data:`GROUP_SAMPLES`) in one call per measure
-(:func:`injurycli.core.window.window_max_rows`), so that what depends only on
-the shared times is worked out once per group; only the standard HIC, whose
-exact search prunes per signal, runs per rollout.
+length. :func:`score_batch` scores them a few at a time (:data:`CHUNK_SAMPLES`),
+with the scorer's own checks, signals and reductions, each chunk from its inputs
+to its reports while its arrays are still in the processor's cache; what depends
+only on the shared times (the uniform-step test of each window) is worked out
+once for the batch (:class:`~injurycli.core.window.TimeGrid`). The chunks are
+shared among threads, one per core by default: the compiled kernels, where most
+of the time goes, release the GIL.
 
 What it can save is bounded: all the rest of a rollout's cost is arithmetic on
 its own samples, done once per sample here as in
-:func:`~injurycli.core.scoring.score_arrays` (``bench/bench_loop.py`` prints
-both, and the part of a call that batching can remove).
+:func:`~injurycli.core.scoring.score_arrays`; its floor is one pass over the
+inputs (``bench/bench_loop.py`` prints both).
 """
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+import os
+from typing import Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,16 +35,13 @@ from injurycli.core.report import MeasureResult, Report
 from injurycli.core.scoring import (build_report, character_arrays, check_options, empty_result,
                                     fill_result, guard_result, one_sided_notes, one_sided_warnings,
                                     require_all_available, score_arrays, short_log_warning)
-from injurycli.core.window import check_time, window_max_rows
+from injurycli.core.window import TimeGrid, check_time, window_max_rows
 
-CHUNK_SAMPLES = 1 << 15
-"""Rollouts are checked and their signals computed in chunks of about this many samples:
-arrays that stay in the processor's cache (a bigger chunk costs more per sample)."""
-
-GROUP_SAMPLES = 1 << 18
-"""Rollouts are reduced in groups of about this many samples (their signals kept meanwhile,
-8 bytes a sample per measure): the work on the shared time axis (where the windows' edges
-fall, the uniform-step test) is done once per group and measure, not once per rollout."""
+CHUNK_SAMPLES = 1 << 17
+"""Rollouts are scored in chunks of about this many samples (at least one rollout, and at
+most a thread's share): each call of the checks, signals and reductions on a chunk costs
+about 4 ms of Python besides its arithmetic (measured on 4 s rollouts at 3.3 kHz: 17 ms a
+rollout scored alone, 14 ms in chunks of 2, 13 ms in chunks of 8 and of 16)."""
 
 _SERIES = ("acceleration", "orientation", "force_on_parent", "force_on_child", "axis_world")
 
@@ -61,6 +59,7 @@ def score_batch(
     filter: str | None = None,
     aggregate: str = "mean",
     require_all: bool = False,
+    threads: int | None = None,
 ) -> list[Report]:
     """Score B rollouts of equal length of one character.
 
@@ -74,6 +73,9 @@ def score_batch(
         (B, N, 3) N. Masses and axes are the character's, shared.
     acceleration, gravity, quaternion, criteria, hic, filter, aggregate, require_all
         As for :func:`injurycli.score_arrays`.
+    threads : int, optional
+        How many threads score the rollouts' chunks; default :func:`default_threads`
+        (one per core this process may run on). The reports are the same for any number.
 
     Returns
     -------
@@ -106,29 +108,59 @@ def score_batch(
         return [_one(b, t[b] if t.ndim == 2 else t, segments, joints or {}, options, require_all)
                 for b in range(batch)]
     t = check_time(t)
-    group = max(1, GROUP_SAMPLES // max(1, t.size))
-    chunk = min(group, max(1, CHUNK_SAMPLES // max(1, t.size)))
-    reports: list[Report] = []
-    for lo in range(0, batch, group):
-        rows = range(lo, min(batch, lo + group))
-        signals: dict[str, np.ndarray] = {}
-        for at in range(rows.start, rows.stop, chunk):
-            part = range(at, min(rows.stop, at + chunk))
-            with jit.parts(batch / len(part)):  # the checks' and signals' kernels chosen as for all rollouts
-                try:
-                    character = _rows_character(t, part, segments, joints or {}, acceleration, gravity, quaternion)
-                except InjuryError:  # find the rollout and say what score_arrays would say about it
-                    for b in part:
-                        _one(b, t, segments, joints or {}, options, require_all)
-                    raise
-                _signals(character, part, rows, table, signals)
-        # The reductions' compiled kernels weigh every rollout's measures, too.
-        options_all = Options(hic=hic, size=batch * t.size * len(table))  # type: ignore[arg-type]
-        reports += _score_rows(character, signals, len(rows), table, options_all, aggregate)
+    grid = TimeGrid(t)
+    for c in table:  # what the windows read of the shared times, found once before any thread reads it
+        grid.lag(c.window)
+    workers = min(batch, default_threads() if threads is None else max(1, int(threads)))
+    chunk = max(1, min(CHUNK_SAMPLES // max(1, t.size), -(-batch // workers)))  # every thread a chunk
+    # The reductions' compiled kernels weigh every rollout's measures, too.
+    reduce = Options(hic=hic, grid=grid, size=batch * t.size * len(table))  # type: ignore[arg-type]
+
+    def score(part: range) -> list[Report]:
+        with jit.parts(batch / len(part)):  # the checks' and signals' kernels chosen as for all rollouts
+            try:
+                character = _rows_character(t, part, segments, joints or {}, acceleration, gravity, quaternion)
+            except InjuryError:  # find the rollout and say what score_arrays would say about it
+                for b in part:
+                    _one(b, t, segments, joints or {}, options, require_all)
+                raise
+            signals = _signals(character, len(part), table)
+        return _score_rows(character, signals, len(part), table, reduce, aggregate)
+
+    parts = [range(lo, min(batch, lo + chunk)) for lo in range(0, batch, chunk)]
+    reports = [r for found in _in_threads(score, parts, workers) for r in found]
     if require_all:
         for b, r in enumerate(reports):
             _prefixed(b, require_all_available, r)
     return reports
+
+
+def default_threads() -> int:
+    """The cores this process may run on (``os.sched_getaffinity``), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _in_threads(fn: Callable[[range], list[Report]], parts: list[range], threads: int
+                ) -> Iterator[list[Report]]:
+    """``fn`` of each part, in order, run by up to ``threads`` threads; the first part's error
+    in order is raised, and the parts not started by then are dropped."""
+    count = min(len(parts), threads)
+    if count <= 1:
+        yield from map(fn, parts)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(count, thread_name_prefix="injurycli-batch") as pool:
+        futures = [pool.submit(fn, p) for p in parts]
+        try:
+            for f in futures:
+                yield f.result()
+        finally:
+            for f in futures:
+                f.cancel()
 
 
 def _batch_size(segments: Mapping[str, Any], joints: Mapping[str, Any]) -> int:
@@ -183,24 +215,16 @@ def _rows_character(t: np.ndarray, rows: range, segments: Mapping[str, Any], joi
     return character
 
 
-def _signals(character: Character, part: range, rows: range, table: Iterable[Criterion],
-             out: dict[str, np.ndarray]) -> None:
-    """Each available measure's signal of the rollouts ``part`` (a chunk of the group ``rows``),
-    written into its (len(rows), N) row of ``out`` (made at the group's first chunk)."""
+def _signals(character: Character, rows: int, table: Iterable[Criterion]) -> dict[str, np.ndarray]:
+    """Each available measure's signal of the ``rows`` rollouts of ``character``, (rows, N)."""
     n = character.time.size
-    for c in table:
-        measure = catalogue.get(c.id)
-        if c.enabled and measure.needs.missing(character) is None:
-            if c.id not in out:
-                out[c.id] = np.empty((len(rows), n))
-            out[c.id][part.start - rows.start:part.stop - rows.start] = \
-                measure.signal(character).reshape(len(part), n)
+    return {c.id: measure.signal(character).reshape(rows, n) for c in table
+            if c.enabled and (measure := catalogue.get(c.id)).needs.missing(character) is None}
 
 
 def _score_rows(character: Character, signals: Mapping[str, np.ndarray], rows: int,
                 table: Iterable[Criterion], options: Options, aggregate: str) -> list[Report]:
-    """The reports of a group of rollouts from their signals (``character``: one of its chunks,
-    for what the rollouts share: which roles and channels, which joints are one-sided)."""
+    """The reports of a chunk of rollouts (``character``) from their signals."""
     t = character.time
     table = tuple(table)
     results: list[dict[str, MeasureResult]] = [{} for _ in range(rows)]
@@ -237,7 +261,7 @@ def _reduce_rows(measure: Measure, c: Criterion, t: np.ndarray, v: np.ndarray, o
     """
     rows = v.shape[0]
     if measure.reduction is WINDOW_AVERAGE or (measure.reduction is HIC and options.hic == "fixed"):
-        average, t0, short = window_max_rows(t, v, c.window, size=options.size)
+        average, t0, short = window_max_rows(t, v, c.window, options.grid, options.size)
         # Python floats, as the single-log path computes the fixed form's power.
         peaks = [c.window * float(a) ** 2.5 if measure.reduction is HIC else float(a) for a in average]
         return peaks, [(s, s + c.window) for s in t0], [short] * rows
