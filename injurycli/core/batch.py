@@ -18,6 +18,7 @@ inputs (``bench/bench_loop.py`` prints both).
 from __future__ import annotations
 
 import os
+import threading
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
@@ -151,16 +152,29 @@ def _in_threads(fn: Callable[[range], list[Report]], parts: list[range], threads
     if count <= 1:
         yield from map(fn, parts)
         return
-    from concurrent.futures import ThreadPoolExecutor
+    pool = _pool(count)
+    futures = [pool.submit(fn, p) for p in parts]
+    try:
+        for f in futures:
+            yield f.result()
+    finally:
+        for f in futures:
+            f.cancel()
 
-    with ThreadPoolExecutor(count, thread_name_prefix="injurycli-batch") as pool:
-        futures = [pool.submit(fn, p) for p in parts]
-        try:
-            for f in futures:
-                yield f.result()
-        finally:
-            for f in futures:
-                f.cancel()
+
+_pools: dict[int, Any] = {}
+_pools_lock = threading.Lock()
+
+
+def _pool(count: int) -> Any:
+    """A pool of ``count`` threads kept for the next batches: their work arrays
+    (:mod:`~injurycli.core.workspace`) stay mapped, as the calling thread's do."""
+    with _pools_lock:
+        if count not in _pools:
+            from concurrent.futures import ThreadPoolExecutor
+
+            _pools[count] = ThreadPoolExecutor(count, thread_name_prefix="injurycli-batch")
+        return _pools[count]
 
 
 def _batch_size(segments: Mapping[str, Any], joints: Mapping[str, Any]) -> int:
