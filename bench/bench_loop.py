@@ -12,14 +12,17 @@ the same run, and printed as best and median:
 2. ``MujocoRecorder.step`` (logging every sample) against a plain ``mj_step`` on
    the bundled CMU humanoid (0.3 ms steps, a fall); and with a monitor attached
    (keeping no samples) against the recorder's cost plus a monitor's update.
-3. ``score_batch`` of rollouts x 4 s at 3.3 kHz against one ``score_arrays``
-   call per rollout (results checked equal); and where a batch's time goes, per
-   rollout (checks, signals, window maxima and HIC, guard, reports), against one
-   ``score_arrays`` call as installed, one with every kernel compiled
-   (``INJURYCLI_JIT=1``: a lone 4 s rollout is too small to repay loading numba,
-   a batch is not) and a call on a 200-sample log (the part of a call that
-   does not grow with the log): the checks and signals, the scorer's own
-   arithmetic on each sample, bound what any batching of it can gain.
+3. ``score_batch`` of rollouts x 4 s at 3.3 kHz (one thread per core) against one
+   ``score_arrays`` call per rollout (results checked equal), and against itself in
+   one thread (``threads=1``); a batch's time per rollout against its floor, one
+   numpy pass over the rollout's inputs (``np.max`` of each input array: every
+   scorer reads each input at least once); and where a batch's time goes in one
+   thread, per rollout (checks, signals, window maxima and HIC, guard, reports),
+   against one ``score_arrays`` call as installed, one with every kernel compiled
+   (``INJURYCLI_JIT=1``) and a compiled call on a 200-sample log (the part of a
+   call that does not grow with the log, which is all a batch can save in one
+   thread: the rest is the scorer's own arithmetic on each sample, done once per
+   sample in both).
 
 Where numba is installed the monitor's steps and a batch's kernels run compiled;
 the first monitor and the first batch in the process load numba (about 1-2 s,
@@ -44,7 +47,7 @@ from test_monitor import constants, random_log  # noqa: E402
 
 from injurycli import score_arrays  # noqa: E402
 from injurycli.core import jit  # noqa: E402
-from injurycli.core.batch import score_batch  # noqa: E402
+from injurycli.core.batch import default_threads, score_batch  # noqa: E402
 from injurycli.core.monitor import Monitor  # noqa: E402
 
 RATE = 3300.0
@@ -204,7 +207,9 @@ def bench_batch(repeat: int, rollouts: int) -> None:
                 {r: {**joints[r], **{k: v[b].reshape(-1, v.shape[-1]) for k, v in ch.items()}}
                  for r, ch in log["joints"].items()})
 
-    pairs, ones, compiled, tiny, phases = [], [], [], [], []
+    arrays = [v for group in log.values() for ch in group.values() for v in ch.values()]
+    floor = lambda: [np.max(a[b]) for b in range(rollouts) for a in arrays]  # noqa: E731
+    pairs, alone, floors, ones, compiled, tiny, phases = [], [], [], [], [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         reports = score_batch(t, segments, jnts)
@@ -214,24 +219,31 @@ def bench_batch(repeat: int, rollouts: int) -> None:
         loop = time.perf_counter() - t0
         assert all(a.to_dict() == b.to_dict() for a, b in zip(reports, singles))
         pairs.append((batched, loop))
+        one_thread = per_call(lambda: score_batch(t, segments, jnts, threads=1), 1)
+        alone.append((batched, one_thread))
+        floors.append((batched / rollouts, per_call(floor, 1) / rollouts))
         ones.append(min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2)))
         with jit_setting("1"):
             compiled.append(min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2)))
-        tiny.append(min(per_call(lambda: score_arrays(*_head(rollout(0, t), 200)), 5) for _ in range(2)))
+            tiny.append(min(per_call(lambda: score_arrays(*_head(rollout(0, t), 200)), 5) for _ in range(2)))
         phases.append(batch_phases(t, segments, jnts, rollouts))
-    report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz", "s", 1.0, pairs,
+    threads = default_threads()
+    report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz ({threads} threads)", "s", 1.0, pairs,
            f"{rollouts} score_arrays calls", target=">= 10x")
+    report(f"score_batch, {threads} threads", "s", 1.0, alone, "the same batch in one thread (threads=1)")
+    report("score_batch per rollout", "ms", 1e3, floors, "one numpy pass over the rollout's inputs "
+           "(np.max of each input array)", invert=True, target="floor 1x")
     best = min(phases, key=lambda p: sum(p.values()))
     one, fast = min(ones), min(compiled)
     parts = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in best.items())
-    floor = best["checks"] + best["signals"]
-    print(f"score_batch per rollout (best run): {sum(best.values()) * 1e3:.1f} ms: {parts} ms. One score_arrays "
-          f"call: best {one * 1e3:.1f} ms as installed ({'numba' if jit.available() else 'numpy only'}; a 4 s "
-          f"rollout alone does not repay loading numba, a batch of them does), {fast * 1e3:.1f} ms with every kernel "
-          f"compiled (INJURYCLI_JIT=1), of which {min(tiny) * 1e3:.1f} ms does not grow with the log (a call on 200 "
-          f"samples). A batch checks each sample and computes its signals once, with the scorer's own functions, "
-          f"as a call does: those alone bound it to {one / floor:.2f}x the calls as installed "
-          f"({fast / floor:.2f}x compiled ones); >= 10x needs <= {one * 1e2:.1f} ms per rollout in all")
+    pass_ = min(f for _, f in floors)
+    print(f"score_batch per rollout in one thread (best run): {sum(best.values()) * 1e3:.1f} ms: {parts} ms. "
+          f"One score_arrays call: best {one * 1e3:.1f} ms as installed "
+          f"({'numba' if jit.available() else 'numpy only'}), {fast * 1e3:.1f} ms with every kernel compiled "
+          f"(INJURYCLI_JIT=1), of which {min(tiny) * 1e3:.1f} ms does not grow with the log (a compiled call on "
+          f"200 samples). One pass over a rollout's inputs: {pass_ * 1e3:.2f} ms, so a call is "
+          f"{one / pass_:.1f}x that floor; the batch is {sum(best.values()) / pass_:.1f}x it in one thread. "
+          f">= 10x needs <= {one * 1e2:.1f} ms per rollout in all")
 
 
 @contextmanager
@@ -250,7 +262,7 @@ def jit_setting(value: str) -> Iterator[None]:
 
 
 def batch_phases(t: np.ndarray, segments: dict, joints: dict, rollouts: int) -> dict[str, float]:
-    """Seconds per rollout that score_batch spends in each of its phases (one run)."""
+    """Seconds per rollout that score_batch spends in each of its phases (one run, one thread)."""
     import injurycli.core.batch as batch
 
     spent = {"checks": 0.0, "signals": 0.0, "window maxima and HIC": 0.0, "guard": 0.0}
@@ -271,7 +283,7 @@ def batch_phases(t: np.ndarray, segments: dict, joints: dict, rollouts: int) -> 
         setattr(batch, name, timed(saved[name], phase))
     try:
         t0 = time.perf_counter()
-        batch.score_batch(t, segments, joints)
+        batch.score_batch(t, segments, joints, threads=1)
         total = time.perf_counter() - t0
     finally:
         for name, fn in saved.items():
