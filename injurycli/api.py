@@ -22,7 +22,7 @@ from injurycli.files.chunks import open_source
 from injurycli.files.readers import LogData, display_name, read_log
 from injurycli.files.stream import DEFAULT_MEMORY_BUDGET, Streamed, block_log, chunk_rows, fits, stream_score
 from injurycli.core.report import Report
-from injurycli.files.schema import Schema, bundled_schemas, did_you_mean, load_schema, parse_schema
+from injurycli.files.schema import Schema, bundled_schema_files, did_you_mean, load_schema, parse_schema
 from injurycli.core.reasons import DISABLED
 from injurycli.core.scoring import require_all_available, score_character
 
@@ -71,7 +71,7 @@ def resolve_schema(log: LogData, schema: Schema | Source | None) -> tuple[Schema
     source = f"{log.file} (schema attribute)"
     if not isinstance(named, str):
         raise SchemaError([f"{source}: must be a schema name or YAML text, found {named!r}"])
-    bundled = bundled_schemas()
+    bundled = bundled_schema_files()
     if named.strip() in bundled:
         return load_schema(named.strip()), []
     if "\n" in named or ":" in named:

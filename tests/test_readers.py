@@ -234,6 +234,50 @@ def test_a_reader_added_from_outside_is_one_module_and_one_line(tmp_path, monkey
     assert read_log(logs["small"]).format == "hdf5"
 
 
+SEEN_READER_MODULE = '''
+from injurycli.files.readers import LogData, Reader
+
+SEEN = []
+
+def sniff(fh, size):
+    return fh.read(4) == b"SEEN"
+
+def read_path(path, name):
+    SEEN.append(("read_path", path))
+    return LogData(file=name, format="seen")
+
+def chunks(path, name):
+    SEEN.append(("chunks", path))
+    return None  # not streamed: read whole (read_path)
+
+READER = Reader(name="seen", read_bytes=lambda data, name: LogData(file=name, format="seen"), sniff=sniff,
+                read_path=read_path, chunks=chunks)
+'''
+
+
+def test_a_reader_is_given_the_path_as_a_str_whatever_path_object_the_caller_passed(tmp_path, monkeypatch):
+    import injurycli.files.readers as readers
+    from injurycli.files.chunks import open_source
+
+    (tmp_path / "seen_reader.py").write_text(SEEN_READER_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(readers, "READERS", ["seen_reader:READER", *readers.READERS])
+    readers._reader.cache_clear()
+    readers.readers.cache_clear()
+    try:
+        log = tmp_path / "a.seen"
+        log.write_bytes(b"SEEN and more")
+        assert read_log(log).format == "seen"
+        assert open_source(log).log().format == "seen"
+        seen = __import__("seen_reader").SEEN
+        assert seen == [("read_path", str(log)), ("chunks", str(log)), ("read_path", str(log))]
+        assert all(type(path) is str for _, path in seen)
+    finally:
+        monkeypatch.undo()
+        readers._reader.cache_clear()
+        readers.readers.cache_clear()
+
+
 def test_hdf5_signature_after_a_user_block_is_found_in_memory_and_on_disk(tmp_path, logs):
     from injurycli.files.readers import read_bytes
 

@@ -47,10 +47,9 @@ against :class:`LogSource` block for block (``check_source``); use it for a new 
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, Iterator, Mapping, Protocol, Sequence
 
-from injurycli.files.readers import LogData, display_name, file_reader, read_log, readers
+from injurycli.files.readers import LogData, display_name, file_reader, read_log, readers, suffix
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -234,11 +233,11 @@ def open_source(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None
         As :func:`~injurycli.files.readers.read_log`.
     """
     name = display_name(source)
-    path = Path(source)
-    if str(source) != "-" and not path.is_dir():
+    path = os.fspath(source)
+    if path != "-" and not os.path.isdir(path):
         reader = file_reader(path, name)
         if reader is None:  # no signature: the fallback reader's (CSV's) unless the suffix claims one
-            claimed = [r for r in readers() if path.suffix.lower() in r.suffixes]
+            claimed = [r for r in readers() if suffix(path) in r.suffixes]
             reader = None if claimed else next((r for r in readers() if r.sniff is None), None)
         opened = reader.chunks(path, name) if reader is not None and reader.chunks is not None else None
         if opened is not None:

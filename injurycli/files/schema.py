@@ -23,17 +23,19 @@ import stat
 import string
 from dataclasses import field, replace
 from functools import lru_cache
-from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 from injurycli.core.records import record
 from injurycli.core import catalogue
 from injurycli.core.criteria import apply_overrides, every_criterion
 from injurycli.core.errors import InjuryError, SchemaError
 from injurycli.core.inputs import JOINT_ROLES, SEGMENT_ROLES
-from injurycli.core.packaged import PACKAGE
+from injurycli.core.packaged import PACKAGE, data_path
 from injurycli.core.units import UNITS, parse_quantity
 from injurycli.files.yamlio import MAX_TEXT, is_yaml_error, load_yaml
+
+if TYPE_CHECKING:  # pragma: no cover - pathlib is imported where a Path is asked for
+    from pathlib import Path
 
 Channel = str | tuple[str, ...]
 """A log channel: one path (an (N, k) dataset, or CSV columns ``<path>.x`` ...),
@@ -206,7 +208,8 @@ def json_schema() -> dict[str, Any]:
 
 @lru_cache(maxsize=1)
 def _json_schema_data() -> str:
-    return (Path(PACKAGE) / "data" / "character.schema.json").read_text("utf-8")
+    with open(data_path("character.schema.json"), encoding="utf-8") as fh:
+        return fh.read()
 
 
 @lru_cache(maxsize=4)
@@ -220,11 +223,28 @@ def _json_schema(version: int) -> dict[str, Any]:
     return data
 
 
-def _schemas_dir() -> Path:
-    packaged = Path(PACKAGE) / "schemas"
-    if packaged.is_dir():
+def _schemas_dir() -> str:
+    packaged = os.path.join(PACKAGE, "schemas")
+    if os.path.isdir(packaged):
         return packaged
-    return Path(__file__).resolve().parents[2] / "schemas"  # editable install / source tree
+    return os.path.join(os.path.dirname(PACKAGE), "schemas")  # editable install / source tree
+
+
+def bundled_schema_files() -> dict[str, str]:
+    """The bundled schemas, name -> the path of its file, sorted by name (as
+    :func:`bundled_schemas`, without :mod:`pathlib`, which scoring a log need not import).
+
+    Examples
+    --------
+    >>> list(bundled_schema_files())[:2]
+    ['canonical', 'cmu-humanoid']
+    """
+    folder = _schemas_dir()
+    try:
+        names = sorted(n for n in os.listdir(folder) if n.endswith(".yaml"))
+    except OSError:
+        return {}
+    return {n[: -len(".yaml")]: os.path.join(folder, n) for n in names}
 
 
 def bundled_schemas() -> dict[str, Path]:
@@ -235,10 +255,9 @@ def bundled_schemas() -> dict[str, Path]:
     >>> "canonical" in bundled_schemas()
     True
     """
-    folder = _schemas_dir()
-    if not folder.is_dir():
-        return {}
-    return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
+    from pathlib import Path
+
+    return {name: Path(path) for name, path in bundled_schema_files().items()}
 
 
 def did_you_mean(word: str, candidates: Iterable[str]) -> str:
@@ -293,7 +312,7 @@ def load_schema(spec: "Schema | str | os.PathLike[str]", *, source: str | None =
     if isinstance(spec, Schema):
         return spec
     text, name, default_name = read_schema_text(spec, source=source)
-    shipped = isinstance(spec, str) and spec in bundled_schemas()
+    shipped = isinstance(spec, str) and spec in bundled_schema_files()
     return _parse(text, name, default_name, shipped=shipped, measures=catalogue.version())
 
 
@@ -325,11 +344,13 @@ def read_schema_text(spec: "str | os.PathLike[str]", *, source: str | None = Non
     >>> read_schema_text("segments: {head: {body: skull}}", source="inline")
     ('segments: {head: {body: skull}}', 'inline', None)
     """
-    bundled = bundled_schemas()
+    bundled = bundled_schema_files()
     if isinstance(spec, str) and spec in bundled:
-        path = bundled[spec]
-        return path.read_text("utf-8"), path.name, spec
+        with open(bundled[spec], encoding="utf-8") as fh:
+            return fh.read(), os.path.basename(bundled[spec]), spec
     if isinstance(spec, os.PathLike) or (isinstance(spec, str) and "\n" not in spec and os.path.exists(spec)):
+        from pathlib import Path  # a file given by the user, named in messages as pathlib writes it
+
         path = Path(spec)
         return _read_schema_file(path), str(path), path.stem
     if isinstance(spec, str) and ("\n" in spec or ":" in spec):
@@ -395,9 +416,10 @@ def _shipped_bodies() -> frozenset[str]:
     """The bodies (:func:`_body`) of the bundled schemas' texts: a log that embeds one of them
     (as recorders do, with their own header comment) holds a schema known to pass the JSON Schema."""
     out = set()
-    for path in bundled_schemas().values():
+    for path in bundled_schema_files().values():
         try:
-            out.add(_body(path.read_text("utf-8")))
+            with open(path, encoding="utf-8") as fh:
+                out.add(_body(fh.read()))
         except (OSError, UnicodeDecodeError):
             pass  # read, and said, when that schema is loaded by name
     return frozenset(out)
@@ -749,6 +771,6 @@ def _build(data: Mapping[str, Any], source: str, default_name: str | None, text:
 
 
 __all__ = [
-    "Channel", "DEFAULT_CHANNELS", "JointSpec", "Schema", "SegmentSpec", "bundled_schemas",
+    "Channel", "DEFAULT_CHANNELS", "JointSpec", "Schema", "SegmentSpec", "bundled_schema_files", "bundled_schemas",
     "did_you_mean", "json_schema", "load_schema", "parse_schema", "read_schema_text", "validate_schema_data",
 ]

@@ -22,7 +22,6 @@ import sys
 import zlib
 from dataclasses import field
 from functools import cache
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, Callable, Mapping
 
 from injurycli.core.records import record
@@ -115,15 +114,16 @@ class Reader:
         Whether the content (a seekable binary file of ``size`` bytes, positioned at 0) is in
         this format; it may read and seek. None: any content (the fallback, last in
         :data:`READERS`).
-    read_path : callable ``(path: Path, name: str) -> LogData``, optional
+    read_path : callable ``(path: str, name: str) -> LogData``, optional
         Read a file without loading it whole first (default: ``read_bytes`` of its content).
+        Paths reach a reader as ``str`` (:func:`os.fspath` of what the caller gave).
     suffixes : tuple of str
         File name suffixes (lower case, with the dot) that claim this format: such a file
         the format does not recognise is an error, not read as another format.
-    find_in_dir : callable ``(folder: Path) -> Path | None``, optional
+    find_in_dir : callable ``(folder: str) -> str | None``, optional
         For a format whose log is a folder (ISO-MME): the file in ``folder`` to read with
         ``read_path``, or None if the folder is not such a log.
-    chunks : callable ``(path: Path, name: str) -> ChunkSource``, optional
+    chunks : callable ``(path: str, name: str) -> ChunkSource``, optional
         Open a file to be read a block of samples at a time, for logs longer than the
         memory budget (:class:`injurycli.files.chunks.ChunkSource`). Without it such a
         log is read whole (``read_path``) and only its scoring is chunked.
@@ -132,10 +132,10 @@ class Reader:
     name: str
     read_bytes: Callable[[bytes, str], LogData]
     sniff: Callable[[BinaryIO, int], bool] | None = None
-    read_path: Callable[[Path, str], LogData] | None = None
+    read_path: Callable[[str, str], LogData] | None = None
     suffixes: tuple[str, ...] = ()
-    find_in_dir: Callable[[Path], Path | None] | None = None
-    chunks: Callable[[Path, str], Any] | None = None
+    find_in_dir: Callable[[str], str | None] | None = None
+    chunks: Callable[[str, str], Any] | None = None
 
 
 @cache
@@ -177,18 +177,26 @@ def read_log(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -
     if str(source) == "-":
         stream = stdin if stdin is not None else sys.stdin.buffer
         return read_bytes(stream.read(), name)
-    path = Path(source)
-    if path.is_dir():
+    path = os.fspath(source)
+    if os.path.isdir(path):
         return _read_dir(path, name)
     reader = file_reader(path, name)
     if reader is None:  # the fallback's (CSV's, which also reads a gzipped file) unless the suffix claims one
-        reader = _fallback(path.suffix.lower(), name)
+        reader = _fallback(suffix(path), name)
     if reader.read_path is not None:
         return reader.read_path(path, name)
-    return read_bytes(path.read_bytes(), name, suffix=path.suffix.lower())
+    with open(path, "rb") as fh:
+        data = fh.read()
+    return read_bytes(data, name, suffix=suffix(path))
 
 
-def file_reader(path: Path, name: str) -> Reader | None:
+def suffix(path: str) -> str:
+    """A file name's suffix in lower case, with its dot (``".h5"``; ``""`` for none), as
+    :attr:`Reader.suffixes` lists them."""
+    return os.path.splitext(path)[1].lower()
+
+
+def file_reader(path: str, name: str) -> Reader | None:
     """The reader whose ``sniff`` recognises a file's content, or None (then: its bytes decide).
 
     Raises
@@ -197,8 +205,8 @@ def file_reader(path: Path, name: str) -> Reader | None:
         The file is missing, unreadable or empty.
     """
     try:
-        size = path.stat().st_size
-        with path.open("rb") as fh:
+        size = os.stat(path).st_size
+        with open(path, "rb") as fh:
             reader = _sniff(fh, size)
     except FileNotFoundError:
         raise LogError("no such file", file=name) from None
@@ -211,7 +219,7 @@ def file_reader(path: Path, name: str) -> Reader | None:
     return reader
 
 
-def _read_dir(folder: Path, name: str) -> LogData:
+def _read_dir(folder: str, name: str) -> LogData:
     """A folder is a log if a reader with ``find_in_dir`` finds its file in it."""
     for reader in readers():
         if reader.find_in_dir is not None and reader.read_path is not None:
@@ -272,4 +280,4 @@ def _fallback(suffix: str, name: str) -> Reader:
     raise LogError("not a log in any known format", file=name)  # pragma: no cover - CSV takes all
 
 
-__all__ = ["READERS", "LogData", "Reader", "display_name", "file_reader", "read_bytes", "read_log", "readers"]
+__all__ = ["READERS", "LogData", "Reader", "display_name", "file_reader", "read_bytes", "read_log", "readers", "suffix"]

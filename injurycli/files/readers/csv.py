@@ -43,7 +43,6 @@ import warnings
 import zlib
 from collections import Counter, deque
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterator, Sequence
 
 import numpy as np
@@ -85,17 +84,19 @@ def read_csv_bytes(data: bytes, name: str) -> LogData:
     return CsvSource(io.BytesIO(data), name).log()
 
 
-def read_csv_path(path: Path, name: str) -> LogData:
+def read_csv_path(path: str, name: str) -> LogData:
     """Read a CSV log file (or a gzipped one) a block at a time, never holding its text whole."""
     source = open_csv_source(path, name)
     if source is None:  # gzipped content of another format
         from injurycli.files.readers import read_bytes
-        return read_bytes(path.read_bytes(), name)
+        with open(path, "rb") as fh:
+            data = fh.read()
+        return read_bytes(data, name)
     with source:
         return source.log()
 
 
-def open_csv_source(path: Path, name: str) -> CsvSource | None:
+def open_csv_source(path: str, name: str) -> CsvSource | None:
     """A CSV log file (``.csv`` or gzipped) as a :class:`CsvSource`; None for gzipped
     content that is not CSV text (read whole by its own reader).
 
@@ -104,7 +105,7 @@ def open_csv_source(path: Path, name: str) -> CsvSource | None:
     LogError
         Binary content, a bad header, a corrupt gzip stream.
     """
-    fh: BinaryIO = path.open("rb")
+    fh: BinaryIO = open(path, "rb")
     try:
         head = fh.read(4096)
         if head[:2] == GZIP_SIGNATURE:
@@ -133,7 +134,7 @@ def _claimed(head: bytes) -> bool:
 class _Gunzip(gzip.GzipFile):
     """A gzipped file whose corruption is a LogError naming it."""
 
-    def __init__(self, path: Path, name: str) -> None:
+    def __init__(self, path: str, name: str) -> None:
         super().__init__(path, "rb")
         self._log_name = name
 

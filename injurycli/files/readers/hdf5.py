@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterator, Mapping
 
 import numpy as np
@@ -34,7 +33,7 @@ def _h5py() -> Any:
     return h5py
 
 
-def read_hdf5(path: Path, name: str) -> LogData:
+def read_hdf5(path: str, name: str) -> LogData:
     """Open an HDF5 log file: its attributes and dataset names now, each dataset when looked up."""
     return _read(path, name)
 
@@ -437,7 +436,7 @@ def _attr_value(value: Any) -> Any:
     return value
 
 
-def open_hdf5_source(path: Path, name: str) -> Any:
+def open_hdf5_source(path: str, name: str) -> Any:
     """An HDF5 log file as a :class:`~injurycli.files.chunks.ChunkSource`: each block an h5py
     slice of only the datasets asked for."""
     from injurycli.files.chunks import LogSource

@@ -20,13 +20,15 @@ unit: the schema's ``units`` say what they are.
 from __future__ import annotations
 
 import re
-from pathlib import Path
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
 from injurycli.core.errors import LogError
 from injurycli.files.readers import LogData, Reader
+
+if TYPE_CHECKING:  # pragma: no cover - pathlib is imported by the functions that walk a test folder
+    from pathlib import Path
 
 SIGNATURE = b"Data format edition number"
 _KEY = re.compile(r"^([^:]*?)\s*:(.*)$")
@@ -38,10 +40,12 @@ def sniff(fh: BinaryIO, size: int) -> bool:
     return fh.read(len(SIGNATURE) + 3).lstrip(b"\xef\xbb\xbf").startswith(SIGNATURE)
 
 
-def find_in_dir(folder: Path) -> Path | None:
+def find_in_dir(folder: str) -> str | None:
     """The ``.mme`` file of a test folder, or None if it holds none."""
-    found = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".mme" and p.is_file())
-    return found[0] if len(found) == 1 else None
+    from pathlib import Path
+
+    found = sorted(p for p in Path(folder).iterdir() if p.suffix.lower() == ".mme" and p.is_file())
+    return str(found[0]) if len(found) == 1 else None
 
 
 def read_mme_bytes(data: bytes, name: str) -> LogData:
@@ -50,7 +54,7 @@ def read_mme_bytes(data: bytes, name: str) -> LogData:
                    "folder on disk", file=name)
 
 
-def read_mme_path(path: Path, name: str) -> LogData:
+def read_mme_path(path: str, name: str) -> LogData:
     """Read an ISO-MME test from its ``.mme`` file and the channel files beside it.
 
     Raises
@@ -58,8 +62,11 @@ def read_mme_path(path: Path, name: str) -> LogData:
     LogError
         Naming the file (and the channel) that cannot be read.
     """
-    meta = _header(_lines(path, name), path.name, name)[0]
-    files = _channel_files(path, name)
+    from pathlib import Path
+
+    mme = Path(path)
+    meta = _header(_lines(mme, name), mme.name, name)[0]
+    files = _channel_files(mme, name)
     log = LogData(file=name, format="iso-mme", attrs={"": {k: _scalar(v) for k, v in meta.items()}})
     base: tuple[float, float, int] | None = None
     for file in files:
