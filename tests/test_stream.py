@@ -544,3 +544,33 @@ def test_a_csv_is_never_read_in_blocks_larger_than_its_chunks(tmp_path: Path, mo
             assert max(rows for _, rows in asked[kind]) == 37
         else:
             assert min(time_only) > 37
+
+
+def test_float32_chunks_checked_into_reused_arrays_equal_in_memory(jit_mode: str) -> None:
+    """A log stored as float32 (as recorders write): each later chunk is converted into the
+    arrays of the one before it (core/workspace.py Arena), and a measure whose signal is
+    a view of those arrays is copied before the next chunk overwrites them."""
+    from injurycli.core import catalogue
+    from injurycli.core.catalogue import Defaults, Measure, Needs
+    from injurycli.core.scoring import score_character
+    from injurycli.files.assemble import assemble
+
+    log = random_log(np.random.default_rng(11), 400, True)
+    log["arrays"] = {k: v if k == "time" else v.astype(np.float32) for k, v in log["arrays"].items()}
+    view = Measure("D_XV", region="torso", unit="m/s2", signal=lambda ch: ch.segments["chest"].acceleration[:, 2],
+                   needs=Needs(acceleration=("chest",)), criteria=Defaults(window=0.003, iarv=1e9))
+    catalogue.register(view)
+    try:
+        schema = load_schema("canonical")
+        data = assemble(in_memory(log), schema)
+        whole = score_character(data.character, criteria=schema.criteria, file="x.h5", schema="canonical",
+                                warnings=data.warnings)
+        for rows in (7, 64, 399):
+            streamed = stream_score(LogSource(in_memory(log)), schema, rows=rows)
+            assert exact(streamed.report) == exact(whole), rows
+        a = log["arrays"]["bodies/chest/acceleration"][:, 2].astype(float)  # the view's 3 ms window by hand
+        t = log["arrays"]["time"]
+        best = max(float(np.sum((a[i:i + 6] + a[i + 1:i + 7]) * np.diff(t[i:i + 7]))) / 2 for i in range(t.size - 6)) / 0.003
+        assert whole.measures["D_XV"].peak == pytest.approx(best, rel=1e-9)
+    finally:
+        catalogue.unregister("D_XV")

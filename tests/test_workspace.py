@@ -48,3 +48,26 @@ def test_kernel_results_survive_later_calls():
     for r, c in zip(results, copies):
         np.testing.assert_array_equal(r, c)
     np.testing.assert_array_equal(results[0], np.linalg.norm(a, axis=1))
+
+
+def test_an_arena_lends_each_chunk_the_same_memory_and_grows_for_the_next():
+    arena = workspace.Arena()
+    with arena.chunk():
+        a = workspace.fresh((100, 3))  # the first chunk: nothing to lend yet, new arrays
+        b = workspace.fresh((100,))
+    assert not arena.holds(a) and not np.shares_memory(a, b)
+    with arena.chunk():  # made as large as the first chunk asked
+        c, d = workspace.fresh((100, 3)), workspace.fresh((100,))
+        e = workspace.fresh((50, 4))  # beyond it: its own array
+        c[...], d[...] = 1.0, 2.0
+        assert arena.holds(c) and arena.holds(d) and not arena.holds(e)
+        assert not np.shares_memory(c, d) and (c == 1.0).all()
+        assert c.ctypes.data % 64 == d.ctypes.data % 64  # each starts on a cache line of the buffer
+    with arena.chunk():  # a buffer with room for all three now
+        grown = workspace.fresh((100, 3))
+        assert not np.shares_memory(grown, c)
+        assert arena.holds(workspace.fresh((100,))) and arena.holds(workspace.fresh((50, 4)))
+    with arena.chunk():  # and from its start again
+        assert np.shares_memory(workspace.fresh((100, 3)), grown)
+    outside = workspace.fresh((100, 3))  # outside a chunk: new arrays
+    assert not arena.holds(outside) and outside.shape == (100, 3)

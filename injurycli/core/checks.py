@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike
 from injurycli.core import jit
 from injurycli.core.errors import InputArrayError
 from injurycli.core.rotation import row_norm
+from injurycli.core.workspace import fresh
 
 QUATERNION_TOLERANCE = 0.01
 """How far from 1 a quaternion's length may be before it is rejected (engines
@@ -192,7 +193,7 @@ def _converted(arr: np.ndarray, copy: bool, factor: float, limit: float) -> np.n
     if loop is not None:
         flat = arr.reshape(-1)
         if arr.dtype == np.float32:
-            out = np.empty(arr.shape)
+            out = fresh(arr.shape)
             largest = np.uint32(loop(flat.view(np.uint32), flat, out.reshape(-1), factor)).view(np.float32)
         else:
             largest = np.uint64(loop(flat.view(np.uint64))).view(np.float64)
@@ -267,7 +268,7 @@ def check_quaternions(q: np.ndarray, time: np.ndarray, key: str,
     # The rows furthest from 1 are the longest and the shortest (rounding is monotonic): if
     # they are within the tolerance, all are; else find the first row that is not.
     if loop is not None and q.shape[0]:
-        norm = np.empty(q.shape[0])
+        norm = fresh(q.shape[:1])
         longest, shortest = np.array(loop(q, norm), dtype=np.uint64).view(np.float64)  # NaN if a length is
     else:
         with np.errstate(over="ignore"):  # a length past 1e154 overflows to inf: far from 1 all the same

@@ -40,6 +40,7 @@ from injurycli.core.reduction import HIC, WINDOW_AVERAGE, HicMode, Options, Peak
 from injurycli.core.report import Report
 from injurycli.core.window import (WINDOW_RTOL, WindowMax, continue_integral, cumulative_integral,
                                    end_window_max, integral_to, start_window_max, sums_compiled)
+from injurycli.core.workspace import Arena
 
 
 @dataclass
@@ -553,6 +554,16 @@ def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
         worker.join()
 
 
+def lent(chunks: Iterator[Character], arena: Arena) -> Iterator[Character]:
+    """The chunks, each checked (made by ``next``) into arrays lent by ``arena``: valid until the next."""
+    while True:
+        with arena.chunk():
+            chunk = next(chunks, None)
+        if chunk is None:
+            return
+        yield chunk
+
+
 def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summary: TimeSummary, *,
                  hic: HicMode = "standard", aggregate: str = "mean", require_all: bool = False,
                  file: str | None = None, schema: str | None = None, warnings: Iterable[str] = (),
@@ -585,12 +596,15 @@ def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summ
     results = {c.id: unscored_result(first, measures[c.id], c) for c in table}
     scans = Scans([(c.id, measures[c.id].reduction, c.window) for c in table if results[c.id].why is None],
                   options, summary)
+    arena = Arena()  # the later chunks' checked arrays, reused: each is done with once its signals are
+
     def signals(character: Character) -> dict[str, np.ndarray]:
-        return {mid: measures[mid].signal(character) for mid in scans.ids}
+        out = {mid: measures[mid].signal(character) for mid in scans.ids}
+        return {mid: v.copy() if arena.holds(v) else v for mid, v in out.items()}  # (a signal that is a view)
 
     scans.push(first.time, signals(first))
-    for t, values in read_ahead(((c.time, signals(c)) for c in chunks), depth=1):  # the next chunk's
-        scans.push(t, values)  # signals computed, in a thread, while this one's are scanned
+    for t, values in read_ahead(((c.time, signals(c)) for c in lent(chunks, arena)), depth=1):  # the next
+        scans.push(t, values)  # chunk checked and its signals computed, in a thread, while this one's are scanned
     peaks = scans.peaks()
     around = {} if support is None or guard is False else support({mid: (p.t0, p.t1) for mid, p in peaks.items()})
     notes = list(warnings)
