@@ -97,6 +97,30 @@ def test_blocks_read_straight_from_the_file_or_through_hdf5(tmp_path: Path, layo
     source.close()
 
 
+def test_blocks_given_back_are_read_into_again_and_hold_the_later_rows(tmp_path: Path) -> None:
+    """An HDF5 source reads a block into the arrays of a block given back (``release``) when it
+    has their shape: the rows read are the later ones; float64 arrays, which the checks may keep
+    as the checked ones, are never read into again."""
+    import h5py
+
+    x = (np.arange(3030) * 7 % 101 - 50).reshape(1010, 3).astype("<f4")
+    path = tmp_path / "rows.h5"
+    with h5py.File(path, "w") as f:
+        f["time"] = np.arange(1010) * 1e-3
+        f["a"] = x
+    source = open_source(path)
+    seen, got = [], []
+    for block in source.blocks(["time", "a"], 100):
+        assert not any(np.shares_memory(block["time"], t) for t, _ in seen)
+        seen.append((block["time"], block["a"]))
+        got.append(block["a"].copy())  # as read, before the next block may be read into it
+        source.release(block)
+    assert np.array_equal(np.concatenate(got), x)
+    assert any(np.shares_memory(seen[0][1], a) for _, a in seen[1:])  # read into again
+    assert not any(np.shares_memory(seen[-1][1], a) for _, a in seen[:-1])  # the last, shorter: new
+    source.close()
+
+
 def test_read_ahead_hands_on_items_in_order_and_errors_where_they_fall() -> None:
     import threading
 

@@ -32,7 +32,7 @@ from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 import numpy as np
 
 from injurycli.core import catalogue
-from injurycli.core.character import Character
+from injurycli.core.character import Character, JointArrays
 from injurycli.core.criteria import Criterion, apply_overrides, criteria_table, with_filter
 from injurycli.core.errors import InjuryError
 from injurycli.core.hic import HicResult, hic_search
@@ -554,6 +554,13 @@ def read_ahead(items: Iterator[Any], depth: int = 2) -> Iterator[Any]:
         worker.join()
 
 
+def _roles_only(ch: Character) -> Character:
+    """What the results read of the first chunk once its signals are scanned (which joints were
+    given on one side only), without its samples."""
+    none = np.empty((0, 3))
+    return Character(ch.time[:0], {}, {role: JointArrays(none, none, j.assumed) for role, j in ch.joints.items()})
+
+
 def lent(chunks: Iterator[Character], arena: Arena) -> Iterator[Character]:
     """The chunks, each checked (made by ``next``) into arrays lent by ``arena``: valid until the next."""
     while True:
@@ -562,6 +569,7 @@ def lent(chunks: Iterator[Character], arena: Arena) -> Iterator[Character]:
         if chunk is None:
             return
         yield chunk
+        del chunk
 
 
 def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summary: TimeSummary, *,
@@ -602,9 +610,16 @@ def score_chunks(chunks: Iterator[Character], table: tuple[Criterion, ...], summ
         out = {mid: measures[mid].signal(character) for mid in scans.ids}
         return {mid: v.copy() if arena.holds(v) else v for mid, v in out.items()}  # (a signal that is a view)
 
+    def signed(chunk: Iterator[Character]) -> Iterator[tuple[np.ndarray, dict[str, np.ndarray]]]:
+        for character in chunk:
+            item = character.time, signals(character)
+            del character  # (not held while the next chunk is checked)
+            yield item
+
     scans.push(first.time, signals(first))
-    for t, values in read_ahead(((c.time, signals(c)) for c in lent(chunks, arena)), depth=1):  # the next
-        scans.push(t, values)  # chunk checked and its signals computed, in a thread, while this one's are scanned
+    first = _roles_only(first)  # its samples are not kept through the log
+    for t, values in read_ahead(signed(lent(chunks, arena)), depth=1):  # the next chunk checked and its
+        scans.push(t, values)  # signals computed, in a thread, while this one's are scanned
     peaks = scans.peaks()
     around = {} if support is None or guard is False else support({mid: (p.t0, p.t1) for mid, p in peaks.items()})
     notes = list(warnings)

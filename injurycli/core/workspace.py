@@ -12,6 +12,7 @@ may outlive its block (no result is ever a work array). Requests beyond
 
 from __future__ import annotations
 
+import math
 import threading
 from contextvars import ContextVar
 from typing import Any
@@ -96,7 +97,7 @@ class Arena:
 
     def take(self, shape: tuple[int, ...]) -> np.ndarray:
         """A float64 array of ``shape``, arbitrary values: lent from the buffer if it has room."""
-        size = int(np.prod(shape, dtype=np.int64))
+        size = math.prod(shape)
         padded = -(-size // self.ALIGN) * self.ALIGN
         self.asked += padded
         if self.top + padded > self.buffer.size:

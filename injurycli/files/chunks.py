@@ -33,6 +33,9 @@ A class with the attributes and methods of :class:`ChunkSource`:
 - optionally ``rows(names, start, stop)``: samples ``[start, stop)`` of each channel, as a
   block is (the artefact guard reads each peak window's samples again; without it they are
   found by reading blocks from the start).
+- optionally ``release(block)``: a block the scorer is done with (its chunk scored), whose
+  arrays the source may read later blocks into (:class:`LogSource` does, for those read
+  from the file's bytes and not float64: the checks convert those into new arrays).
 - ``close()``.
 
 ``Reader.chunks(path, name)`` may return None for content it recognises but does not
@@ -102,6 +105,7 @@ class LogSource:
         self._log = log
         self.file, self.format, self.attrs = log.file, log.format, log.attrs
         self._raws: dict[str, FileRows | None] = {}
+        self._spares = _Spares()
 
     columns_apart = True
 
@@ -120,7 +124,15 @@ class LogSource:
         readers = self._readers(names)
         for start in range(0, total, max(1, rows)):
             stop = min(start + rows, total)
-            yield {n: read(start, stop) for n, read in readers.items()}
+            yield {n: read(start, stop, self._spares.take(n, stop - start)) if isinstance(read, FileRows)
+                   else read(start, stop) for n, read in readers.items()}
+
+    def release(self, block: Mapping[str, np.ndarray]) -> None:
+        """A block its reader is done with: its arrays read from the file that no check keeps
+        (any but float64, which are converted into new ones) are read into again."""
+        for name, raw in block.items():
+            if raw.dtype != "float64" and self._raws.get(name) is not None:
+                self._spares.give(name, raw)
 
     def rows(self, names: Sequence[str], start: int, stop: int) -> dict[str, np.ndarray]:
         """Samples ``[start, stop)`` of each named channel (optional in a :class:`ChunkSource`:
@@ -203,11 +215,12 @@ class FileRows:
             return None
         return rows
 
-    def __call__(self, start: int, stop: int) -> np.ndarray:
-        """The rows as stored, read into a new array."""
+    def __call__(self, start: int, stop: int, out: np.ndarray | None = None) -> np.ndarray:
+        """The rows as stored, read into a new array (or into ``out``, one of their shape and dtype)."""
         import numpy as np
 
-        out = np.empty((stop - start,) + self.shape[1:], dtype=self.dtype)
+        if out is None:
+            out = np.empty((stop - start,) + self.shape[1:], dtype=self.dtype)
         view, at = memoryview(out).cast("B"), self.offset + start * self.row
         done = 0
         while done < view.nbytes:
@@ -221,6 +234,32 @@ class FileRows:
         if self._fd >= 0:
             os.close(self._fd)
             self._fd = -1
+
+
+class _Spares:
+    """Arrays given back to a source (:meth:`LogSource.release`), to read later blocks into:
+    memory already paged in, where a new array's every page is a fault when first written.
+    Given back in one thread (the checks') and taken in another (the reader's)."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self._lock = threading.Lock()
+        self._free: dict[str, list[np.ndarray]] = {}
+
+    def give(self, name: str, a: np.ndarray) -> None:
+        with self._lock:
+            self._free.setdefault(name, []).append(a)
+
+    def take(self, name: str, rows: int) -> np.ndarray | None:
+        """One of ``name``'s arrays of ``rows`` rows, or None."""
+        with self._lock:
+            free = self._free.get(name)
+            while free:
+                a = free.pop()
+                if a.shape[0] == rows:
+                    return a
+        return None
 
 
 def open_source(source: str | os.PathLike[str], *, stdin: BinaryIO | None = None) -> ChunkSource:

@@ -290,22 +290,26 @@ class _Reader:
         return around
 
     def characters(self, first: list[Any], warnings: list[str]) -> Iterator[Character]:
-        """The checked character, chunk by chunk; the first chunk's assembly put in ``first``
-        and its warnings (absent roles) added to ``warnings``."""
+        """The checked character, chunk by chunk; the roles the log lacks put in ``first`` from the
+        first chunk's assembly, and its warnings (about them) added to ``warnings``."""
         names = read_names(self.schema, self.head)
         before, offset = -np.inf, 0
         from injurycli.core.stream import read_ahead
 
+        release = getattr(self.source, "release", None)
         for block in read_ahead(self.source.blocks(names, self.rows), depth=1):  # the next read meanwhile
             self.check.offset = offset
             t = self._time(block, before)
             data = assemble(block_log(self.source, self.layouts, block), self.schema, chunk=(t, offset))
             if not first:
-                first.append(data)
+                first.append(data.absent)
                 warnings.extend(data.warnings)
             yield data.character
+            del data  # (not held while the next block is checked)
             before = float(np.asarray(block[self.time_channel][-1], dtype=float))
             offset += t.size
+            if release is not None:  # its chunk is scored: what was read for it may be read into again
+                release(block)
 
 
 def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "standard",
@@ -355,7 +359,7 @@ def stream_score(source: ChunkSource, schema: Schema, *, rows: int, hic: str = "
         report = score_chunks(reader.characters(first, notes), table, summary, hic=hic,  # type: ignore[arg-type]
                               aggregate=aggregate, require_all=require_all, file=source.file, schema=schema.name,
                               warnings=notes, guard=guard, support=reader.support(summary, catalogue.get))
-    return Streamed(report, summary_steps(summary), summary, reader.time_channel, first[0].absent)
+    return Streamed(report, summary_steps(summary), summary, reader.time_channel, first[0])
 
 
 def median_step(reader: _Reader, summary: TimeSummary) -> float:
