@@ -106,10 +106,11 @@ def score_arrays_rows(n: int, repeat: int) -> list[Row]:
     return rows
 
 
-def score_file_row(repeat: int) -> Row:
+def mapped_reader() -> Callable[[str | Path], None]:
+    """h5py reading only the datasets the sample's schema maps, whole, from a log like the
+    sample: the baseline of the score_file and batch rows (no checks, no scoring)."""
     import h5py
 
-    from injurycli import score_file
     from injurycli.api import resolve_schema
     from injurycli.files.readers import read_log
 
@@ -119,15 +120,22 @@ def score_file_row(repeat: int) -> Row:
                                           for k in ("acceleration", "orientation")] \
         + [schema.joint_channel(r, k) for r in schema.joints for k in ("force_on_parent", "force_on_child")]
 
-    def read_mapped() -> None:
-        with h5py.File(SAMPLE, "r") as fh:
-            for path in mapped:
-                if isinstance(path, str) and path in fh:
-                    fh[path][()]
+    def read_mapped(path: str | Path) -> None:
+        with h5py.File(path, "r") as fh:
+            for name in mapped:
+                if isinstance(name, str) and name in fh:
+                    fh[name][()]
 
+    return read_mapped
+
+
+def score_file_row(repeat: int) -> Row:
+    from injurycli import score_file
+
+    read_mapped = mapped_reader()
     score_file(SAMPLE)
     ours = best_of(lambda: score_file(SAMPLE), repeat)
-    base = best_of(read_mapped, repeat)
+    base = best_of(lambda: read_mapped(SAMPLE), repeat)
     return ("score_file samples/head_first.h5 (vs h5py reading only the mapped datasets)", ms(ours), ms(base),
             f"{ours / base:.1f}x")
 
@@ -161,6 +169,12 @@ def startup_rows(repeat: int) -> list[Row]:
 
 
 def batch_rows(count: int) -> list[Row]:
+    """``count`` hard links to the sample scored in one ``injury-score`` call: its CPU per log
+    with ``-j 1`` (start-up included) against h5py reading only the mapped datasets of each of
+    them, in this process (CPU per log: what reading these gzip-compressed logs with h5py costs
+    before any check or score; the issue's target is 8 ms); and the wall time of ``-j 2``
+    against ``-j 1``."""
+    read_mapped = mapped_reader()
     with tempfile.TemporaryDirectory() as tmp:
         logs = []
         for k in range(count):
@@ -178,8 +192,14 @@ def batch_rows(count: int) -> list[Row]:
 
         cpu1, wall1 = cpu(1)
         _, wall2 = cpu(2)
-    return [(f"{count} sample logs in one call, -j 1: CPU per log (vs the 8 ms target)", ms(cpu1 / count),
-             "8.0 ms", f"{cpu1 / count / 0.008:.2f}x target"),
+        read_mapped(logs[0])
+        start = time.process_time()
+        for log in logs:
+            read_mapped(log)
+        floor = (time.process_time() - start) / count
+    per_log = cpu1 / count
+    return [(f"{count} sample logs in one call, -j 1: CPU per log (vs h5py reading only the mapped datasets)",
+             ms(per_log), ms(floor), f"{per_log / floor:.2f}x h5py's read; {per_log / 0.008:.2f}x the 8 ms target"),
             (f"{count} sample logs: -j 2 wall time (vs -j 1)", ms(wall2), ms(wall1), f"{wall1 / wall2:.2f}x faster")]
 
 
