@@ -69,6 +69,8 @@ def resolve_schema(log: LogData, schema: Schema | Source | None) -> tuple[Schema
         return load_schema(DEFAULT_SCHEMA), [
             f"no schema given or named in the log; assuming '{DEFAULT_SCHEMA}'"]
     source = f"{log.file} (schema attribute)"
+    if isinstance(named, str) and "\n" in named.strip():  # a whole schema (a recorder's), never a bundled name
+        return parse_schema(named, source=source), []
     if not isinstance(named, str):
         raise SchemaError([f"{source}: must be a schema name or YAML text, found {named!r}"])
     bundled = bundled_schema_files()
