@@ -47,6 +47,11 @@ MAX_ATTRIBUTE = 1 << 20
 """Bytes an attribute may hold to be read (1 MiB, as a schema's text)."""
 MAX_LISTED = 10_000
 """Names listed at most (for messages) from a file with very many links."""
+CHUNK_SLOTS = 521
+"""Hash slots of each dataset's chunk cache (HDF5's rdcc_nslots; its size in bytes stays the
+library's default). A log's dataset is read whole once, or a block of rows at a time in order,
+so few of its chunks are ever cached at once: HDF5 1.x's 521 slots hold them, where HDF5 2's
+default of 8191 has each dataset opened clear a 64 KiB table (3% of scoring a bundled sample log)."""
 
 
 def hdf5_error(exc: BaseException, name: str, key: str | None = None) -> LogError:
@@ -330,7 +335,7 @@ class Attributes(Mapping[str, dict[str, Any]]):
 def _read(target: Any, name: str) -> LogData:
     h5py = _h5py()
     try:
-        fh = h5py.File(target, "r")
+        fh = h5py.File(target, "r", rdcc_nslots=CHUNK_SLOTS)
     except OSError as exc:
         raise hdf5_error(exc, name) from None
     datasets = Datasets(fh, name)
