@@ -156,3 +156,24 @@ def test_uneven_steps_or_a_window_of_part_steps_take_the_exact_interpolating_pat
     # A ramp: the best 3.5 ms window ends at the last sample, its start interpolated.
     r = window_max(t, t.copy(), 3.5e-3)
     assert r.t1 == pytest.approx(t[-1]) and r.average == pytest.approx(t[-1] - 1.75e-3)
+
+
+def test_step_of_finds_the_steps_a_search_finds_on_any_grid():
+    # The guess from the mean step is checked against t: uniform grids (with the rounding of
+    # offset sample times), uneven ones, and times at, just beside, before and after samples.
+    from injurycli.core.window import step_of
+
+    rng = np.random.default_rng(20261215)
+    for trial in range(300):
+        n = int(rng.integers(2, 80))
+        if trial % 2:
+            t = 0.3501 + np.arange(n) * rng.choice([1e-4, 3e-4, 1 / 3])
+        else:
+            t = np.cumsum(rng.exponential(1.0, n))
+        x = np.concatenate([rng.uniform(t[0] - 1, t[-1] + 1, 40), t, np.nextafter(t, -np.inf),
+                            np.nextafter(t, np.inf), t[:-1] + 0.5 * np.diff(t)])
+        for times in (x, np.sort(x), t[:-1] + 0.25 * np.diff(t)):  # the last: consecutive steps
+            expected = np.clip(np.searchsorted(t, times, side="right") - 1, 0, n - 2)
+            k, k1, tk, tk1 = step_of(t, times)
+            assert np.array_equal(np.arange(n)[k], expected) and np.array_equal(np.arange(n)[k1], expected + 1)
+            assert np.array_equal(tk, t[expected]) and np.array_equal(tk1, t[expected + 1])

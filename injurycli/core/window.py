@@ -161,11 +161,64 @@ def integral_to(t: np.ndarray, v: np.ndarray, c: np.ndarray, x: np.ndarray) -> n
     x : (M,) float, s
         Times within ``[t[0], t[-1]]``.
     """
-    k = np.clip(np.searchsorted(t, x, side="right") - 1, 0, t.size - 2)
-    dx = x - t[k]
+    k, k1, tk, tk1 = step_of(t, x)
+    dx = x - tk
     vk = v[..., k]
-    vx = vk + (v[..., k + 1] - vk) * (dx / (t[k + 1] - t[k]))
+    vx = vk + (v[..., k1] - vk) * (dx / (tk1 - tk))
     return c[..., k] + 0.5 * dx * (vk + vx)
+
+
+Index = np.ndarray | slice
+"""Indices of samples: an integer array, or a slice where they are consecutive."""
+
+
+def step_of(t: np.ndarray, x: np.ndarray) -> tuple[Index, Index, np.ndarray, np.ndarray]:
+    """The step of ``t`` that holds each time ``x``, and the times that bound it.
+
+    Parameters
+    ----------
+    t : (N,) float, s
+        Strictly increasing, N >= 2.
+    x : (M,) float, s
+        Finite times.
+
+    Returns
+    -------
+    k, k1 : Index
+        ``k`` = ``numpy.searchsorted(t, x, side="right") - 1`` clipped to ``[0, N - 2]``,
+        and ``k1`` = ``k + 1``: as slices where the steps are consecutive (each a step on
+        from the one before, as a window's ends are on a uniform grid), so that the values
+        at them are views, not gathers.
+    t_k, t_k1 : (M,) float, s
+        ``t[k]`` and ``t[k1]``.
+
+    Notes
+    -----
+    ``k`` is guessed from the mean step, which is right everywhere on a uniform grid,
+    and kept where ``t`` confirms it (``t[k] <= x < t[k + 1]``, either side open at the
+    ends); only the times guessed wrong are searched for, so any grid gives the search's
+    steps. A sample log's windows ask this of nearly every sample, and the search and the
+    gathers were a tenth of scoring it.
+
+    Examples
+    --------
+    >>> step_of(np.array([0.0, 1.0, 3.0]), np.array([-1.0, 0.5, 1.0, 2.0, 3.0, 4.0]))[0]
+    array([0, 0, 1, 1, 1, 1])
+    >>> step_of(np.array([0.0, 1.0, 2.0, 3.0]), np.array([0.5, 1.5, 2.5]))[:2]
+    (slice(0, 3, None), slice(1, 4, None))
+    """
+    last = t.size - 2
+    k = np.clip((x - t[0]) * (last + 1) / (t[-1] - t[0]), 0, last).astype(np.intp)
+    tk, tk1 = t[k], t[k + 1]
+    wrong = ((tk > x) & (k > 0)) | ((tk1 <= x) & (k < last))
+    if wrong.any():
+        at = np.flatnonzero(wrong)
+        k[at] = np.clip(np.searchsorted(t, x[at], side="right") - 1, 0, last)
+        tk[at], tk1[at] = t[k[at]], t[k[at] + 1]
+    if k.size and k[-1] - k[0] == k.size - 1 and (k.size < 3 or bool(np.all(np.diff(k) == 1))):
+        first = int(k[0])
+        return slice(first, first + k.size), slice(first + 1, first + 1 + k.size), tk, tk1
+    return k, k + 1, tk, tk1
 
 
 def window_max(time: ArrayLike, values: ArrayLike, window: float) -> WindowMax:
