@@ -78,9 +78,22 @@ def test_without_numba_every_kernel_falls_back_to_numpy(monkeypatch):
     monkeypatch.setattr(jit, "_missing", False)
     monkeypatch.setitem(sys.modules, "numba", None)  # as if not installed: importing it fails
     monkeypatch.setenv("INJURYCLI_JIT", "1")
-    assert not jit.available() and not jit.worth(1 << 30)
+    assert not jit.available() and not jit.worth(1 << 30) and not jit.wanted()
     kernel = jit.kernel(_running_sum.fn)
     assert kernel.compiled(1 << 30) is None
+
+
+@pytest.mark.parametrize("value", ["0", "1", "auto"])
+def test_work_that_wants_compiled_kernels_has_them_wherever_numba_may_run(monkeypatch, value):
+    # a monitor's steps: numba loaded by the monitor's construction in auto mode, whatever the size
+    pytest.importorskip("numba")
+    monkeypatch.setenv("INJURYCLI_JIT", value)
+    monkeypatch.setattr(jit, "_numba", None)  # not loaded yet
+    monkeypatch.setattr(jit, "_spent", 0)
+    assert jit.wanted() == (value != "0") == (jit._numba is not None)
+    assert jit.wanted() == jit.worth(jit.MIN_VALUES)  # what a kernel big enough alone is given
+    if value != "0":
+        assert _running_sum.loop() is _running_sum.compiled(jit.MIN_VALUES)
 
 
 # jit_mode sets an environment variable once for all of a test's examples, as intended

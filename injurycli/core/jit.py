@@ -10,8 +10,9 @@ contracted into fused multiply-adds): results are identical bit for bit, and the
 compare the two forms on every kernel.
 
 Importing numba costs about 0.4 s and loading a cached kernel a few ms, so a kernel is
-compiled and used only where the work is large enough to repay it (:func:`worth`); a
-command scoring one small log never imports numba. The environment variable
+compiled and used only where the work is large enough to repay it (:func:`worth`), or
+repays it whatever its size (:func:`wanted`: a monitor's steps); a command scoring one small
+log never imports numba. The environment variable
 ``INJURYCLI_JIT`` overrides the choice: ``0`` never compiles, ``1`` compiles whatever the
 size (how the tests run each kernel both ways), unset or ``auto`` decides by size.
 Compiled kernels release the GIL, so the streamed scorer's threads run them at once.
@@ -120,6 +121,15 @@ def worth(values: int) -> bool:
     return values >= MIN_LOADED and available()
 
 
+def wanted() -> bool:
+    """Whether work that repays loading numba whatever its size runs compiled: false when
+    ``INJURYCLI_JIT=0`` or numba is not installed, else true (numba is then loaded). For work
+    whose size says nothing of its cost when it starts: a :class:`~injurycli.core.monitor.Monitor`
+    takes a game's many steps, each a short loop, for as long as the game runs. It is what
+    :func:`worth` says of a kernel over :data:`MIN_VALUES` values, in every mode."""
+    return mode() != "never" and available()
+
+
 @contextmanager
 def parts(count: float) -> Iterator[None]:
     """Kernels called within (in this context: a thread started in a copy of it too) each run
@@ -147,8 +157,12 @@ class Kernel:
         """The compiled loop if a kernel over ``values`` values is :func:`worth` it, else None
         (the caller then runs its numpy reference); within :func:`parts`, ``values`` are
         those of one part."""
-        if not worth(int(values * _parts.get())):
-            return None
+        return self.loop() if worth(int(values * _parts.get())) else None
+
+    def loop(self) -> Callable[..., Any]:
+        """The compiled loop, compiled on the first call, for a caller that has found it
+        :func:`wanted` (or :func:`worth` it): numba is loaded."""
+        assert _numba is not None, "numba is not loaded: ask jit.wanted() or jit.worth() first"
         if self._compiled is None:
             with _lock:
                 if self._compiled is None:

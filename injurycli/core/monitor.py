@@ -241,9 +241,7 @@ class Monitor:
         self._levels = _levels(levels, self.ids, self.regions)
         self._started = False
         self._checking = False
-        # A monitor takes a game's many steps, each a short loop: compiled (where numba is
-        # installed and INJURYCLI_JIT is not 0), that repays loading numba whatever its size.
-        self._compiled = jit.worth(jit.MIN_VALUES)
+        self._compiled = jit.wanted()  # a game's many steps repay loading numba, however short
         self._cache: tuple[np.ndarray, ...] | None = None
 
     # -- the first update fixes which channels are fed and which measures exist --

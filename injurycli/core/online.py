@@ -846,9 +846,8 @@ class Steady:
 
     @classmethod
     def make(cls) -> "Steady | None":
-        """The compiled loops (a monitor's steps repay loading numba whatever their size)."""
-        loops = tuple(k.compiled(jit.MIN_VALUES) for k in (_push_loop, _windows_loop, _hic_loop))
-        return None if loops[0] is None else cls(loops)
+        """The compiled loops (a monitor's steps repay loading numba whatever their size: :func:`jit.wanted`)."""
+        return cls(tuple(k.loop() for k in (_push_loop, _windows_loop, _hic_loop))) if jit.wanted() else None
 
     def push(self, ring: Ring, t: np.ndarray, v: np.ndarray) -> bool:
         """:meth:`Ring.push` of times (B,) s and values (M, B), contiguous, for characters past

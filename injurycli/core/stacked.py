@@ -108,7 +108,7 @@ class Frame:
         self._plan_inputs(character, axis_world, shape, single)
         self._plan_families(kinds, character, bones, frame_role, rows)
         self.view = self._view(character, axis_world)
-        self.loop = _signals_loop.compiled(jit.MIN_VALUES) if compiled and not axis_world else None
+        self.loop = _signals_loop.loop() if compiled and not axis_world else None
         if self.loop is not None:
             self._plan_loop(character, bones, frame_role)
 
