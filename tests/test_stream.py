@@ -598,3 +598,23 @@ def test_float32_chunks_checked_into_reused_arrays_equal_in_memory(jit_mode: str
         assert whole.measures["D_XV"].peak == pytest.approx(best, rel=1e-9)
     finally:
         catalogue.unregister("D_XV")
+
+
+def test_the_guards_sample_counts_by_bisection_equal_searchsorted_over_the_whole_time(tmp_path: Path) -> None:
+    """The samples before (and at or before) each time: bisected a sample at a time from a source
+    with rows, counted in a pass over the blocks from one without, both numpy's searchsorted
+    over the whole time (uneven steps)."""
+    from injurycli.files.stream import _Reader
+
+    log = random_log(np.random.default_rng(5), 300, False)
+    schema = load_schema("canonical")
+    checked = log["arrays"]["time"]
+    times = [checked[0] - 1.0, checked[0], checked[7], (checked[7] + checked[8]) / 2, checked[-1], checked[-1] + 1.0]
+    expected = (np.searchsorted(checked, times, side="left").tolist(),
+                np.searchsorted(checked, times, side="right").tolist())
+    source = LogSource(in_memory(log))
+    reader = _Reader(source, schema, 16)
+    assert reader.counts(times, times, 300) == expected
+    source.rows = None  # as a source without rows: one pass over its blocks
+    assert reader.counts(times, times, 300) == expected
+    assert expected[0][2] == 7 and expected[1][2] == 8

@@ -242,14 +242,44 @@ class _Reader:
             self.check.offset = offset
         return (n, first, last) if last > first else None  # (else not increasing: the pass says where)
 
-    def counts(self, before: list[float], upto: list[float]) -> tuple[list[int], list[int]]:
-        """For each time (s), the number of samples before it, and at or before it, in one pass."""
+    def counts(self, before: list[float], upto: list[float], n: int) -> tuple[list[int], list[int]]:
+        """For each time (s), the number of samples before it, and at or before it, of the ``n``:
+        by bisection of the checked time read a sample at a time from a source with ``rows``
+        (an HDF5 log: some 50 samples a time, not the whole channel), else in one pass."""
+        rows = getattr(self.source, "rows", None)
+        if rows is not None:
+            return self._bisect(rows, before, n, right=False), self._bisect(rows, upto, n, right=True)
         left, right = np.zeros(len(before), dtype=np.int64), np.zeros(len(upto), dtype=np.int64)
         x, y = np.asarray(before, dtype=float), np.asarray(upto, dtype=float)
         for t in self.times():
             left += np.searchsorted(t, x, side="left")
             right += np.searchsorted(t, y, side="right")
         return left.tolist(), right.tolist()
+
+    def _bisect(self, rows: Any, times: list[float], n: int, *, right: bool) -> list[int]:
+        """``numpy.searchsorted(t, times, side)`` over the log's checked time ``t`` (n,), strictly
+        increasing, each sample read and checked as its block's is (the checks are sample by sample)."""
+        seen: dict[int, np.float64] = {}
+        offset = self.check.offset
+
+        def t(i: int) -> np.float64:
+            if i not in seen:
+                self.check.offset = i
+                seen[i] = self._time(rows([self.time_channel], i, i + 1), -np.inf)[0]
+            return seen[i]
+
+        out = []
+        for x in np.asarray(times, dtype=float):
+            lo, hi = 0, n
+            while lo < hi:  # the first sample not before x (right: not at or before it)
+                mid = (lo + hi) // 2
+                if t(mid) < x or (right and t(mid) == x):
+                    lo = mid + 1
+                else:
+                    hi = mid
+            out.append(lo)
+        self.check.offset = offset
+        return out
 
     def stretches(self, spans: list[tuple[int, int]]) -> list[dict[str, np.ndarray]]:
         """Samples ``[start, stop)`` of every channel read, for each span: through the
@@ -278,7 +308,7 @@ class _Reader:
                 return {}
             margin = {mid: 1e-6 * max(t1 - t0, 1e-9) for mid, (t0, t1) in windows.items()}
             lo, hi = self.counts([t0 - margin[mid] for mid, (t0, _) in windows.items()],
-                                 [t1 + margin[mid] for mid, (_, t1) in windows.items()])
+                                 [t1 + margin[mid] for mid, (_, t1) in windows.items()], summary.n)
             spans = [(max(0, a - 1), min(summary.n, b + 1)) for a, b in zip(lo, hi)]
             out = {}
             for mid, (start, _), block in zip(windows, spans, self.stretches(spans)):
