@@ -231,8 +231,8 @@ def bench_batch(repeat: int, rollouts: int) -> None:
     report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz ({threads} threads)", "s", 1.0, pairs,
            f"{rollouts} score_arrays calls", target=">= 10x")
     report(f"score_batch, {threads} threads", "s", 1.0, alone, "the same batch in one thread (threads=1)")
-    report("score_batch per rollout", "ms", 1e3, floors, "one numpy pass over the rollout's inputs "
-           "(np.max of each input array)", invert=True, target="floor 1x")
+    report("score_batch per rollout", "ms", 1e3, floors, "its floor, one numpy pass over the rollout's "
+           "inputs (np.max of each input array)", invert=True)
     best = min(phases, key=lambda p: sum(p.values()))
     one, fast = min(ones), min(compiled)
     parts = ", ".join(f"{k} {v * 1e3:.1f}" for k, v in best.items())
