@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
 from injurycli.core import jit
@@ -15,8 +15,11 @@ from injurycli.core import jit
 
 @jit.kernel
 def _running_sum(a, out):
-    s = 0.0
-    for i in range(a.size):
+    if a.size == 0:
+        return
+    s = a[0]  # as numpy.cumsum: the first sum is the first value (0.0 + -0.0 would be +0.0)
+    out[0] = s
+    for i in range(1, a.size):
         s += a[i]
         out[i] = s
 
@@ -100,6 +103,7 @@ def test_work_that_wants_compiled_kernels_has_them_wherever_numba_may_run(monkey
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(arrays(np.float64, st.integers(0, 300),
               elements=st.floats(-1e300, 1e300, allow_nan=False, allow_infinity=False)))
+@example(np.array([-0.0, 1.0]))  # a signed zero first: the loop must start from it, as cumsum does
 def test_a_compiled_loop_equals_its_numpy_reference_bit_for_bit(jit_mode, a):
     assert (_running_sum.compiled(a.size) is None) == (jit_mode == "numpy")
     expected = np.cumsum(a)  # sequential, like the loop

@@ -22,8 +22,8 @@ Examples
 >>> import numpy as np
 >>> @kernel
 ... def _total(a):
-...     s = 0.0
-...     for i in range(a.size):
+...     s = a[0]  # as numpy.cumsum: the first sum is the first value itself
+...     for i in range(1, a.size):
 ...         s += a[i]
 ...     return s
 >>> def total(a):
