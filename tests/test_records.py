@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import pickle
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import pytest
 
@@ -167,3 +168,78 @@ def test_what_a_record_cannot_be_is_refused():
         @record
         class Keyword:
             a: int = field(kw_only=True)
+    with pytest.raises(TypeError, match="kw_only"):
+        @record
+        class AfterMarker:
+            a: int
+            _: dataclasses.KW_ONLY
+            b: int = 0
+    with pytest.raises(TypeError, match="InitVar"):
+        @record
+        class Initial:
+            a: int
+            b: dataclasses.InitVar[int] = 0
+
+
+FIELD_OPTIONS = ("name", "type", "default", "default_factory", "init", "repr", "hash", "compare", "metadata", "kw_only")
+
+
+@pytest.mark.parametrize("frozen", [False, True])
+def test_a_record_is_declared_as_the_dataclass(frozen):
+    """What dataclasses.dataclass records of a class, @record records too: each field and its
+    options, the parameters dataclasses reads (frozen), __match_args__ and the class attributes."""
+    Ours, Theirs = declare(record, frozen), declare(dataclass, frozen)
+    ours, theirs = Ours.__dataclass_fields__, Theirs.__dataclass_fields__
+    assert list(ours) == list(theirs) == list("abcdef")
+    for name in ours:
+        assert [getattr(ours[name], o) for o in FIELD_OPTIONS] == [getattr(theirs[name], o) for o in FIELD_OPTIONS]
+    assert dataclasses.fields(Ours) == tuple(ours.values())
+    assert Ours.__dataclass_params__.frozen is Theirs.__dataclass_params__.frozen is frozen
+    for name in "abcdef":  # a default stays as a class attribute, a field() given as one does not
+        assert getattr(Ours, name, "absent") == getattr(Theirs, name, "absent")
+    assert dataclasses.replace(Ours(1, "x"), a=2) == Ours(2, "x")
+
+
+def test_a_record_refuses_what_the_dataclass_refuses():
+    for make in (record, dataclass):
+        with pytest.raises(ValueError, match="mutable default <class 'list'> for field a is not allowed"):
+            @make
+            class Mutable:
+                a: list[int] = []  # noqa: RUF012
+        with pytest.raises(TypeError, match="'b' is a field but has no type annotation"):
+            @make
+            class Unannotated:
+                a: int
+                b = field(default=1)
+
+
+def test_class_variables_and_dataclass_bases_are_as_the_dataclass_declares_them():
+    @record
+    class Counted:
+        a: int
+        made: ClassVar[int] = 0
+
+    assert [f.name for f in dataclasses.fields(Counted)] == ["a"] and Counted.made == 0
+    assert Counted(1) == Counted(1) and repr(Counted(1)).endswith("Counted(a=1)")
+
+    @record(frozen=True)
+    class Base:
+        a: int
+        b: int = 2
+
+    @record(frozen=True)
+    class Derived(Base):
+        c: str = "c"
+
+    assert [f.name for f in dataclasses.fields(Derived)] == ["a", "b", "c"]
+    assert Derived(1, c="x") == Derived(1, 2, "x") and repr(Derived(1)).endswith("Derived(a=1, b=2, c='c')")
+    with pytest.raises(TypeError, match="cannot inherit non-frozen dataclass from a frozen one"):
+        @record
+        class Thawed(Base):
+            d: int = 0
+
+    @dataclass(frozen=True)
+    class Theirs(Base):  # a dataclass may extend a frozen record
+        d: int = 4
+
+    assert Theirs(1).d == 4 and Theirs(1).b == 2

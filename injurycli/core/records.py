@@ -10,6 +10,14 @@ and keyword arguments, defaults and ``default_factory``, ``init=False`` fields, 
 and ``compare=False`` fields, equality only with the same class, hashing when frozen (and none
 when not), :class:`dataclasses.FrozenInstanceError` on assignment to a frozen one, and
 ``__post_init__``. Not supported (refused when declared): ``InitVar`` and ``kw_only`` fields.
+
+Nor does it have :func:`dataclasses.dataclass` find the fields: with string annotations
+(``from __future__ import annotations``) it matches each one's text against ``ClassVar``,
+``InitVar`` and ``KW_ONLY``, which cost more than the rest of declaring a record. A class whose
+annotations name none of them, and that has no dataclass base, gets the same
+``__dataclass_fields__`` (the :class:`dataclasses.Field` given as a default, else one made by
+:func:`dataclasses.field`), ``__dataclass_params__`` and ``__match_args__`` from :func:`_declare`;
+any other is declared by :func:`dataclasses.dataclass`. tests/test_records.py compares the two.
 """
 
 from __future__ import annotations
@@ -33,13 +41,20 @@ def record(cls: type[T] | None = None, /, *, frozen: bool = False) -> Any:
 
 def _make(cls: type[T], frozen: bool) -> type[T]:
     own = cls.__dict__
-    if any(name in own for name in ("__init__", "__repr__", "__eq__", "__hash__", "__setattr__", "__delattr__")):
+    if not _WRITTEN.isdisjoint(own):
         raise TypeError(f"@record {cls.__qualname__}: defines a method @record writes")
-    cls = dataclasses.dataclass(cls, init=False, repr=False, eq=False)  # fields, __match_args__
+    annotations = own.get("__annotations__", {})
+    text = "\n".join(map(str, annotations.values()))
+    if hasattr(cls, "__dataclass_fields__") or any(word in text for word in PSEUDO):  # a dataclass base
+        cls = dataclasses.dataclass(cls, init=False, repr=False, eq=False, frozen=frozen)  # type: ignore[call-overload]
+        if any(f._field_type is not _FIELD and "InitVar" in str(f.type)  # type: ignore[attr-defined]
+               for f in cls.__dataclass_fields__.values()):  # type: ignore[attr-defined]
+            raise TypeError(f"@record {cls.__qualname__}: InitVar fields are not supported")
+    else:
+        _declare(cls, annotations, frozen)
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
-    pseudo = [f for f in cls.__dataclass_fields__.values() if f not in fields]  # type: ignore[attr-defined]
-    if any(f.kw_only is True for f in fields) or any("InitVar" in str(f.type) for f in pseudo):
-        raise TypeError(f"@record {cls.__qualname__}: kw_only and InitVar fields are not supported")
+    if any(f.kw_only is True for f in fields):
+        raise TypeError(f"@record {cls.__qualname__}: kw_only fields are not supported")
     shown = tuple(f.name for f in fields if f.repr)
     compared = tuple(f.name for f in fields if f.compare)
     cls.__init__ = _init(cls, fields, frozen)  # type: ignore[misc]
@@ -52,6 +67,66 @@ def _make(cls: type[T], frozen: bool) -> type[T]:
     else:
         cls.__hash__ = None  # type: ignore[assignment]  # as a dataclass with eq and not frozen
     return cls
+
+
+_WRITTEN = frozenset(("__init__", "__repr__", "__eq__", "__hash__", "__setattr__", "__delattr__"))
+"""The methods @record writes: a class may not define them."""
+PSEUDO = ("ClassVar", "InitVar", "KW_ONLY")
+"""Annotations that do not declare a field. A class whose annotations mention one, or that has a
+dataclass base, is declared by :func:`dataclasses.dataclass` itself, which finds out what each
+annotation's text names; any other by :func:`_declare`."""
+
+
+@dataclasses.dataclass(init=False, repr=False, eq=False)
+class _Plain:
+    """A dataclass declared by :func:`dataclasses.dataclass`, to take from it what it records."""
+
+    field: Any = None
+
+
+@dataclasses.dataclass(init=False, repr=False, eq=False, frozen=True)
+class _Frozen:
+    """A frozen one."""
+
+
+_FIELD = _Plain.__dataclass_fields__["field"]._field_type  # type: ignore[attr-defined]
+"""What marks a field as a field (not a class variable) for :func:`dataclasses.fields`, taken
+from one that :func:`dataclasses.dataclass` declared."""
+_PARAMS = {False: _Plain.__dataclass_params__, True: _Frozen.__dataclass_params__}  # type: ignore[attr-defined]
+
+
+def _declare(cls: type, annotations: dict[str, Any], frozen: bool) -> None:
+    """What ``dataclasses.dataclass(cls, init=False, repr=False, eq=False, frozen=frozen)`` records
+    of a class without pseudo-fields or dataclass bases: ``__dataclass_fields__`` (a
+    :class:`dataclasses.Field` per annotation: the one given as its default, else one made by
+    :func:`dataclasses.field`), ``__dataclass_params__``, ``__match_args__``, each default as a class
+    attribute, and the same errors for a mutable default or a field without an annotation;
+    without matching each annotation's text against ``ClassVar``, ``InitVar`` and ``KW_ONLY``
+    (most of the cost of :func:`dataclasses.dataclass` for string annotations)."""
+    own = cls.__dict__
+    fields = {}
+    for name, kind in annotations.items():
+        value = own.get(name, MISSING)
+        f = value if isinstance(value, dataclasses.Field) else dataclasses.field(default=value)
+        f.name, f.type, f._field_type = name, kind, _FIELD  # type: ignore[attr-defined]
+        if f.kw_only is MISSING:
+            f.kw_only = False  # type: ignore[assignment]
+        if f.default is not MISSING and f.default.__class__.__hash__ is None:
+            raise ValueError(f"mutable default {type(f.default)} for field {name} is not allowed: "
+                             "use default_factory")
+        if value is f:
+            if f.default is MISSING:
+                delattr(cls, name)
+            else:
+                setattr(cls, name, f.default)
+        fields[name] = f
+    stray = [name for name, value in own.items() if isinstance(value, dataclasses.Field) and name not in fields]
+    if stray:
+        raise TypeError(f"{stray[0]!r} is a field but has no type annotation")
+    cls.__dataclass_fields__ = fields  # type: ignore[attr-defined]
+    cls.__dataclass_params__ = _PARAMS[frozen]  # type: ignore[attr-defined]
+    if "__match_args__" not in own:
+        cls.__match_args__ = tuple(f.name for f in fields.values() if f.init)  # type: ignore[attr-defined]
 
 
 def _init(cls: type, fields: tuple[dataclasses.Field, ...], frozen: bool) -> Callable[..., None]:
