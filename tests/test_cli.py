@@ -271,11 +271,11 @@ def test_scoring_one_log_imports_only_what_it_uses():
     """One log: no worker pool, no monitor, no numba (too small a log to repay loading it),
     no jsonschema for a log that embeds a bundled schema (the recorded samples do, under
     their recorder's header comment), and no pathlib (with urllib.parse and ipaddress behind it):
-    the readers take paths as str."""
+    the readers take paths as str; nor numpy.typing, which only annotations name."""
     sample = Path(__file__).resolve().parent.parent / "samples" / "head_first.h5"
     out = _fresh_cli([str(sample)], (0, 1), (
         "jsonschema", "multiprocessing", "concurrent.futures", "injurycli.core.monitor", "numpy.ma",
-        "numba", "pathlib", "urllib.parse", "ipaddress"))
+        "numba", "pathlib", "urllib.parse", "ipaddress", "numpy.typing"))
     assert "D_H" in out
 
 

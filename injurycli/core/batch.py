@@ -19,10 +19,9 @@ from __future__ import annotations
 
 import os
 import threading
-from typing import Any, Callable, Iterable, Iterator, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core import catalogue, jit
 from injurycli.core.catalogue import Measure
@@ -37,6 +36,9 @@ from injurycli.core.scoring import (build_report, character_arrays, check_option
                                     fill_result, guard_result, one_sided_notes, one_sided_warnings,
                                     require_all_available, score_arrays, short_log_warning)
 from injurycli.core.window import TimeGrid, check_time, window_max_rows
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 CHUNK_SAMPLES = 1 << 17
 """Rollouts are scored in chunks of about this many samples (at least one rollout, and at

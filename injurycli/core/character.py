@@ -9,10 +9,9 @@ arrays (:func:`injurycli.score_arrays`) alike.
 from __future__ import annotations
 
 from dataclasses import field
-from typing import Any, Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core.records import record
 from injurycli.core import checks
@@ -22,6 +21,9 @@ from injurycli.core.inputs import (AccelerationKind, Joint, QuaternionOrder, Seg
 from injurycli.core.plausible import check_plausible
 from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES
 from injurycli.core.rotation import to_wxyz
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 
 class Deferred:

@@ -9,13 +9,17 @@ naming the file) and for in-memory arrays alike; after it, nothing re-checks.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core import jit
 from injurycli.core.errors import InputArrayError
 from injurycli.core.rotation import row_norm
 from injurycli.core.workspace import fresh
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 QUATERNION_TOLERANCE = 0.01
 """How far from 1 a quaternion's length may be before it is rejected (engines

@@ -25,15 +25,19 @@ See docs/filtering.md.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import math
 from dataclasses import replace
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core.criteria import Criterion
 from injurycli.core.errors import InputArrayError
 from injurycli.core.character import Character
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 J211_FACTOR = 2.0775
 """wd = 2 pi CFC J211_FACTOR (SAE J211-1 Appendix C)."""

@@ -24,14 +24,16 @@ bit for bit.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core.records import record
 from injurycli.core.errors import InputArrayError
 from injurycli.core.window import WINDOW_RTOL, check_time, cumulative_integral, window_max_checked
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 HIC15 = 0.015
 """Longest window of HIC15, s (FMVSS 208; IARV 700)."""

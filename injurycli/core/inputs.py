@@ -7,13 +7,15 @@ the caller names (``"wxyz"`` or ``"xyzw"``).
 
 from __future__ import annotations
 
-from typing import Any, Literal, Mapping
+from typing import TYPE_CHECKING, Any, Literal, Mapping
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core.records import record
 from injurycli.core.roles import JOINT_ROLES, SEGMENT_ROLES  # noqa: F401  (re-exported)
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 AccelerationKind = Literal["proper", "kinematic"]
 QuaternionOrder = Literal["wxyz", "xyzw"]

@@ -27,10 +27,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core import catalogue, jit
 from injurycli.core.aggregate import AGGREGATES
@@ -49,6 +48,9 @@ from injurycli.core.stacked import Frame, family, signal_order
 from injurycli.core.scoring import (build_report, check_options, empty_result, fill_result,
                                     joint_constants, known_role, one_sided_notes, one_sided_warnings,
                                     segment_constants, short_log_warning, unit_rows)
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 SEGMENT_CHANNELS = ("acceleration", "orientation")
 JOINT_CHANNELS = ("force_on_parent", "force_on_child", "axis_world")

@@ -6,10 +6,9 @@ No files, no click, no h5py: this module and those it imports are pure numpy.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core import catalogue
 from injurycli.core.aggregate import AGGREGATES, aggregates, regions
@@ -25,6 +24,9 @@ from injurycli.core.reasons import DISABLED, Note
 from injurycli.core.reduction import HIC_MODES, HicMode, Options, Peak, Reduction
 from injurycli.core.report import MeasureResult, Report
 from injurycli.core.window import WINDOW_RTOL, TimeGrid
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 
 def score_arrays(

@@ -14,16 +14,18 @@ candidates can miss it by a fraction of a step's contribution.)
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from injurycli.core import jit
 from injurycli.core.records import record
 from injurycli.core.checks import check_time  # noqa: F401  (the public kernels check their inputs)
 from injurycli.core.errors import InputArrayError
 from injurycli.core.workspace import work
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 WINDOW_RTOL = 1e-9
 """Relative tolerance on a window's length when comparing it with the log."""

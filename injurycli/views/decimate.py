@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:  # pragma: no cover - annotations only
+    from numpy.typing import ArrayLike
 
 
 def minmax_decimate(time: ArrayLike, values: ArrayLike, pixels: int) -> tuple[np.ndarray, np.ndarray]:
