@@ -268,14 +268,14 @@ def test_version_starts_without_numpy_or_h5py():
 
 
 def test_scoring_one_log_imports_only_what_it_uses():
-    """One log: no worker pool, no monitor, no numba (too small a log to repay loading it),
+    """One log: no worker pool (nor the modules that run one), no monitor, no numba (too small a log to repay loading it),
     no jsonschema for a log that embeds a bundled schema (the recorded samples do, under
     their recorder's header comment), and no pathlib (with urllib.parse and ipaddress behind it):
     the readers take paths as str; nor numpy.typing, which only annotations name."""
     sample = Path(__file__).resolve().parent.parent / "samples" / "head_first.h5"
     out = _fresh_cli([str(sample)], (0, 1), (
         "jsonschema", "multiprocessing", "concurrent.futures", "injurycli.core.monitor", "numpy.ma",
-        "numba", "pathlib", "urllib.parse", "ipaddress", "numpy.typing"))
+        "numba", "pathlib", "urllib.parse", "ipaddress", "numpy.typing", "injurycli.cli.jobs", "injurycli.cluster"))
     assert "D_H" in out
 
 

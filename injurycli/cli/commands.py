@@ -345,7 +345,7 @@ def main(logs: tuple[str, ...], schema: str | None, aggregate: str, fmt: str, th
     options = Options(schema=schema, aggregate=aggregate, hic=hic, filter=filter_, extra=("crash",) * crash,
                       risk=risk, rating=rating, guard=guard,
                       require_all=require_all, allow_coarse=allow_coarse, check=check, debug=debug,
-                      jobs=jobs or _default_jobs(), memory_budget=memory_budget)
+                      jobs=jobs or (_default_jobs() if len(logs) > 1 else 1), memory_budget=memory_budget)
     client = _connect(dask, logs, jobs)
     try:
         status = _run(logs, options, fmt=fmt, thresholds=thresholds, color=_use_color(color), client=client)
@@ -534,10 +534,10 @@ def _attempts(logs: Sequence[str], options: Options, client: Any = None) -> Iter
     worker processes when there are several logs and none is standard input, or on the Dask
     cluster of ``client``. The garbage collector resumes after the first log, or before the
     workers start."""
-    from injurycli.cli import jobs
-
-    with jobs.progress(len(logs)) as bar:
+    with _progress(len(logs)) as bar:
         if client is not None or (options.jobs > 1 and len(logs) > 1 and "-" not in logs):
+            from injurycli.cli import jobs
+
             resume_collection()
             outcomes = (jobs.dask_outcomes(_attempt, logs, options, client, bug=EXIT_BUG) if client is not None
                         else jobs.outcomes(_attempt, logs, options, options.jobs, bug=EXIT_BUG))
@@ -551,6 +551,13 @@ def _attempts(logs: Sequence[str], options: Options, client: Any = None) -> Iter
                 resume_collection()
                 yield outcome
                 bar is None or bar.update(1)
+
+
+def _progress(total: int) -> Any:
+    """A progress bar on stderr for a long batch at a terminal; otherwise a no-op context."""
+    if total < 20 or not sys.stderr.isatty():
+        return contextlib.nullcontext(None)
+    return click.progressbar(length=total, file=sys.stderr, label="scoring", show_pos=True)
 
 
 def _echo(text: str | None, out: "render.Renderer") -> None:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-import sys
 from collections import deque
 from functools import partial
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
@@ -167,12 +166,3 @@ def dask_outcomes(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], log
     from injurycli.cluster import in_order
 
     return in_order(client, partial(captured, attempt), logs, options, died=lambda source: _died(source, bug))
-
-
-def progress(total: int) -> Any:
-    """A progress bar on stderr for a long batch at a terminal; otherwise a no-op context."""
-    if total < 20 or not sys.stderr.isatty():
-        return contextlib.nullcontext(None)
-    import click
-
-    return click.progressbar(length=total, file=sys.stderr, label="scoring", show_pos=True)
