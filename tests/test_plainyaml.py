@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import math
 import random
+import re
 import subprocess
 import sys
 
 import h5py
 import pytest
 
-from injurycli.files import yamlio
+from injurycli.files import plainyaml, yamlio
 from injurycli.files.plainyaml import NOT_PLAIN, load_plain
 from injurycli.files.schema import bundled_schemas
 
@@ -132,3 +133,39 @@ def test_a_plain_schema_is_parsed_and_validated_without_importing_yaml():
             "parse_schema('segments: {head: {body: h}}\\nname: \"quoted\"')\n"
             "assert 'yaml' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+SCANNED = {  # each scanner of the plain reader and the regular expression it stands for
+    "_unsafe": (lambda text: plainyaml._unsafe(text),
+                lambda text: re.search(r"[^\x20-\x7e\n]|['\"&!|>%@`?\\]|(?<=[^ \n])#|^---|^\.\.\.", text, re.M)
+                is not None),
+    "_key_line": (lambda text: plainyaml._key_line(text),
+                  lambda text: None if (m := re.fullmatch(r"( *)([A-Za-z_][A-Za-z0-9_]*):(?: +(.*))?", text)) is None
+                  else (len(m[1]), m[2], m[3])),
+    "_is_int": (plainyaml._is_int, lambda text: re.fullmatch(r"-?(?:0|[1-9][0-9]*)", text) is not None),
+    "_is_float": (plainyaml._is_float, lambda text: re.fullmatch(
+        r"-?[0-9]+(?:\.[0-9]+(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)", text) is not None),
+    "_is_word": (lambda text: plainyaml._is_word(text, flow=False), lambda text: re.fullmatch(
+        r"[A-Za-z_][A-Za-z0-9_./*^+-]*(?: [A-Za-z0-9_./*^+(),;-]+)*", text) is not None),
+    "_is_word flow": (lambda text: plainyaml._is_word(text, flow=True), lambda text: re.fullmatch(
+        r"[A-Za-z_][A-Za-z0-9_./*^+-]*(?: [A-Za-z0-9_./*^+()-]+)*", text) is not None),
+}
+
+
+@pytest.mark.parametrize("name", list(SCANNED))
+def test_each_scanner_is_the_regular_expression_it_stands_for(name):
+    """On a seeded fuzz of short texts over the characters the expressions tell apart (digits,
+    signs, dots, exponents, colons, spaces, newlines, '#', quotes, brackets, a tab, a control and a
+    non-ASCII character), and on the lines and words of the bundled schemas."""
+    ours, expression = SCANNED[name]
+    rng = random.Random(9)
+    alphabet = list("0123456789-+.eE:_aZ# \n-.'\"()[],;{}*^/!\t\x7f\xe9") + ["---", "...", "e5", "1.5", "ab: "]
+    cases = [rng.choice(["", "-", "a", " ", "0", "--"]) + "".join(rng.choices(alphabet, k=rng.randint(0, 8)))
+             for _ in range(20000)]
+    for text in texts():
+        cases += text.split("\n") + text.split() + [text]
+    if name == "_key_line":  # given one line at a time
+        cases = [text for text in cases if "\n" not in text]
+    assert {bool(expression(text)) for text in cases} == {True, False}  # the fuzz reaches both sides
+    for text in cases:
+        assert ours(text) == expression(text), repr(text)

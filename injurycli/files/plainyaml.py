@@ -11,7 +11,6 @@ null, numbers in other notations, and every invalid text, whose error PyYAML wor
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 NOT_PLAIN = object()
@@ -19,20 +18,83 @@ NOT_PLAIN = object()
 MAX_DEPTH = 16
 """Levels of nesting read here at most; deeper text is PyYAML's (and its bound's)."""
 
-_KEY_LINE = re.compile(r"( *)([A-Za-z_][A-Za-z0-9_]*):(?: +(.*))?")
-_INT = re.compile(r"-?(?:0|[1-9][0-9]*)")
-_FLOAT = re.compile(r"-?[0-9]+(?:\.[0-9]+(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)")
-_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_./*^+-]*(?: [A-Za-z0-9_./*^+(),;-]+)*")
-_FLOW_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_./*^+-]*(?: [A-Za-z0-9_./*^+()-]+)*")
+_NAME_START = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_")
+_WORD_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_./*^+-")
+"""What a plain word starts with, and may hold in its first part: ``[A-Za-z_][A-Za-z0-9_./*^+-]*``."""
+_LATER_WORD_CHARS = {False: _WORD_CHARS | frozenset("(),;"), True: _WORD_CHARS | frozenset("()")}
+"""What each later part of a word (after one space) may hold, in block and in flow context."""
 _RESERVED = frozenset(
     f(word) for word in ("yes", "no", "true", "false", "on", "off", "null")
     for f in (str.lower, str.title, str.upper))
 """Plain words that YAML 1.1 (PyYAML's resolvers) reads as booleans or null, in the three
 spellings it knows; left to PyYAML, as is every other word it might not read as a string."""
-_UNSAFE = re.compile(r"[^\x20-\x7e\n]|['\"&!|>%@`?\\]|(?<=[^ \n])#|^---|^\.\.\.", re.M)
-"""Anything a plain schema does not need and that PyYAML gives a meaning to: quotes, anchors,
-tags, block scalars, directives, explicit keys, escapes, document markers, tabs, control and
-non-ASCII characters, a '#' that is not a comment. (An alias's '*' cannot start a word.)"""
+_QUOTING = "'\"&!|>%@`?\\"
+"""Characters a plain schema does not need and that PyYAML gives a meaning to (quotes, anchors,
+tags, block scalars, directives, explicit keys, escapes)."""
+
+# The scanners below are written with str methods rather than regular expressions, whose
+# compilation cost a one-log run more than its whole parse of a schema; tests/test_plainyaml.py
+# checks each against the regular expression it stands for.
+
+
+def _unsafe(text: str) -> bool:
+    r"""Whether ``text`` holds anything PyYAML gives a meaning to that a plain schema does not
+    need: :data:`_QUOTING`, a document marker (``---``, ``...``) starting a line, a ``#`` that
+    is not a comment, a tab, a control or non-ASCII character (an alias's ``*`` cannot start a
+    word). As ``[^\x20-\x7e\n]|['"&!|>%@`?\\]|(?<=[^ \n])#|^---|^\.\.\.`` (multi-line)."""
+    if not text.isascii() or not text.replace("\n", "").isprintable():
+        return True
+    if any(c in text for c in _QUOTING):
+        return True
+    if text.startswith(("---", "...")) or "\n---" in text or "\n..." in text:
+        return True
+    at = text.find("#")
+    while at >= 0:
+        if at > 0 and text[at - 1] not in " \n":
+            return True
+        at = text.find("#", at + 1)
+    return False
+
+
+def _key_line(line: str) -> tuple[int, str, str | None] | None:
+    """A ``key:`` line's indent, key and value (None when nothing follows the colon), or None
+    for any other line. As ``( *)([A-Za-z_][A-Za-z0-9_]*):(?: +(.*))?``."""
+    body = line.lstrip(" ")
+    key, colon, after = body.partition(":")
+    if not colon or not _is_key(key) or after[:1] not in ("", " "):
+        return None
+    return len(line) - len(body), key, after.lstrip(" ") if after else None
+
+
+def _is_key(text: str) -> bool:
+    """``[A-Za-z_][A-Za-z0-9_]*``."""
+    return text.isascii() and text.isidentifier()
+
+
+def _is_int(text: str) -> bool:
+    """``-?(?:0|[1-9][0-9]*)``."""
+    digits = text[1:] if text[:1] == "-" else text
+    return digits.isascii() and digits.isdigit() and (digits == "0" or digits[0] != "0")
+
+
+def _is_float(text: str) -> bool:
+    r"""``-?[0-9]+(?:\.[0-9]+(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)``."""
+    if not text.isascii():
+        return False
+    mantissa, e, exponent = (text[1:] if text[:1] == "-" else text).replace("E", "e").partition("e")
+    if e and not (exponent[1:] if exponent[:1] in ("+", "-") else exponent).isdigit():
+        return False
+    whole, dot, fraction = mantissa.partition(".")
+    return whole.isdigit() and (fraction.isdigit() if dot else bool(e))
+
+
+def _is_word(text: str, *, flow: bool) -> bool:
+    """A plain word: ``[A-Za-z_][A-Za-z0-9_./*^+-]*(?: [A-Za-z0-9_./*^+(),;-]+)*``, without
+    ``,`` and ``;`` in flow context."""
+    first, *later = text.split(" ")
+    allowed = _LATER_WORD_CHARS[flow]
+    return first[:1] in _NAME_START and _WORD_CHARS.issuperset(first) and \
+        all(part and allowed.issuperset(part) for part in later)
 
 
 def load_plain(text: str) -> Any:
@@ -50,7 +112,7 @@ def load_plain(text: str) -> Any:
         content = line.split(" #", 1)[0].rstrip(" ")
         if content and not content.lstrip(" ").startswith("#"):
             lines.append(content)
-    if not lines or _UNSAFE.search("\n".join(lines)):
+    if not lines or _unsafe("\n".join(lines)):
         return NOT_PLAIN
     try:
         value, end = _block(lines, 0, 0, 0)
@@ -70,10 +132,10 @@ def _block(lines: list[str], start: int, indent: int, depth: int) -> tuple[dict[
     out: dict[str, Any] = {}
     i = start
     while i < len(lines):
-        match = _KEY_LINE.fullmatch(lines[i])
+        match = _key_line(lines[i])
         if match is None:
             raise _Outside
-        here, key, rest = len(match[1]), match[2], match[3]
+        here, key, rest = match
         if here < indent:
             break
         if here > indent or key in out or key in _RESERVED:
@@ -107,11 +169,11 @@ def _value(text: str, depth: int) -> Any:
 
 
 def _scalar(text: str, *, flow: bool) -> Any:
-    if _INT.fullmatch(text):
+    if _is_int(text):
         return int(text)
-    if _FLOAT.fullmatch(text):
+    if _is_float(text):
         return float(text)
-    if text not in _RESERVED and (_FLOW_WORD if flow else _WORD).fullmatch(text):
+    if text not in _RESERVED and _is_word(text, flow=flow):
         return text
     raise _Outside
 
@@ -132,7 +194,7 @@ def _flow(text: str, pos: int, depth: int) -> tuple[Any, int]:
         if opening == "{":
             colon = text.find(": ", pos)
             key = text[pos:colon] if colon >= 0 else ""
-            if not _KEY_LINE.fullmatch(f"{key}:") or key in mapping or key in _RESERVED:
+            if not _is_key(key.lstrip(" ")) or key in mapping or key in _RESERVED:
                 raise _Outside
             value, pos = _item(text, colon + 2, depth)
             mapping[key] = value

@@ -107,16 +107,15 @@ def _expanded_size(node: Any, sizes: dict[int, int]) -> int:
     return total
 
 
-_BRACKETS = re.compile(r"[\[\]{}]")
-
-
 def _flow_depth_within(text: str) -> None:
     """Refuse text whose ``[`` and ``{`` open more than :data:`MAX_DEPTH` levels, before PyYAML
     sees it: its scanner reads a run of them ahead of the composer's depth check, at a cost
     growing with the square of the run (3000 of them took 0.2-0.4 s of CPU). Brackets inside
     quotes and comments count too, which only a text of more than 64 unclosed ones would notice."""
+    if text.count("[") + text.count("{") <= MAX_DEPTH:
+        return  # too few to nest deeper (the bundled schemas hold 10 to 29)
     depth = 0
-    for bracket in _BRACKETS.findall(text):
+    for bracket in re.findall(r"[\[\]{}]", text):
         depth = depth + 1 if bracket in "[{" else max(depth - 1, 0)
         if depth > MAX_DEPTH:
             raise _composer_error(f"nested deeper than {MAX_DEPTH} levels")
