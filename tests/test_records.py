@@ -243,3 +243,26 @@ def test_class_variables_and_dataclass_bases_are_as_the_dataclass_declares_them(
         d: int = 4
 
     assert Theirs(1).d == 4 and Theirs(1).b == 2
+
+
+class Described:
+    """A descriptor as a field's class attribute: its ``__get__`` on the class is the default."""
+
+    def __set_name__(self, owner, name):
+        self.slot = "_" + name
+
+    def __get__(self, obj, owner=None):
+        return None if obj is None else obj.__dict__[self.slot]
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.slot] = value
+
+
+def test_a_descriptor_default_is_read_as_the_dataclass_reads_it():
+    for make in (record, dataclass):
+        @make
+        class Held:
+            a: int | None = Described()  # type: ignore[assignment]
+
+        assert dataclasses.fields(Held)[0].default is None and isinstance(Held.__dict__["a"], Described)
+        assert Held().a is None and Held(3).a == 3 and Held(3).__dict__ == {"_a": 3}

@@ -106,7 +106,7 @@ def _declare(cls: type, annotations: dict[str, Any], frozen: bool) -> None:
     own = cls.__dict__
     fields = {}
     for name, kind in annotations.items():
-        value = own.get(name, MISSING)
+        value = getattr(cls, name, MISSING)  # as dataclasses reads it: a descriptor gives its __get__
         f = value if isinstance(value, dataclasses.Field) else dataclasses.field(default=value)
         f.name, f.type, f._field_type = name, kind, _FIELD  # type: ignore[attr-defined]
         if f.kw_only is MISSING:
