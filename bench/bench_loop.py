@@ -47,7 +47,8 @@ from test_monitor import constants, random_log  # noqa: E402
 
 from injurycli import score_arrays  # noqa: E402
 from injurycli.core import jit  # noqa: E402
-from injurycli.core.batch import default_threads, score_batch  # noqa: E402
+from injurycli.core.batch import score_batch  # noqa: E402
+from injurycli.core.cpus import cores  # noqa: E402
 from injurycli.core.monitor import Monitor  # noqa: E402
 
 RATE = 3300.0
@@ -227,7 +228,7 @@ def bench_batch(repeat: int, rollouts: int) -> None:
             compiled.append(min(per_call(lambda: score_arrays(*rollout(0, t)), 3) for _ in range(2)))
             tiny.append(min(per_call(lambda: score_arrays(*_head(rollout(0, t), 200)), 5) for _ in range(2)))
         phases.append(batch_phases(t, segments, jnts, rollouts))
-    threads = default_threads()
+    threads = cores()
     report(f"score_batch, {rollouts} rollouts x 4 s at 3.3 kHz ({threads} threads)", "s", 1.0, pairs,
            f"{rollouts} score_arrays calls", target=">= 10x")
     report(f"score_batch, {threads} threads", "s", 1.0, alone, "the same batch in one thread (threads=1)")

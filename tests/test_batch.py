@@ -92,9 +92,9 @@ def test_first_bad_rollout_is_named_whatever_the_threads(monkeypatch):
         score_batch(np.arange(30) * 1e-4, *batched(log), threads=4)
 
 
-def test_default_threads_are_the_cores_this_process_may_use():
+def test_the_default_threads_and_jobs_are_the_cores_this_process_may_use():
     import os
 
-    from injurycli.core.batch import default_threads
+    from injurycli.core.cpus import cores
 
-    assert default_threads() == len(os.sched_getaffinity(0))
+    assert cores() == len(os.sched_getaffinity(0))

@@ -538,8 +538,8 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 
 def _cores() -> int:
-    from injurycli.cli.jobs import default_jobs
-    return default_jobs()
+    from injurycli.core.cpus import cores
+    return cores()
 
 
 def render_summary(result: StudyResult) -> str:

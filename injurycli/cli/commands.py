@@ -372,8 +372,8 @@ def _connect(address: str | None, logs: Sequence[str], jobs: int | None) -> Any:
 
 
 def _default_jobs() -> int:
-    from injurycli.cli.jobs import default_jobs
-    return default_jobs()
+    from injurycli.core.cpus import cores
+    return cores()
 
 
 @record(frozen=True)

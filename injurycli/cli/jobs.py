@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 from collections import deque
 from functools import partial
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
@@ -28,14 +27,6 @@ Outcome = tuple[dict[str, Any], int, str]
 """A log's record, its exit status and the text it wrote to stderr."""
 
 DIED = f"{BUG.format(how='')}: {WORKER_DIED}"
-
-
-def default_jobs() -> int:
-    """The number of cores this process may run on (at least 1)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def captured(attempt: Callable[[str, Any], tuple[dict[str, Any], int]], source: str, options: Any) -> Outcome:

@@ -17,13 +17,13 @@ inputs (``bench/bench_loop.py`` prints both).
 
 from __future__ import annotations
 
-import os
 import threading
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 
 from injurycli.core import catalogue, jit
+from injurycli.core.cpus import cores
 from injurycli.core.catalogue import Measure
 from injurycli.core.character import Character
 from injurycli.core.criteria import Criterion, apply_overrides, with_filter
@@ -77,7 +77,7 @@ def score_batch(
     acceleration, gravity, quaternion, criteria, hic, filter, aggregate, require_all
         As for :func:`injurycli.score_arrays`.
     threads : int, optional
-        How many threads score the rollouts' chunks; default :func:`default_threads`
+        How many threads score the rollouts' chunks; default :func:`injurycli.core.cpus.cores`
         (one per core this process may run on). The reports are the same for any number.
 
     Returns
@@ -114,7 +114,7 @@ def score_batch(
     grid = TimeGrid(t)
     for c in table:  # what the windows read of the shared times, found once before any thread reads it
         grid.lag(c.window)
-    workers = min(batch, default_threads() if threads is None else max(1, int(threads)))
+    workers = min(batch, cores() if threads is None else max(1, int(threads)))
     chunk = max(1, min(CHUNK_SAMPLES // max(1, t.size), -(-batch // workers)))  # every thread a chunk
     # The reductions' compiled kernels weigh every rollout's measures, too.
     reduce = Options(hic=hic, grid=grid, size=batch * t.size * len(table))  # type: ignore[arg-type]
@@ -136,14 +136,6 @@ def score_batch(
         for b, r in enumerate(reports):
             _prefixed(b, require_all_available, r)
     return reports
-
-
-def default_threads() -> int:
-    """The cores this process may run on (``os.sched_getaffinity``), at least 1."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _in_threads(fn: Callable[[range], list[Report]], parts: list[range], threads: int
