@@ -92,9 +92,18 @@ def test_first_bad_rollout_is_named_whatever_the_threads(monkeypatch):
         score_batch(np.arange(30) * 1e-4, *batched(log), threads=4)
 
 
-def test_the_default_threads_and_jobs_are_the_cores_this_process_may_use():
+def test_the_default_threads_and_jobs_are_the_cores_this_process_may_use(monkeypatch):
     import os
 
     from injurycli.core.cpus import cores
 
     assert cores() == len(os.sched_getaffinity(0))
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3, 5, 7})  # a process pinned to three cores
+    assert cores() == 3
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set())
+    assert cores() == 1  # never none
+    monkeypatch.delattr(os, "sched_getaffinity")  # where the affinity is unknown: the machine's count
+    monkeypatch.setattr(os, "cpu_count", lambda: 6)
+    assert cores() == 6
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert cores() == 1
